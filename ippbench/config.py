@@ -1,0 +1,105 @@
+"""Config schemas (dataclasses) for the Hydra apps.
+
+Every config group option is validated against one of these schemas when the config is
+composed, so a misspelled key fails at once, not 40 minutes into a sweep. Values are
+checked further (ranges, file paths) when the mission and planner are built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+
+@dataclass
+class SensorConfig:
+    """Sensor model; see :mod:`ippbench.sensors`."""
+
+    kind: str = "point"  # point | camera
+    spacing_m: float = 1.5  # point: sample spacing along the flown segment
+    noise_std: float = 0.1  # Gaussian measurement noise σ_n (continuous)
+    altitude_m: float = 10.0  # camera altitude
+    fov_deg: float = 60.0  # camera field of view
+    flip_prob: float | None = None  # discrete label flip probability; None: from altitude
+
+
+@dataclass
+class TerrainConfig:
+    """Where ground truth comes from."""
+
+    source: str = "synthetic"  # synthetic | raster
+    alpha_min: float = 2.5  # GRF spectral exponent range (synthetic)
+    alpha_max: float = 5.0
+    path: str | None = None  # raster file (.npy/.npz/.png/.tif/.tiff)
+    npz_key: str | None = None  # array name inside an .npz
+    band: int | None = None  # band of a multi-band raster
+    nodata: float | None = None  # raw value meaning "no data"
+    class_map: dict[str, int] | None = None  # discrete rasters: raw value -> class id
+
+
+@dataclass
+class MissionConfig:
+    """Geometry, budget, map and sensor of a mission type."""
+
+    name: str = "continuous"
+    feature: str = "continuous"  # continuous | discrete
+    side_m: float = 50.0
+    grid_size: int = 32
+    lattice_spacing_m: float = 5.0
+    move_radius_steps: float = 2.0
+    budget_s: float = 100.0
+    v_max: float = 2.0
+    a_max: float = 2.0
+    map: str = "kf"  # kf | gp (continuous); categorical (discrete)
+    signal_var: float = 1.0
+    prior_mean: float = 0.5
+    n_classes: int = 3
+    sensor: SensorConfig = field(default_factory=SensorConfig)
+    terrain: TerrainConfig = field(default_factory=TerrainConfig)
+
+
+@dataclass
+class ProtocolConfig:
+    """Mission hyperparameters: fixed (Static) or drawn per mission (Varying).
+
+    Exactly one of ``f_th`` / ``f_th_range`` (and of ``l_gp`` / ``l_gp_range``) is set.
+    Discrete missions map ``f_th`` to ``|F_I| = round(K (1 − f_th))`` interesting classes
+    (clipped to ``1..K``), drawn at random from the mission's hyper stream.
+    """
+
+    name: str = "static"
+    f_th: float | None = 0.4
+    l_gp: float | None = 0.35
+    f_th_range: list[float] | None = None
+    l_gp_range: list[float] | None = None
+
+
+@dataclass
+class FormulationConfig:
+    """``ours`` or ``prev``; ``beta`` and ``undecided_margin`` only affect ``prev``."""
+
+    name: str = "ours"
+    beta: float = 1.0
+    undecided_margin: float = 0.05
+
+
+@dataclass
+class PlannerConfig:
+    """A planner and its hyperparameters (schema: the planner's ``Params`` dataclass)."""
+
+    name: str = "greedy"
+    params: Any = field(default_factory=dict)
+
+
+@dataclass
+class RunConfig:
+    """``ippbench run``: which missions, planner and formulation, how many, which seed."""
+
+    planner: PlannerConfig = field(default_factory=PlannerConfig)
+    formulation: FormulationConfig = field(default_factory=FormulationConfig)
+    mission: MissionConfig = field(default_factory=MissionConfig)
+    protocol: ProtocolConfig = field(default_factory=ProtocolConfig)
+    n_missions: int = 100
+    seed: int = 0
+    results_dir: str = "results"
+    progress: bool = True

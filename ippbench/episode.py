@@ -1,0 +1,116 @@
+"""Run one mission with one planner: a pure function with no I/O.
+
+:func:`run_episode` resets the mission and the planner with their own seed streams, asks
+the planner for an action until no action fits the budget, and records the metrics of
+:mod:`ippbench.metrics` on the true area of interest after every step (and once for the
+prior, at budget 0). Replanning time is the wall-clock time of each ``plan()`` call; it is
+measured and reported but does not consume flight budget.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ippbench import metrics
+from ippbench.mission import Mission, MissionSpec
+
+#: Per-step metric columns, in order.
+STEP_METRICS = ("unc", "rmse", "mll", "miou", "f1")
+
+
+class PlannerError(RuntimeError):
+    """A planner broke its contract (e.g. returned an invalid action)."""
+
+
+class MetricRecorder:
+    """Computes the per-step metrics of a mission against its ground truth."""
+
+    def __init__(self, spec: MissionSpec, truth: np.ndarray, prior) -> None:
+        self.spec = spec
+        self.truth = truth
+        if spec.feature == "continuous":
+            self.roi = metrics.roi_continuous(truth, spec.f_th)
+            self.h0 = np.array(prior.variance, copy=True)
+        else:
+            self.roi = metrics.roi_discrete(truth, np.array(spec.interesting_classes))
+            self.h0 = np.array(prior.uncertainty("entropy"), copy=True)
+
+    def record(self, belief) -> dict[str, float]:
+        nan = float("nan")
+        if self.spec.feature == "continuous":
+            mean, var = np.asarray(belief.mean), np.asarray(belief.variance)
+            return {"unc": metrics.unc_continuous(var, self.h0, self.roi),
+                    "rmse": metrics.rmse(mean, self.truth, self.roi),
+                    "mll": metrics.mll(mean, var, self.truth, self.roi),
+                    "miou": nan, "f1": nan}
+        pred = np.argmax(belief.probs, axis=1)
+        k = self.spec.n_classes
+        return {"unc": metrics.unc_discrete(belief.uncertainty("entropy"), self.h0, self.roi),
+                "rmse": nan, "mll": nan,
+                "miou": metrics.miou(pred, self.truth, self.roi, k),
+                "f1": metrics.f1(pred, self.truth, self.roi, k)}
+
+
+@dataclass
+class EpisodeResult:
+    """Outcome of one mission.
+
+    Attributes:
+        summary: One row of ``episodes.parquet`` minus the run-level keys.
+        steps: Rows of ``steps.parquet`` (step 0 is the prior, at budget 0).
+    """
+
+    summary: dict[str, float | int | str]
+    steps: list[dict[str, float | int]] = field(default_factory=list)
+
+
+def run_episode(mission: Mission, planner, formulation,
+                sensor_seed: np.random.SeedSequence | int,
+                planner_seed: np.random.SeedSequence | int) -> EpisodeResult:
+    """Run ``planner`` on ``mission`` under ``formulation`` and measure it.
+
+    Args:
+        mission: The mission (reset here).
+        planner: A :class:`~ippbench.planner.Planner`.
+        formulation: A :class:`~ippbench.formulations.Formulation` bound to the mission.
+        sensor_seed: Seed of the sensor-noise stream.
+        planner_seed: Seed of the planner's own stream.
+
+    Returns:
+        The episode's summary and per-step records.
+    """
+    ctx = mission.reset(seed=sensor_seed)
+    planner.reset(mission.spec, formulation, np.random.default_rng(planner_seed))
+    recorder = MetricRecorder(mission.spec, mission.truth, mission.belief)
+    rows = [{"step": 0, "budget_used_s": 0.0, **recorder.record(mission.belief),
+             "replan_time_s": float("nan"), "action": -1,
+             "row": ctx.position[0], "col": ctx.position[1]}]
+    while not mission.done:
+        t0 = time.perf_counter()
+        action = planner.plan(ctx)
+        dt = time.perf_counter() - t0
+        if not isinstance(action, int | np.integer) or not (0 <= action < len(ctx.valid_mask)) \
+                or not ctx.valid_mask[action]:
+            raise PlannerError(f"planner {planner.id} returned invalid action {action!r} at "
+                               f"step {ctx.step} (valid: {np.flatnonzero(ctx.valid_mask)})")
+        mission.step(int(action))
+        ctx = mission.context()
+        rows.append({"step": ctx.step, "budget_used_s": mission.budget_used_s,
+                     **recorder.record(mission.belief), "replan_time_s": dt,
+                     "action": int(action), "row": ctx.position[0], "col": ctx.position[1]})
+    used = np.array([r["budget_used_s"] for r in rows])
+    unc = np.array([r["unc"] for r in rows])
+    times = np.array([r["replan_time_s"] for r in rows[1:]])
+    final = rows[-1]
+    summary = {
+        "ii": metrics.information_integral(used, unc, mission.spec.budget_s),
+        **{k: final[k] for k in STEP_METRICS},
+        "replan_time_median_s": float(np.median(times)) if len(times) else float("nan"),
+        "replan_time_mean_s": float(np.mean(times)) if len(times) else float("nan"),
+        "n_steps": len(rows) - 1,
+        "budget_used_s": float(final["budget_used_s"]),
+    }
+    return EpisodeResult(summary, rows)

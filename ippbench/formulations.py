@@ -1,0 +1,151 @@
+"""Formulations: how a belief becomes the planning state and what a step is worth.
+
+Planners call only the formulation and never branch on the map type.
+
+``ours`` (the paper's unified, map-agnostic formulation):
+    * unified belief ``p_I(x)``: eq. 5 (continuous) or eq. 4 (discrete), from the belief.
+    * state (eq. 3): grid channels ``(p_I, H)`` with ``H`` = variance or Shannon entropy,
+      and the vector ``(x, y, B_t/B, l_GP, f_th)``; occupancy maps encode ``l_GP = 0`` and
+      discrete missions encode ``f_th = 1 − |F_I|/K``.
+    * reward (eq. 6): ``Σ_x (H_t(x) − H_{t+1}(x)) / H_t(x) · p_I,t(x)`` with ``H`` the
+      variance (continuous) or the exponential of the Shannon entropy (discrete).
+
+``prev`` (map-specific baselines; prev-C or prev-D by the mission's feature type):
+    * prev-C: state = mean and variance grids; reward = variance reduction summed over the
+      approximated interesting area ``Î = {x : μ(x) + β σ(x) >= f_th}`` (σ is the standard
+      deviation, not the variance as in the group's earlier code).
+    * prev-D: state = the K class layers and their entropy; reward = Shannon-entropy
+      reduction weighted by ``w(x) = 1`` where ``p_I(x) > p_I,0 + δ`` (believed
+      interesting), ``0`` where ``p_I(x) < p_I,0 − δ`` and ``0.5`` in between (undecided),
+      with ``p_I,0 = |F_I|/K`` the prior.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ippbench.errors import check_positive, check_range, unknown_name_error
+
+
+@dataclass(frozen=True)
+class PlanningState:
+    """The formulation's state: ``grid`` channels ``(C, G, G)`` and a ``vector`` ``(d,)``."""
+
+    grid: np.ndarray
+    vector: np.ndarray
+
+
+class Formulation:
+    """Base class. Subclasses define :meth:`reward` and :meth:`state`."""
+
+    name = ""
+    version = 1
+
+    def __init__(self, spec) -> None:  # spec: ippbench.mission.MissionSpec
+        self.spec = spec
+
+    @property
+    def id(self) -> str:
+        return f"{self.name}-v{self.version}"
+
+    def reward(self, before, after) -> float:
+        """Reward of moving from belief/view ``before`` to look-ahead ``after``."""
+        raise NotImplementedError
+
+    def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
+        """The planning state at the current belief, pose and remaining budget."""
+        raise NotImplementedError
+
+    def _vector(self, position_m: np.ndarray, budget_left_s: float,
+                extra: tuple[float, ...]) -> np.ndarray:
+        pos = np.asarray(position_m, float) / self.spec.grid.side_m
+        return np.array([pos[0], pos[1], budget_left_s / self.spec.budget_s, *extra])
+
+    def _grid(self, *channels: np.ndarray) -> np.ndarray:
+        g = self.spec.grid.size
+        return np.stack([np.asarray(c, float).reshape(g, g) for c in channels])
+
+
+class OursFormulation(Formulation):
+    """The unified, map-agnostic formulation (paper eqs. 3–6)."""
+
+    name = "ours"
+
+    @property
+    def reward_measure(self) -> str:
+        return "variance" if self.spec.feature == "continuous" else "exp_entropy"
+
+    @property
+    def state_measure(self) -> str:
+        return "variance" if self.spec.feature == "continuous" else "entropy"
+
+    def hyper_vector(self) -> tuple[float, float]:
+        """``(l_GP, f_th)`` as the policy sees them."""
+        return self.spec.l_gp_encoded, self.spec.f_th_encoded
+
+    def reward(self, before, after) -> float:
+        m = self.reward_measure
+        h_b, h_a = before.uncertainty(m), after.uncertainty(m)
+        return float(np.sum((h_b - h_a) / h_b * before.interest_probability()))
+
+    def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
+        grid = self._grid(belief.interest_probability(), belief.uncertainty(self.state_measure))
+        return PlanningState(grid, self._vector(position_m, budget_left_s, self.hyper_vector()))
+
+
+class PrevFormulation(Formulation):
+    """The map-specific formulations prev-C / prev-D of the paper's baselines.
+
+    Args:
+        spec: The mission.
+        beta: prev-C confidence factor β (in standard deviations), >= 0.
+        undecided_margin: prev-D half-width δ of the undecided band around the prior.
+    """
+
+    name = "prev"
+
+    def __init__(self, spec, beta: float = 1.0, undecided_margin: float = 0.05) -> None:
+        super().__init__(spec)
+        self.beta = check_positive("formulation.beta", beta, allow_zero=True)
+        self.undecided_margin = check_range("formulation.undecided_margin",
+                                            undecided_margin, 0.0, 1.0)
+
+    @property
+    def variant(self) -> str:
+        return "prev-C" if self.spec.feature == "continuous" else "prev-D"
+
+    def interest_weights(self, belief) -> np.ndarray:
+        """``Î`` indicator (prev-C) or the ``{0, 0.5, 1}`` weights (prev-D), shape ``(n,)``."""
+        if self.spec.feature == "continuous":
+            ucb = belief.mean + self.beta * np.sqrt(belief.variance)
+            return (ucb >= self.spec.f_th).astype(float)
+        p_i = belief.interest_probability()
+        prior = len(self.spec.interesting_classes) / self.spec.n_classes
+        w = np.full(p_i.shape, 0.5)
+        w[p_i > prior + self.undecided_margin] = 1.0
+        w[p_i < prior - self.undecided_margin] = 0.0
+        return w
+
+    def reward(self, before, after) -> float:
+        m = "variance" if self.spec.feature == "continuous" else "entropy"
+        w = self.interest_weights(before)
+        return float(np.sum(w * (before.uncertainty(m) - after.uncertainty(m))))
+
+    def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
+        if self.spec.feature == "continuous":
+            grid = self._grid(belief.mean, belief.variance)
+        else:
+            grid = self._grid(*belief.probs.T, belief.uncertainty("entropy"))
+        return PlanningState(grid, self._vector(position_m, budget_left_s, ()))
+
+
+FORMULATIONS: dict[str, type[Formulation]] = {"ours": OursFormulation, "prev": PrevFormulation}
+
+
+def make_formulation(name: str, spec, **params) -> Formulation:
+    """Build the formulation ``name`` (``ours`` or ``prev``) bound to mission ``spec``."""
+    if name not in FORMULATIONS:
+        raise unknown_name_error("formulation", name, FORMULATIONS)
+    return FORMULATIONS[name](spec, **params)

@@ -1,0 +1,241 @@
+"""Categorical (occupancy) grid map for discrete features, with Bayes updates in log space.
+
+Each of the ``n`` cells holds a categorical distribution over ``K`` classes. An observed
+label ``o`` of a cell multiplies its distribution by the likelihood column ``C[:, o]`` of the
+sensor confusion matrix (row = true class, column = observed class); the update is done on
+log-probabilities and renormalised with log-sum-exp.
+
+Look-ahead (:meth:`CategoricalBase.simulate`) touches only the footprint cells and comes in
+two modes:
+
+* **expected** (``rng=None``): the view keeps, per cell, how many simulated observations
+  it has received; ``uncertainty(measure)`` is then the *exact expectation* of the measure
+  over all label outcomes of those observations (the count vectors are enumerated; the
+  expectation of the posterior itself equals the current belief, so ``probs`` and
+  ``interest_probability()`` stay those of the belief). One-step planners (greedy) use this.
+* **sampled** (``rng`` given): one label per footprint cell is drawn from the predictive
+  distribution ``q(o) = Σ_k p(k) C[k, o]`` and applied by Bayes' rule, as in a particle
+  rollout. Multi-step planners (MCTS) use this so later steps see the sampled beliefs.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from math import factorial
+
+import numpy as np
+from scipy.special import logsumexp
+
+from ippbench.sensors import Measurement, Sites
+
+#: Probabilities are clipped to this floor before logs, so entropies stay finite.
+P_FLOOR = 1e-12
+
+
+def shannon_entropy(probs: np.ndarray) -> np.ndarray:
+    """Shannon entropy in nats of each row of ``probs`` (shape ``(..., K)``) -> ``(...)``."""
+    p = np.clip(probs, P_FLOOR, 1.0)
+    return -(probs * np.log(p)).sum(axis=-1)
+
+
+def uncertainty_of(probs: np.ndarray, measure: str) -> np.ndarray:
+    """``entropy`` (nats) or ``exp_entropy`` (``exp`` of it, in ``[1, K]``) per row."""
+    h = shannon_entropy(probs)
+    if measure == "entropy":
+        return h
+    if measure == "exp_entropy":
+        return np.exp(h)
+    raise ValueError(f"categorical maps measure 'entropy' or 'exp_entropy', not {measure!r}")
+
+
+@lru_cache(maxsize=64)
+def _count_vectors(n_obs: int, k: int) -> tuple[np.ndarray, np.ndarray]:
+    """All count vectors of ``n_obs`` labels over ``k`` classes and their multinomial
+    coefficients: shapes ``(J, k)`` and ``(J,)``."""
+    vecs: list[tuple[int, ...]] = []
+
+    def rec(prefix: tuple[int, ...], left: int, slots: int) -> None:
+        if slots == 1:
+            vecs.append((*prefix, left))
+            return
+        for c in range(left + 1):
+            rec((*prefix, c), left - c, slots - 1)
+
+    rec((), n_obs, k)
+    counts = np.array(vecs, dtype=float)
+    coef = np.array([factorial(n_obs) / np.prod([factorial(int(c)) for c in v]) for v in vecs])
+    return counts, coef
+
+
+def expected_uncertainty(probs: np.ndarray, n_obs: int, confusion: np.ndarray,
+                         measure: str) -> np.ndarray:
+    """Exact ``E[H(posterior)]`` after ``n_obs`` independent observations of each cell.
+
+    Args:
+        probs: Current distributions, shape ``(m, K)``.
+        n_obs: Number of observations per cell (>= 1).
+        confusion: ``C``, shape ``(K, K)``.
+        measure: ``"entropy"`` or ``"exp_entropy"``.
+
+    Returns:
+        Expected uncertainty per cell, shape ``(m,)``.
+    """
+    counts, coef = _count_vectors(int(n_obs), confusion.shape[0])
+    # likelihood of each count vector under each true class: Π_o C[k, o]^{c_o} -> (J, K)
+    lik = np.exp(counts @ np.log(np.clip(confusion, P_FLOOR, 1.0)).T) * coef[:, None]
+    joint = probs[:, None, :] * lik[None, :, :]  # (m, J, K)
+    p_counts = joint.sum(axis=-1)  # (m, J)
+    post = joint / np.maximum(p_counts[..., None], P_FLOOR)
+    return (p_counts * uncertainty_of(post, measure)).sum(axis=-1)
+
+
+class CategoricalBase:
+    """Read-only interface shared by categorical beliefs and their look-ahead views."""
+
+    feature = "discrete"
+    n_classes: int
+    interesting: np.ndarray
+    confusion: np.ndarray
+
+    @property
+    def probs(self) -> np.ndarray:
+        """Class probabilities per cell, shape ``(n, K)``."""
+        raise NotImplementedError
+
+    def uncertainty(self, measure: str = "entropy") -> np.ndarray:
+        """Per-cell ``entropy`` (nats, default) or ``exp_entropy``, shape ``(n,)``."""
+        return uncertainty_of(self.probs, measure)
+
+    def interest_probability(self) -> np.ndarray:
+        """Unified belief ``Σ_{k ∈ F_I} p(F(x) = k)`` (eq. 4), shape ``(n,)``."""
+        return self.probs[:, self.interesting].sum(axis=1)
+
+    def _base_and_counts(self) -> tuple[CategoricalBelief, np.ndarray | None]:
+        raise NotImplementedError
+
+    def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> CategoricalView:
+        """Look ahead: the view after observing the cells of ``sites`` once more.
+
+        ``rng=None`` gives the exact-expectation view, a generator gives a sampled view
+        (see the module docstring). The belief this is called on is never modified.
+        """
+        cells = np.unique(sites.cells)
+        if rng is None:
+            base, counts = self._base_and_counts()
+            if counts is None:
+                raise ValueError("cannot take an expected look-ahead from a sampled view")
+            counts = counts.copy()
+            counts[cells] += 1
+            return CategoricalView(base, probs=None, counts=counts)
+        probs = self.probs.copy()
+        p = probs[cells]
+        q = p @ self.confusion  # predictive label distribution per cell, (m, K)
+        u = rng.random(len(cells))[:, None]
+        labels = np.minimum((u > np.cumsum(q, axis=1)).sum(axis=1), self.n_classes - 1)
+        post = p * self.confusion[:, labels].T
+        probs[cells] = post / post.sum(axis=1, keepdims=True)
+        return CategoricalView(self._root(), probs=probs, counts=None)
+
+    def _root(self) -> CategoricalBelief:
+        raise NotImplementedError
+
+
+class CategoricalBelief(CategoricalBase):
+    """The live categorical map.
+
+    Args:
+        n_cells: Number of map cells ``n``.
+        n_classes: ``K``.
+        interesting: Indices of the interesting classes ``F_I``.
+        confusion: Sensor confusion matrix ``C`` the map assumes, shape ``(K, K)``.
+        prior: Prior class distribution, shape ``(K,)``; uniform if ``None``.
+    """
+
+    def __init__(self, n_cells: int, n_classes: int, interesting: np.ndarray,
+                 confusion: np.ndarray, prior: np.ndarray | None = None) -> None:
+        self.n = int(n_cells)
+        self.n_classes = int(n_classes)
+        self.interesting = np.asarray(interesting, dtype=np.int64)
+        self.confusion = np.asarray(confusion, float)
+        prior = np.full(n_classes, 1.0 / n_classes) if prior is None else np.asarray(prior)
+        self._logp = np.tile(np.log(prior), (self.n, 1))
+        self._probs: np.ndarray | None = None
+        #: Incremented by every update; views made before an update refuse to be used.
+        self.version = 0
+
+    def _root(self) -> CategoricalBelief:
+        return self
+
+    def _base_and_counts(self) -> tuple[CategoricalBelief, np.ndarray | None]:
+        return self, np.zeros(self.n, dtype=np.int64)
+
+    @property
+    def probs(self) -> np.ndarray:
+        if self._probs is None:
+            self._probs = np.exp(self._logp)
+            self._probs.flags.writeable = False
+        return self._probs
+
+    @property
+    def log_probs(self) -> np.ndarray:
+        v = self._logp.view()
+        v.flags.writeable = False
+        return v
+
+    def update(self, measurement: Measurement) -> None:
+        """Bayes update with observed labels ``measurement.values`` at ``sites.cells``."""
+        cells = measurement.sites.cells
+        labels = np.asarray(measurement.values, dtype=np.int64)
+        loglik = np.log(np.clip(self.confusion[:, labels].T, P_FLOOR, 1.0))  # (m, K)
+        logp = self._logp.copy()
+        np.add.at(logp, cells, loglik)  # a cell seen twice in one batch gets both updates
+        touched = np.unique(cells)
+        logp[touched] -= logsumexp(logp[touched], axis=1, keepdims=True)
+        self._logp = logp
+        self._probs = None
+        self.version += 1
+
+
+class CategoricalView(CategoricalBase):
+    """A look-ahead over a :class:`CategoricalBelief` (expected or sampled, see module)."""
+
+    def __init__(self, base: CategoricalBelief, probs: np.ndarray | None,
+                 counts: np.ndarray | None) -> None:
+        self.base = base
+        self.n_classes = base.n_classes
+        self.interesting = base.interesting
+        self.confusion = base.confusion
+        self._probs = probs
+        self.counts = counts
+        self.base_version = base.version
+        self._cache: dict[str, np.ndarray] = {}
+
+    def _root(self) -> CategoricalBelief:
+        return self.base
+
+    def _check(self) -> None:
+        if self.base.version != self.base_version:
+            raise RuntimeError("look-ahead view used after its belief was updated; "
+                               "simulate again from the updated belief")
+
+    def _base_and_counts(self) -> tuple[CategoricalBelief, np.ndarray | None]:
+        self._check()
+        return self.base, self.counts
+
+    @property
+    def probs(self) -> np.ndarray:
+        self._check()
+        return self.base.probs if self._probs is None else self._probs
+
+    def uncertainty(self, measure: str = "entropy") -> np.ndarray:
+        self._check()
+        if self._probs is not None:
+            return uncertainty_of(self._probs, measure)
+        if measure not in self._cache:
+            h = self.base.uncertainty(measure).copy()
+            for n_obs in np.unique(self.counts[self.counts > 0]):
+                cells = np.flatnonzero(self.counts == n_obs)
+                h[cells] = expected_uncertainty(self.base.probs[cells], int(n_obs),
+                                                self.confusion, measure)
+            self._cache[measure] = h
+        return self._cache[measure]

@@ -1,0 +1,310 @@
+"""Gaussian grid maps with a Matérn-3/2 GP prior, and their low-rank look-ahead.
+
+Two representations of the same posterior over the ``n = G*G`` cell centres:
+
+* :class:`KalmanBelief` (``kf``): a grid Kalman filter whose state is the dense mean ``μ``
+  (n,) and covariance ``P`` (n, n), initialised with the GP prior. A measurement of cells
+  ``idx`` (H = one-hot rows) with noise ``R`` applies ``S = P[idx, idx] + R = L Lᵀ``,
+  ``W = P[:, idx] L⁻ᵀ``, ``P ← P − W Wᵀ``, ``μ ← μ + W L⁻¹ (z − μ[idx])``.
+* :class:`GPBelief` (``gp``): exact GP regression on the raw measurement locations (which
+  need not be cell centres), with an incremental (rank-append) Cholesky factor.
+
+Look-ahead (:class:`GaussianView`) uses ``P = P_t − U Uᵀ`` with one column of ``U`` per
+simulated measurement, so a simulated measurement costs ``O(n·k)`` and no dense ``n×n``
+matrix is ever formed. The covariance update does not depend on measured values, so the
+simulated variance is exact; the simulated mean is the current mean (its expectation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import cho_solve, cholesky, solve_triangular
+from scipy.spatial.distance import cdist
+from scipy.special import ndtr
+
+from ippbench.sensors import Measurement, Sites
+
+#: Smallest variance a view or belief reports, so that σ and ratios stay finite.
+MIN_VAR = 1e-12
+#: Diagonal jitter added to innovation covariances before a Cholesky factorisation.
+JITTER = 1e-10
+
+
+def matern32(xa: np.ndarray, xb: np.ndarray, lengthscale: float, signal_var: float) -> np.ndarray:
+    """Matérn-3/2 kernel ``σ_f² (1 + √3 r/l) exp(−√3 r/l)``.
+
+    Args:
+        xa: Points, shape ``(a, 2)``, normalised coordinates.
+        xb: Points, shape ``(b, 2)``.
+        lengthscale: ``l_GP`` in normalised units, > 0.
+        signal_var: ``σ_f²``.
+
+    Returns:
+        Covariance matrix, shape ``(a, b)``.
+    """
+    s = np.sqrt(3.0) * cdist(xa, xb) / lengthscale
+    return signal_var * (1.0 + s) * np.exp(-s)
+
+
+class GaussianBase:
+    """Read-only interface shared by Gaussian beliefs and their look-ahead views."""
+
+    feature = "continuous"
+    f_th: float
+
+    @property
+    def mean(self) -> np.ndarray:
+        """Posterior mean per cell, shape ``(n,)``."""
+        raise NotImplementedError
+
+    @property
+    def variance(self) -> np.ndarray:
+        """Posterior variance per cell, shape ``(n,)``."""
+        raise NotImplementedError
+
+    def uncertainty(self, measure: str = "variance") -> np.ndarray:
+        """Per-cell uncertainty ``H(x)``: the posterior variance, shape ``(n,)``."""
+        if measure != "variance":
+            raise ValueError(f"Gaussian maps measure uncertainty as 'variance', not {measure!r}")
+        return self.variance
+
+    def interest_probability(self) -> np.ndarray:
+        """Unified belief ``p(F(x) >= f_th) = 1 − Φ((f_th − μ)/σ)`` (eq. 5), shape ``(n,)``."""
+        return ndtr((self.mean - self.f_th) / np.sqrt(self.variance))
+
+    def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> GaussianView:
+        """Look ahead: the posterior after measuring ``sites`` (values not needed).
+
+        ``rng`` is accepted for interface symmetry with discrete maps and ignored: the
+        Gaussian variance update is deterministic.
+        """
+        return GaussianView(self._root(), np.zeros((self._root().n, 0)), None,
+                            []).simulate(sites)
+
+    def _root(self) -> GaussianBelief:
+        raise NotImplementedError
+
+
+class GaussianBelief(GaussianBase):
+    """A live Gaussian belief: the base of look-ahead views and the target of updates."""
+
+    def __init__(self, centres: np.ndarray, lengthscale: float, signal_var: float,
+                 prior_mean: float, f_th: float) -> None:
+        self.centres = np.asarray(centres, float)
+        self.n = len(self.centres)
+        self.lengthscale = float(lengthscale)
+        self.signal_var = float(signal_var)
+        self.prior_mean = float(prior_mean)
+        self.f_th = float(f_th)
+        #: Incremented by every update; views made before an update refuse to be used.
+        self.version = 0
+
+    def _root(self) -> GaussianBelief:
+        return self
+
+    # --- covariance oracle used by the look-ahead ---------------------------------------
+    def cov_grid_sites(self, sites: Sites) -> np.ndarray:
+        """Posterior covariance between every cell and every site, shape ``(n, m)``."""
+        raise NotImplementedError
+
+    def cov_sites(self, sa: Sites, sb: Sites) -> np.ndarray:
+        """Posterior covariance between two site sets, shape ``(ma, mb)``."""
+        raise NotImplementedError
+
+    def update(self, measurement: Measurement) -> None:
+        """Condition the belief on a real measurement (values and noise)."""
+        raise NotImplementedError
+
+
+class KalmanBelief(GaussianBelief):
+    """Grid Kalman filter with the Matérn-3/2 GP prior as initial covariance (``kf``).
+
+    A site measures the cell that contains it (H has one-hot rows).
+    """
+
+    def __init__(self, centres: np.ndarray, lengthscale: float, signal_var: float = 1.0,
+                 prior_mean: float = 0.5, f_th: float = 0.5) -> None:
+        super().__init__(centres, lengthscale, signal_var, prior_mean, f_th)
+        self._mu = np.full(self.n, self.prior_mean)
+        self._P = matern32(self.centres, self.centres, self.lengthscale, self.signal_var)
+
+    @property
+    def mean(self) -> np.ndarray:
+        v = self._mu.view()
+        v.flags.writeable = False
+        return v
+
+    @property
+    def variance(self) -> np.ndarray:
+        return np.maximum(np.diag(self._P).copy(), MIN_VAR)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        """The dense posterior covariance (read-only view), shape ``(n, n)``."""
+        v = self._P.view()
+        v.flags.writeable = False
+        return v
+
+    def cov_grid_sites(self, sites: Sites) -> np.ndarray:
+        return self._P[:, sites.cells]
+
+    def cov_sites(self, sa: Sites, sb: Sites) -> np.ndarray:
+        return self._P[np.ix_(sa.cells, sb.cells)]
+
+    def update(self, measurement: Measurement) -> None:
+        idx = measurement.sites.cells
+        S = self._P[np.ix_(idx, idx)] + np.diag(measurement.sites.noise_var + JITTER)
+        L = cholesky(S, lower=True)
+        W = solve_triangular(L, self._P[idx, :], lower=True).T  # P[:, idx] L⁻ᵀ, (n, m)
+        innov = solve_triangular(L, measurement.values - self._mu[idx], lower=True)
+        self._mu = self._mu + W @ innov
+        self._P = self._P - W @ W.T
+        self._P = 0.5 * (self._P + self._P.T)  # keep exact symmetry against round-off
+        self.version += 1
+
+
+class GPBelief(GaussianBelief):
+    """Exact GP regression on the raw measurement locations (``gp``).
+
+    Keeps the lower Cholesky factor ``L`` of ``K_XX + R`` over all N measurements so far,
+    ``V = L⁻¹ K_Xg`` (N, n) and ``β = L⁻¹ (y − m0)`` (N,), each extended by a rank-append
+    when a batch arrives, so an update costs ``O(N² m + N m n)`` rather than ``O(N³)``.
+    """
+
+    def __init__(self, centres: np.ndarray, lengthscale: float, signal_var: float = 1.0,
+                 prior_mean: float = 0.5, f_th: float = 0.5) -> None:
+        super().__init__(centres, lengthscale, signal_var, prior_mean, f_th)
+        self._X = np.zeros((0, 2))
+        self._L = np.zeros((0, 0))
+        self._V = np.zeros((0, self.n))
+        self._beta = np.zeros(0)
+
+    def _k(self, xa: np.ndarray, xb: np.ndarray) -> np.ndarray:
+        return matern32(xa, xb, self.lengthscale, self.signal_var)
+
+    @property
+    def n_measurements(self) -> int:
+        return len(self._X)
+
+    @property
+    def mean(self) -> np.ndarray:
+        return self.prior_mean + self._V.T @ self._beta
+
+    @property
+    def variance(self) -> np.ndarray:
+        return np.maximum(self.signal_var - np.einsum("ij,ij->j", self._V, self._V), MIN_VAR)
+
+    def _solve_L(self, B: np.ndarray) -> np.ndarray:
+        if len(self._X) == 0:
+            return np.zeros((0, B.shape[1]))
+        return solve_triangular(self._L, B, lower=True)
+
+    def cov_grid_sites(self, sites: Sites) -> np.ndarray:
+        A = self._solve_L(self._k(self._X, sites.xy))  # (N, m)
+        return self._k(self.centres, sites.xy) - self._V.T @ A
+
+    def cov_sites(self, sa: Sites, sb: Sites) -> np.ndarray:
+        Aa = self._solve_L(self._k(self._X, sa.xy))
+        Ab = self._solve_L(self._k(self._X, sb.xy))
+        return self._k(sa.xy, sb.xy) - Aa.T @ Ab
+
+    def update(self, measurement: Measurement) -> None:
+        xs = measurement.sites.xy
+        B = self._solve_L(self._k(self._X, xs)).T  # (m, N): new off-diagonal block of L
+        Kss = self._k(xs, xs) + np.diag(measurement.sites.noise_var + JITTER)
+        Lss = cholesky(Kss - B @ B.T, lower=True)
+        n_old = len(self._X)
+        L = np.zeros((n_old + len(xs),) * 2)
+        L[:n_old, :n_old] = self._L
+        L[n_old:, :n_old] = B
+        L[n_old:, n_old:] = Lss
+        V_new = solve_triangular(Lss, self._k(xs, self.centres) - B @ self._V, lower=True)
+        beta_new = solve_triangular(Lss, measurement.values - self.prior_mean - B @ self._beta,
+                                    lower=True)
+        self._X = np.vstack([self._X, xs])
+        self._L = L
+        self._V = np.vstack([self._V, V_new])
+        self._beta = np.concatenate([self._beta, beta_new])
+        self.version += 1
+
+
+class GaussianView(GaussianBase):
+    """A look-ahead posterior ``P = P_t − U Uᵀ`` over a live Gaussian belief.
+
+    Attributes (all derived, never written back to the belief):
+        U: Low-rank factor on the grid, shape ``(n, k)`` for ``k`` simulated sites.
+        L: Lower Cholesky factor of ``P_t(Z, Z) + R_Z`` over the simulated sites Z,
+            shape ``(k, k)``, so that ``U = P_t(grid, Z) L⁻ᵀ`` and the factor rows at any
+            new site ``x`` are ``L⁻¹ P_t(Z, x)``.
+    """
+
+    def __init__(self, base: GaussianBelief, U: np.ndarray, L: np.ndarray | None,
+                 batches: list[Sites]) -> None:
+        self.base = base
+        self.U = U
+        self.L = L
+        self.batches = batches
+        self.f_th = base.f_th
+        self.base_version = base.version
+        self._var: np.ndarray | None = None
+
+    def _root(self) -> GaussianBelief:
+        return self.base
+
+    def _check(self) -> None:
+        if self.base.version != self.base_version:
+            raise RuntimeError("look-ahead view used after its belief was updated; "
+                               "simulate again from the updated belief")
+
+    @property
+    def n_simulated(self) -> int:
+        return self.U.shape[1]
+
+    @property
+    def mean(self) -> np.ndarray:
+        self._check()
+        return self.base.mean
+
+    @property
+    def variance(self) -> np.ndarray:
+        self._check()
+        if self._var is None:
+            reduction = np.einsum("ij,ij->i", self.U, self.U)
+            self._var = np.maximum(self.base.variance - reduction, MIN_VAR)
+        return self._var
+
+    def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> GaussianView:
+        self._check()
+        base = self.base
+        C_g = base.cov_grid_sites(sites)  # P_t(grid, X'), (n, m)
+        C_x = base.cov_sites(sites, sites)  # P_t(X', X'), (m, m)
+        if self.n_simulated:
+            Z = Sites.concat(self.batches)
+            Ux = solve_triangular(self.L, base.cov_sites(Z, sites), lower=True).T  # (m, k)
+            C_g = C_g - self.U @ Ux.T
+            C_x = C_x - Ux @ Ux.T
+        else:
+            Ux = np.zeros((len(sites), 0))
+        Lx = cholesky(C_x + np.diag(sites.noise_var + JITTER), lower=True)
+        U_new = solve_triangular(Lx, C_g.T, lower=True).T  # (n, m)
+        k, m = self.n_simulated, len(sites)
+        L = np.zeros((k + m, k + m))
+        if k:
+            L[:k, :k] = self.L
+            L[k:, :k] = Ux
+        L[k:, k:] = Lx
+        return GaussianView(base, np.hstack([self.U, U_new]), L, [*self.batches, sites])
+
+
+def dense_lookahead_variance(P: np.ndarray, batches: list[Sites]) -> np.ndarray:
+    """Reference look-ahead: sequential dense Kalman covariance updates, shape ``(n,)``.
+
+    ``O(n² m)`` per batch; used by tests and benchmarks to check :class:`GaussianView`.
+    """
+    P = np.array(P, dtype=float, copy=True)
+    for s in batches:
+        idx = s.cells
+        S = P[np.ix_(idx, idx)] + np.diag(s.noise_var + JITTER)
+        PH = P[:, idx]
+        P = P - PH @ cho_solve((cholesky(S, lower=True), True), PH.T)
+    return np.maximum(np.diag(P), MIN_VAR)

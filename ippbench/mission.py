@@ -1,0 +1,266 @@
+"""A mission: the environment a planner acts in.
+
+:class:`MissionSpec` is everything a planner may know about a mission (geometry, budget,
+sensor, map hyperparameters, start); the ground truth stays inside :class:`Mission`. The
+mission looks like a Gymnasium env: ``reset(seed=…)`` then ``step(action)``. The mission,
+never the planner, charges flight time against the budget; it ends when no action fits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ippbench.errors import IppbenchError, check_positive, check_range
+from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice, move_costs
+from ippbench.maps import CategoricalBelief, GPBelief, KalmanBelief
+from ippbench.sensors import CameraSensor, Measurement, PointSensor, Sensor, Sites
+
+FEATURES = ("continuous", "discrete")
+MAP_KINDS = {"continuous": ("kf", "gp"), "discrete": ("categorical",)}
+SENSOR_KINDS = {"continuous": ("point", "camera"), "discrete": ("camera",)}
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """Sensor parameters (see :mod:`ippbench.sensors`)."""
+
+    kind: str = "point"
+    spacing_m: float = 1.5
+    noise_std: float = 0.1
+    altitude_m: float = 10.0
+    fov_deg: float = 60.0
+    flip_prob: float | None = None
+
+
+@dataclass(frozen=True)
+class MissionSpec:
+    """Everything a planner may know about one mission.
+
+    Attributes:
+        feature: ``"continuous"`` or ``"discrete"``.
+        grid, lattice, actions, kinematics: Geometry (see :mod:`ippbench.geometry`).
+        budget_s: Flight-time budget ``B`` in seconds.
+        map_kind: ``kf`` or ``gp`` (continuous), ``categorical`` (discrete).
+        sensor: Sensor parameters.
+        f_th: Interest threshold in ``[0, 1]`` (continuous).
+        l_gp: Matérn-3/2 lengthscale of the map prior in normalised units (continuous).
+        interesting_classes: ``F_I`` (discrete), sorted class ids.
+        n_classes: ``K`` (discrete).
+        signal_var, prior_mean: GP prior ``σ_f²`` and mean.
+        start: Start lattice index ``(row, col)``.
+        protocol, mission_index, root_seed, terrain: Provenance of this mission.
+    """
+
+    feature: str
+    grid: Grid
+    lattice: Lattice
+    actions: ActionSet
+    kinematics: Kinematics
+    budget_s: float
+    map_kind: str
+    sensor: SensorSpec
+    start: tuple[int, int]
+    f_th: float = 0.4
+    l_gp: float = 0.35
+    interesting_classes: tuple[int, ...] = ()
+    n_classes: int = 3
+    signal_var: float = 1.0
+    prior_mean: float = 0.5
+    protocol: str = "static"
+    mission_index: int = 0
+    root_seed: int = 0
+    terrain: str = ""
+    action_costs_s: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.feature not in FEATURES:
+            raise IppbenchError(f"mission.feature must be one of {FEATURES}, got {self.feature!r}")
+        if self.map_kind not in MAP_KINDS[self.feature]:
+            raise IppbenchError(f"mission.map must be one of {MAP_KINDS[self.feature]} for "
+                                f"{self.feature} missions, got {self.map_kind!r}")
+        if self.sensor.kind not in SENSOR_KINDS[self.feature]:
+            raise IppbenchError(f"sensor.kind must be one of {SENSOR_KINDS[self.feature]} for "
+                                f"{self.feature} missions, got {self.sensor.kind!r}")
+        check_positive("mission.budget_s", self.budget_s)
+        check_range("f_th", self.f_th, 0.0, 1.0)
+        check_positive("mission.signal_var", self.signal_var)
+        if self.feature == "continuous":
+            check_positive("l_gp", self.l_gp)
+        else:
+            if int(self.n_classes) != self.n_classes or self.n_classes < 2:
+                raise IppbenchError(f"mission.n_classes must be an integer >= 2, "
+                                    f"got {self.n_classes!r}")
+            cls = self.interesting_classes
+            if not cls or any(c < 0 or c >= self.n_classes for c in cls):
+                raise IppbenchError(f"interesting classes must be a non-empty subset of "
+                                    f"0..{self.n_classes - 1}, got {cls!r}")
+        if not bool(self.lattice.contains(np.array(self.start))):
+            raise IppbenchError(f"start {self.start} lies outside the {self.lattice.n}x"
+                                f"{self.lattice.n} waypoint lattice")
+        costs = move_costs(self.lattice, self.actions, self.kinematics)
+        costs.flags.writeable = False
+        object.__setattr__(self, "action_costs_s", costs)
+
+    @property
+    def n_actions(self) -> int:
+        return self.actions.n_actions
+
+    @property
+    def f_th_encoded(self) -> float:
+        """``f_th`` as the unified state encodes it: ``1 − |F_I|/K`` for discrete missions."""
+        if self.feature == "continuous":
+            return float(self.f_th)
+        return 1.0 - len(self.interesting_classes) / self.n_classes
+
+    @property
+    def l_gp_encoded(self) -> float:
+        """``l_GP`` as the unified state encodes it: 0 for occupancy maps."""
+        return float(self.l_gp) if self.feature == "continuous" else 0.0
+
+    def destination(self, ij: tuple[int, int] | np.ndarray, action: int) -> np.ndarray:
+        """Lattice index reached by ``action`` from ``ij``, shape ``(2,)`` (may be outside)."""
+        return np.asarray(ij) + self.actions.moves[action]
+
+    def valid_mask(self, ij: tuple[int, int] | np.ndarray, budget_left_s: float) -> np.ndarray:
+        """Actions that stay on the lattice and fit the remaining budget, shape ``(A,)``."""
+        dest = np.asarray(ij)[None, :] + self.actions.moves
+        return self.lattice.contains(dest) & (self.action_costs_s <= budget_left_s + 1e-9)
+
+    def make_sensor(self) -> Sensor:
+        s = self.sensor
+        if s.kind == "point":
+            return PointSensor(self.grid, self.feature, spacing_m=s.spacing_m,
+                               noise_std=s.noise_std)
+        return CameraSensor(self.grid, self.feature, altitude_m=s.altitude_m, fov_deg=s.fov_deg,
+                            noise_std=s.noise_std, flip_prob=s.flip_prob,
+                            n_classes=self.n_classes)
+
+    def make_belief(self, sensor: Sensor):
+        """A fresh prior belief of this mission's map kind."""
+        if self.map_kind == "kf":
+            return KalmanBelief(self.grid.centres, self.l_gp, self.signal_var, self.prior_mean,
+                                self.f_th)
+        if self.map_kind == "gp":
+            return GPBelief(self.grid.centres, self.l_gp, self.signal_var, self.prior_mean,
+                            self.f_th)
+        return CategoricalBelief(self.grid.n_cells, self.n_classes,
+                                 np.array(self.interesting_classes), sensor.confusion)
+
+
+@dataclass(frozen=True)
+class PlanningContext:
+    """What a planner sees when asked for the next action (all read-only).
+
+    Attributes:
+        spec: The mission spec.
+        belief: The live belief; use ``belief.simulate(...)`` for look-ahead, never update.
+        position: Current lattice index ``(row, col)``.
+        budget_left_s: Remaining flight-time budget in seconds.
+        valid_mask: Valid actions now, shape ``(A,)``, bool.
+        step: Number of actions executed so far.
+        sensor: The mission's sensor, for :meth:`sites` of hypothetical moves.
+    """
+
+    spec: MissionSpec
+    belief: object
+    position: tuple[int, int]
+    budget_left_s: float
+    valid_mask: np.ndarray
+    step: int
+    sensor: Sensor
+
+    @property
+    def action_costs_s(self) -> np.ndarray:
+        """Flight time of every action in seconds, shape ``(A,)``."""
+        return self.spec.action_costs_s
+
+    @property
+    def position_m(self) -> np.ndarray:
+        return self.spec.lattice.position_m(self.position)
+
+    def sites(self, action: int, origin: tuple[int, int] | np.ndarray | None = None) -> Sites:
+        """Measurement sites of ``action`` taken from ``origin`` (default: current pose)."""
+        ij = np.asarray(self.position if origin is None else origin)
+        lat = self.spec.lattice
+        return self.sensor.sites(lat.position_m(ij), lat.position_m(self.spec.destination(ij,
+                                                                                       action)))
+
+
+@dataclass(frozen=True)
+class StepOutcome:
+    """Result of :meth:`Mission.step`."""
+
+    measurement: Measurement
+    cost_s: float
+    done: bool
+
+
+class Mission:
+    """One mission: ground truth, live belief, pose and budget.
+
+    Args:
+        spec: The mission spec.
+        truth: Ground-truth field on the map grid, flat shape ``(G*G,)``: values in
+            ``[0, 1]`` (continuous) or class ids ``0..K-1`` (discrete).
+    """
+
+    def __init__(self, spec: MissionSpec, truth: np.ndarray) -> None:
+        truth = np.asarray(truth)
+        if truth.shape != (spec.grid.n_cells,):
+            raise IppbenchError(f"ground truth must have shape ({spec.grid.n_cells},), "
+                                f"got {truth.shape}")
+        self.spec = spec
+        self.truth = truth
+        self.sensor = spec.make_sensor()
+        self._rng: np.random.Generator | None = None
+
+    def reset(self, seed: int | np.random.SeedSequence | None = None) -> PlanningContext:
+        """Start the mission at ``spec.start`` with a prior belief.
+
+        Args:
+            seed: Seed of the sensor-noise stream.
+        """
+        self._rng = np.random.default_rng(seed)
+        self.belief = self.spec.make_belief(self.sensor)
+        self.position = tuple(int(v) for v in self.spec.start)
+        self.budget_left_s = float(self.spec.budget_s)
+        self.steps = 0
+        return self.context()
+
+    @property
+    def budget_used_s(self) -> float:
+        return self.spec.budget_s - self.budget_left_s
+
+    def valid_mask(self) -> np.ndarray:
+        return self.spec.valid_mask(self.position, self.budget_left_s)
+
+    @property
+    def done(self) -> bool:
+        return not self.valid_mask().any()
+
+    def context(self) -> PlanningContext:
+        mask = self.valid_mask()
+        mask.flags.writeable = False
+        return PlanningContext(self.spec, self.belief, self.position, self.budget_left_s, mask,
+                               self.steps, self.sensor)
+
+    def step(self, action: int) -> StepOutcome:
+        """Fly ``action``, measure along the way, update the belief, charge the budget."""
+        if self._rng is None:
+            raise RuntimeError("call reset() before step()")
+        a = int(action)
+        if not (0 <= a < self.spec.n_actions) or not self.valid_mask()[a]:
+            raise ValueError(f"invalid action {action!r} at {self.position} with "
+                             f"{self.budget_left_s:.2f} s left")
+        lat = self.spec.lattice
+        dest = self.spec.destination(self.position, a)
+        sites = self.sensor.sites(lat.position_m(self.position), lat.position_m(dest))
+        meas = self.sensor.read(sites, self.truth, self._rng)
+        self.belief.update(meas)
+        cost = float(self.spec.action_costs_s[a])
+        self.budget_left_s -= cost
+        self.position = (int(dest[0]), int(dest[1]))
+        self.steps += 1
+        return StepOutcome(meas, cost, self.done)

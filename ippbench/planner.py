@@ -1,0 +1,90 @@
+"""The planner contract (scikit-learn-like).
+
+* ``__init__(**params)`` only stores hyperparameters, validated against the planner's
+  :attr:`Planner.Params` dataclass (which is also its Hydra config schema).
+* ``reset(spec, formulation, rng)`` prepares per-mission state; ``rng`` is the planner's
+  own stream and the only randomness a planner may use.
+* ``plan(ctx) -> int`` returns a valid action index for the current
+  :class:`~ippbench.mission.PlanningContext`.
+
+Capabilities are class attributes; :meth:`Planner.check_supports` refuses a mission the
+planner cannot serve with a clear error.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ippbench.errors import IppbenchError, closest_match
+from ippbench.mission import FEATURES, MissionSpec, PlanningContext
+
+
+class Planner:
+    """Base class of all planners. Subclasses set ``name`` and override :meth:`plan`."""
+
+    #: Registry name.
+    name: ClassVar[str] = ""
+    #: Bumped whenever the planner's semantics change; recorded as ``planner_id``.
+    version: ClassVar[int] = 1
+    #: Feature types the planner can serve.
+    feature_types: ClassVar[frozenset[str]] = frozenset(FEATURES)
+    #: Whether ``plan`` draws from the planner stream.
+    stochastic: ClassVar[bool] = False
+    #: Whether the planner needs a trained checkpoint.
+    needs_checkpoint: ClassVar[bool] = False
+    #: Formulations the planner accepts (``None``: any).
+    formulations: ClassVar[frozenset[str] | None] = None
+
+    @dataclass
+    class Params:
+        """Hyperparameters (none by default)."""
+
+    def __init__(self, **params: Any) -> None:
+        fields = {f.name for f in dataclasses.fields(self.Params)}
+        for key in params:
+            if key not in fields:
+                hint = closest_match(key, fields)
+                extra = f". Did you mean {hint!r}?" if hint else ""
+                raise IppbenchError(f"planner {self.name!r} has no parameter {key!r}; known: "
+                                    f"{', '.join(sorted(fields)) or '(none)'}{extra}")
+        self.params = self.Params(**params)
+        self.validate_params()
+
+    def validate_params(self) -> None:
+        """Raise :class:`IppbenchError` for out-of-range hyperparameters."""
+
+    @property
+    def id(self) -> str:
+        """Versioned id, e.g. ``greedy-v1``."""
+        return f"{self.name}-v{self.version}"
+
+    def get_params(self) -> dict[str, Any]:
+        return dataclasses.asdict(self.params)
+
+    @classmethod
+    def check_supports(cls, spec: MissionSpec, formulation_name: str | None = None) -> None:
+        """Raise :class:`IppbenchError` if this planner cannot serve ``spec``."""
+        if spec.feature not in cls.feature_types:
+            raise IppbenchError(
+                f"planner {cls.name!r} supports {'/'.join(sorted(cls.feature_types))} missions "
+                f"only, not mission.feature={spec.feature!r}")
+        if formulation_name is not None and cls.formulations is not None \
+                and formulation_name not in cls.formulations:
+            raise IppbenchError(f"planner {cls.name!r} works with formulation "
+                                f"{'/'.join(sorted(cls.formulations))} only, not "
+                                f"{formulation_name!r}")
+
+    def reset(self, spec: MissionSpec, formulation, rng: np.random.Generator) -> None:
+        """Prepare for a new mission."""
+        self.check_supports(spec, getattr(formulation, "name", None))
+        self.spec = spec
+        self.formulation = formulation
+        self.rng = rng
+
+    def plan(self, ctx: PlanningContext) -> int:
+        """Return the index of a valid action for ``ctx``."""
+        raise NotImplementedError

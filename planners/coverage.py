@@ -1,0 +1,106 @@
+"""Coverage (lawnmower / boustrophedon) planner fitted to the budget; ignores the belief.
+
+At reset the planner lays out boustrophedon lanes over the waypoint lattice: lanes ``s``
+lattice steps apart, centred in the terrain, along rows or columns, entered at the corner
+nearest the start. It takes the densest pattern (smallest ``s``) whose whole flight time,
+approach from the start included, fits the budget; if none fits, the sparsest. Between
+waypoints it moves with the action that gets closest to the next waypoint (ties: the
+cheaper move), so every move is a legal action.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ippbench.errors import IppbenchError
+from ippbench.mission import MissionSpec, PlanningContext
+from ippbench.planner import Planner
+
+
+def step_towards(spec: MissionSpec, ij: np.ndarray, target: np.ndarray,
+                 mask: np.ndarray | None = None) -> int:
+    """The action (among ``mask``) that brings ``ij`` closest to ``target``."""
+    dest = ij[None, :] + spec.actions.moves
+    ok = spec.lattice.contains(dest) if mask is None else mask
+    dist = np.hypot(*(dest - target[None, :]).T)
+    key = np.where(ok, dist * 1e3 + spec.action_costs_s, np.inf)
+    return int(np.argmin(key))
+
+
+def lane_waypoints(n: int, spacing: int, transpose: bool, flip_rows: bool,
+                   flip_cols: bool) -> list[tuple[int, int]]:
+    """Lattice waypoints of a boustrophedon with lanes ``spacing`` apart on an ``n×n`` lattice."""
+    n_lanes = (n - 1) // spacing + 1
+    first = ((n - 1) - (n_lanes - 1) * spacing) // 2
+    pts: list[tuple[int, int]] = []
+    for k in range(n_lanes):
+        r = first + k * spacing
+        ends = [0, n - 1] if k % 2 == 0 else [n - 1, 0]
+        for c in ends:
+            rr = n - 1 - r if flip_rows else r
+            cc = n - 1 - c if flip_cols else c
+            pts.append((cc, rr) if transpose else (rr, cc))
+    return pts
+
+
+def path_cost(spec: MissionSpec, start: tuple[int, int],
+              waypoints: list[tuple[int, int]]) -> float:
+    """Flight time in seconds of following ``waypoints`` from ``start`` with step_towards."""
+    ij, total = np.array(start), 0.0
+    for wp in waypoints:
+        target = np.array(wp)
+        while not np.array_equal(ij, target):
+            a = step_towards(spec, ij, target)
+            total += float(spec.action_costs_s[a])
+            ij = spec.destination(ij, a)
+    return total
+
+
+class CoveragePlanner(Planner):
+    """Lawnmower coverage fitted to the budget."""
+
+    name = "coverage"
+    version = 1
+
+    @dataclass
+    class Params:
+        """Coverage hyperparameters."""
+
+        lane_spacing_steps: int | None = None  # None: fit the densest pattern to the budget
+
+    def validate_params(self) -> None:
+        s = self.params.lane_spacing_steps
+        if s is not None and (int(s) != s or s < 1):
+            raise IppbenchError(f"planner.params.lane_spacing_steps must be an integer >= 1 or "
+                                f"null, got {s!r}")
+
+    def reset(self, spec: MissionSpec, formulation, rng: np.random.Generator) -> None:
+        super().reset(spec, formulation, rng)
+        n = spec.lattice.n
+        spacings = [self.params.lane_spacing_steps] if self.params.lane_spacing_steps \
+            else list(range(1, max(n, 2)))
+        best = None
+        for s in spacings:
+            variants = [lane_waypoints(n, min(s, max(n - 1, 1)), t, fr, fc)
+                        for t in (False, True) for fr in (False, True) for fc in (False, True)]
+            costs = [path_cost(spec, spec.start, v) for v in variants]
+            i = int(np.argmin(costs))
+            best = (variants[i], costs[i])
+            if costs[i] <= spec.budget_s:
+                break
+        self.waypoints = best[0]
+        self.pattern_cost_s = best[1]
+        self._next = 0
+
+    def plan(self, ctx: PlanningContext) -> int:
+        ij = np.array(ctx.position)
+        while self._next < len(self.waypoints) and \
+                np.array_equal(ij, np.array(self.waypoints[self._next])):
+            self._next += 1
+        if self._next >= len(self.waypoints):  # pattern finished with budget left: restart it
+            self._next = 0
+            if np.array_equal(ij, np.array(self.waypoints[0])):
+                self._next = 1 % len(self.waypoints)
+        return step_towards(self.spec, ij, np.array(self.waypoints[self._next]), ctx.valid_mask)

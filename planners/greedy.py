@@ -1,0 +1,57 @@
+"""Greedy one-step look-ahead planner.
+
+For every valid action, simulate the measurement it would take with the belief's
+look-ahead (expected observations for discrete maps), score it with the formulation's
+reward, divide by the action's flight time (``per_cost``; moves differ in cost), and take
+the best. Deterministic: ties go to the lowest action index.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ippbench.mission import PlanningContext
+from ippbench.planner import Planner
+
+
+def one_step_scores(ctx: PlanningContext, formulation, actions: np.ndarray,
+                    per_cost: bool = True, view=None, origin=None) -> np.ndarray:
+    """Formulation reward of each action in ``actions`` from ``view`` (default: the belief).
+
+    Args:
+        ctx: The planning context.
+        formulation: The bound formulation.
+        actions: Action indices, shape ``(m,)``.
+        per_cost: Divide each reward by the action's flight time in seconds.
+        view: Belief or look-ahead view to score from.
+        origin: Lattice index the actions start from (default: the current pose).
+
+    Returns:
+        Scores, shape ``(m,)``.
+    """
+    view = ctx.belief if view is None else view
+    scores = np.array([formulation.reward(view, view.simulate(ctx.sites(int(a), origin)))
+                       for a in actions])
+    if per_cost:
+        scores = scores / ctx.action_costs_s[actions]
+    return scores
+
+
+class GreedyPlanner(Planner):
+    """One-step look-ahead on the formulation reward."""
+
+    name = "greedy"
+    version = 1
+
+    @dataclass
+    class Params:
+        """Greedy hyperparameters."""
+
+        per_cost: bool = True  # rank by reward per second of flight time
+
+    def plan(self, ctx: PlanningContext) -> int:
+        valid = np.flatnonzero(ctx.valid_mask)
+        scores = one_step_scores(ctx, self.formulation, valid, self.params.per_cost)
+        return int(valid[int(np.argmax(scores))])
