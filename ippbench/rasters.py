@@ -131,7 +131,8 @@ def prepare_raster(raw: np.ndarray, *, feature: str, grid_size: int, name: str =
         mapping = {int(float(k)): int(v) for k, v in class_map.items()}
         bad_ids = sorted(v for v in set(mapping.values()) if not 0 <= v < n_classes)
         if bad_ids:
-            raise IppbenchError(f"class_map maps to class ids {bad_ids}; allowed 0..{n_classes - 1}")
+            raise IppbenchError(f"class_map maps to class ids {bad_ids}; allowed: "
+                                f"0..{n_classes - 1}")
         unmapped = sorted(set(np.unique(a).tolist()) - set(mapping))
         if unmapped:
             raise IppbenchError(f"raster {name!r} has values {unmapped[:10]} missing from "

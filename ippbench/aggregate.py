@@ -1,0 +1,84 @@
+"""Aggregation of episode tables, as in the paper, plus paired comparisons.
+
+Paper rule: mean over missions per seed, then mean and standard deviation (``ddof=1``,
+the sample std; 0 for a single seed) over seeds. Accuracy metrics are reported ×100.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+#: Metrics and whether they are scaled ×100 in reports.
+METRICS = {"ii": True, "unc": True, "rmse": True, "mll": True, "miou": True, "f1": True,
+           "replan_time_median_s": False}
+GROUP = ["mission", "protocol", "planner", "formulation"]
+
+
+def per_seed_means(episodes: pd.DataFrame, group: list[str] | None = None) -> pd.DataFrame:
+    """Mean of every metric over missions, per group and seed (NaN-aware)."""
+    group = GROUP if group is None else group
+    cols = [m for m in METRICS if m in episodes]
+    return episodes.groupby([*group, "seed"], dropna=False)[cols].mean().reset_index()
+
+
+def aggregate(episodes: pd.DataFrame, group: list[str] | None = None) -> pd.DataFrame:
+    """Mean and std over seeds of the per-seed means; columns ``<metric>_mean/_std``.
+
+    Also reports ``n_seeds`` and ``n_missions`` (missions per seed, minimum over seeds).
+    """
+    group = GROUP if group is None else group
+    per_seed = per_seed_means(episodes, group)
+    cols = [m for m in METRICS if m in per_seed]
+    g = per_seed.groupby(group, dropna=False)
+    out = g[cols].mean().add_suffix("_mean").join(g[cols].std(ddof=1).fillna(0.0)
+                                                  .add_suffix("_std"))
+    out["n_seeds"] = g.size()
+    counts = episodes.groupby([*group, "seed"], dropna=False).size().groupby(group).min()
+    out["n_missions"] = counts
+    return out.reset_index()
+
+
+def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
+                      n_boot: int = 2000, seed: int = 0) -> dict[str, float]:
+    """Paired comparison of two configurations on the same (seed, mission) pairs.
+
+    ``a`` and ``b`` select rows by column values (e.g. ``{"planner": "greedy"}``). Returns
+    the mean difference ``a − b``, a 95 % bootstrap confidence interval over missions and the
+    number of pairs. Missions are paired by ``(mission, protocol, seed, mission_index)``,
+    which identify the same terrain, start and noise (common random numbers).
+    """
+    keys = ["mission", "protocol", "seed", "mission_index"]
+
+    def select(sel: dict) -> pd.DataFrame:
+        mask = np.ones(len(episodes), bool)
+        for k, v in sel.items():
+            mask &= (episodes[k] == v).to_numpy()
+        return episodes[mask][[*keys, metric]]
+
+    m = select(a).merge(select(b), on=keys, suffixes=("_a", "_b"))
+    d = (m[f"{metric}_a"] - m[f"{metric}_b"]).to_numpy()
+    if len(d) == 0:
+        return {"mean": float("nan"), "lo": float("nan"), "hi": float("nan"), "n": 0}
+    rng = np.random.default_rng(seed)
+    boots = rng.choice(d, size=(n_boot, len(d)), replace=True).mean(axis=1)
+    lo, hi = np.quantile(boots, [0.025, 0.975])
+    return {"mean": float(d.mean()), "lo": float(lo), "hi": float(hi), "n": len(d)}
+
+
+def format_summary(agg: pd.DataFrame) -> str:
+    """A plain-text table of :func:`aggregate` output (accuracy ×100, times in s)."""
+    rows = []
+    for _, r in agg.iterrows():
+        row = {k: r[k] for k in GROUP if k in r}
+        for m, scaled in METRICS.items():
+            if f"{m}_mean" not in r or pd.isna(r[f"{m}_mean"]):
+                continue
+            f = 100.0 if scaled else 1.0
+            mean, std = r[f"{m}_mean"] * f, r[f"{m}_std"] * f
+            row[m if scaled else "replan_s"] = (f"{mean:.2f} ({std:.2f})" if scaled
+                                                else f"{mean:.4f}")
+        row["seeds"] = int(r["n_seeds"])
+        row["missions"] = int(r["n_missions"])
+        rows.append(row)
+    return pd.DataFrame(rows).to_string(index=False)

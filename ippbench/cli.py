@@ -1,0 +1,172 @@
+"""The ``ippbench`` command line.
+
+::
+
+    ippbench run [HYDRA OVERRIDES...]     run a benchmark (Hydra app; -m for multirun)
+    ippbench planners                     list the registered planners and capabilities
+    ippbench summarize PATH...            aggregate the episodes.parquet files under PATH
+    ippbench --version
+
+``run`` is a thin Hydra shell around :func:`ippbench.runner.execute_run`. User mistakes
+(:class:`~ippbench.errors.IppbenchError`) print one line ``ippbench: error: …`` and exit
+with status 2, without a traceback.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import re
+import sys
+from pathlib import Path
+
+from ippbench.errors import IppbenchError, unknown_name_error
+
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+#: Keys that do not change what a run computes, so they are not part of its directory.
+NON_IDENTITY_KEYS = ("hydra", "n_missions", "progress", "results_dir")
+
+USAGE = """usage: ippbench {run,planners,summarize} ...
+
+  run [OVERRIDES]      run a benchmark; e.g. ippbench run planner=greedy mission=discrete
+                       (Hydra overrides; -m/--multirun for sweeps, --cfg job to print config)
+  planners             list registered planners
+  summarize PATH...    aggregate episodes.parquet files (mean over missions per seed,
+                       mean (std) over seeds)
+  --version            print the version
+"""
+
+
+def config_hash(root) -> str:
+    """8-hex digest of everything in the config that changes results."""
+    from omegaconf import OmegaConf
+
+    data = {k: OmegaConf.to_container(root[k], resolve=True) if OmegaConf.is_config(root[k])
+            else root[k] for k in root if k not in NON_IDENTITY_KEYS}
+    blob = json.dumps(data, sort_keys=True, default=str).encode()
+    return hashlib.sha256(blob).hexdigest()[:8]
+
+
+def register_configs() -> None:
+    """Store the run schema and one ``planner`` option per registered planner."""
+    from hydra.core.config_store import ConfigStore
+    from omegaconf import OmegaConf
+
+    from ippbench.config import PlannerConfig, RunConfig
+    from ippbench.registry import registry
+
+    if not OmegaConf.has_resolver("ippbench_hash"):
+        OmegaConf.register_new_resolver("ippbench_hash", lambda *, _root_: config_hash(_root_))
+    cs = ConfigStore.instance()
+    cs.store(name="run_schema", node=RunConfig)
+    for name in registry.names():
+        cls = registry.get(name)
+        node = dataclasses.make_dataclass(
+            f"{name}_planner_config",
+            [("name", str, dataclasses.field(default=name)),
+             ("params", cls.Params, dataclasses.field(default_factory=cls.Params))],
+            bases=(PlannerConfig,))
+        cs.store(group="planner", name=name, node=node)
+
+
+def _group_options(group: str) -> list[str]:
+    return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+
+
+def precheck_overrides(args: list[str]) -> None:
+    """Catch unknown group options with a "did you mean" hint before Hydra composes."""
+    from ippbench.registry import registry
+
+    for arg in args:
+        m = re.fullmatch(r"(planner|mission|protocol|formulation|experiment)=(.+)", arg)
+        if not m:
+            continue
+        group, value = m.groups()
+        known = registry.names() if group == "planner" else _group_options(group)
+        for choice in value.split(","):
+            if choice and choice not in known:
+                raise unknown_name_error(group, choice, known)
+
+
+def _run_task(cfg) -> None:
+    from hydra.core.hydra_config import HydraConfig
+    from omegaconf import OmegaConf
+
+    from ippbench.runner import execute_run
+
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    created = not any(run_dir.iterdir()) if run_dir.is_dir() else False
+    try:
+        obj = OmegaConf.to_object(cfg)
+        data = {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()
+                if k != "hydra"}
+        execute_run(obj, run_dir, data, sys.argv[1:])
+    except IppbenchError as exc:
+        if created and run_dir.is_dir() and not any(run_dir.iterdir()):
+            run_dir.rmdir()  # leave no empty directory behind for a rejected config
+        print(f"ippbench: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+
+
+def run_app(args: list[str]) -> None:
+    """``ippbench run``: compose the config with Hydra and execute the run."""
+    import hydra
+
+    if not (CONF_DIR / "config.yaml").is_file():
+        raise IppbenchError(f"config directory {CONF_DIR} is missing; install ippbench from "
+                            "its source tree with `pip install -e .`")
+    precheck_overrides(args)
+    register_configs()
+    sys.argv = ["ippbench run", *args]
+    hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")(_run_task)()
+
+
+def list_planners() -> str:
+    from ippbench.registry import registry
+
+    lines = [f"{'name':<12} {'id':<14} {'features':<22} {'stochastic':<10} {'checkpoint':<10} "
+             "source"]
+    for name in registry.names():
+        entry = registry.entry(name)
+        try:
+            cls = registry.get(name)
+        except IppbenchError as exc:
+            lines.append(f"{name:<12} (cannot load: {exc})")
+            continue
+        lines.append(f"{name:<12} {name + '-v' + str(cls.version):<14} "
+                     f"{'/'.join(sorted(cls.feature_types)):<22} {cls.stochastic!s:<10} "
+                     f"{cls.needs_checkpoint!s:<10} {entry.source}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    try:
+        if not argv or argv[0] in ("-h", "--help", "help"):
+            print(USAGE)
+            return
+        cmd, rest = argv[0], argv[1:]
+        if cmd == "--version":
+            from ippbench import __version__
+
+            print(f"ippbench {__version__}")
+        elif cmd == "run":
+            run_app(rest)
+        elif cmd == "planners":
+            print(list_planners())
+        elif cmd == "summarize":
+            from ippbench.runner import summarize
+
+            if not rest:
+                raise IppbenchError("summarize needs at least one results directory or file")
+            print(summarize([Path(p) for p in rest]))
+        else:
+            raise unknown_name_error("command", cmd, ["run", "planners", "summarize"])
+    except IppbenchError as exc:
+        print(f"ippbench: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,128 @@
+"""Execute a run: build missions, run the planner on each, write the results store.
+
+:func:`execute_run` is what ``ippbench run`` calls inside its Hydra shell. It validates the
+whole config (mission, protocol, planner, formulation) *before* touching the run
+directory, so a bad value never corrupts results already written.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+from pathlib import Path
+from typing import Any
+
+from threadpoolctl import threadpool_limits
+
+from ippbench.aggregate import aggregate, format_summary
+from ippbench.config import RunConfig
+from ippbench.episode import run_episode
+from ippbench.errors import IppbenchError
+from ippbench.formulations import make_formulation
+from ippbench.mission import Mission
+from ippbench.registry import registry
+from ippbench.results import RunStore
+from ippbench.seeding import mission_seed
+from missions.builders import build_mission
+from missions.protocols import check_protocol
+
+
+def formulation_params(cfg: RunConfig) -> dict[str, Any]:
+    f = cfg.formulation
+    return {} if f.name == "ours" else {"beta": f.beta, "undecided_margin": f.undecided_margin}
+
+
+def make_run_planner(cfg: RunConfig):
+    params = cfg.planner.params
+    if dataclasses.is_dataclass(params):
+        params = dataclasses.asdict(params)
+    return registry.make(cfg.planner.name, **dict(params or {}))
+
+
+def validate_run(cfg: RunConfig) -> Mission:
+    """Check every user-facing value of ``cfg``; return mission 0 as a built example."""
+    if int(cfg.n_missions) < 1:
+        raise IppbenchError(f"n_missions must be an integer >= 1, got {cfg.n_missions!r}")
+    if int(cfg.seed) < 0:
+        raise IppbenchError(f"seed must be a non-negative integer, got {cfg.seed!r}")
+    check_protocol(cfg.protocol)
+    mission = build_mission(cfg.mission, cfg.protocol, cfg.seed, 0)
+    planner_cls = registry.get(cfg.planner.name)
+    planner_cls.check_supports(mission.spec, cfg.formulation.name)
+    make_run_planner(cfg)
+    make_formulation(cfg.formulation.name, mission.spec, **formulation_params(cfg))
+    return mission
+
+
+def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
+                 progress: bool = False) -> list[dict[str, Any]]:
+    """Run the missions ``indices`` and (if ``store``) append each to the store."""
+    from tqdm import tqdm
+
+    rows: list[dict[str, Any]] = []
+    it = tqdm(indices, desc=f"{cfg.planner.name}/{cfg.formulation.name} {cfg.mission.name}",
+              unit="mission", disable=not progress, file=sys.stderr)
+    planner = make_run_planner(cfg)
+    # Small-matrix linear algebra is slower with BLAS threads than without on few cores.
+    with threadpool_limits(1):
+        for i in it:
+            mission = build_mission(cfg.mission, cfg.protocol, cfg.seed, i)
+            spec = mission.spec
+            formulation = make_formulation(cfg.formulation.name, spec, **formulation_params(cfg))
+            key = (cfg.seed, cfg.protocol.name, spec.feature, i)
+            res = run_episode(mission, planner, formulation, mission_seed(*key, "sensor"),
+                              mission_seed(*key, "planner"))
+            run_keys = {"planner": cfg.planner.name, "planner_id": planner.id,
+                        "formulation": cfg.formulation.name,
+                        "formulation_id": getattr(formulation, "variant", formulation.name)
+                        + f"-v{formulation.version}",
+                        "mission": cfg.mission.name, "feature": spec.feature,
+                        "protocol": cfg.protocol.name, "seed": int(cfg.seed)}
+            episode = {**run_keys, "mission_index": i, "f_th": spec.f_th,
+                       "l_gp": spec.l_gp_encoded,
+                       "interesting_classes": ",".join(map(str, spec.interesting_classes)),
+                       "terrain": spec.terrain, "start_row": spec.start[0],
+                       "start_col": spec.start[1], **res.summary, "budget_s": spec.budget_s}
+            steps = [{**run_keys, "mission_index": i, **s} for s in res.steps]
+            if store is not None:
+                store.append(episode, steps)
+            rows.append(episode)
+    return rows
+
+
+def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
+                argv: list[str]) -> str:
+    """Validate, open (or resume) the store in ``run_dir``, run missing missions.
+
+    Returns:
+        The printed summary table.
+    """
+    validate_run(cfg)
+    store = RunStore(run_dir)
+    done = store.open(config_dict, cfg.seed, argv)
+    todo = [i for i in range(int(cfg.n_missions)) if i not in done]
+    if done:
+        print(f"resuming {run_dir}: {len(done)} missions done, {len(todo)} to run",
+              file=sys.stderr)
+    run_missions(cfg, store, todo, progress=cfg.progress)
+    episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
+    table = format_summary(aggregate(episodes))
+    print(table)
+    print(f"results: {run_dir}")
+    return table
+
+
+def summarize(paths: list[Path]) -> str:
+    """Aggregate every ``episodes.parquet`` under ``paths`` (mean over missions per seed,
+    then mean (std) over seeds)."""
+    import pandas as pd
+
+    files = sorted({f for p in paths for f in (Path(p).rglob("episodes.parquet")
+                                               if Path(p).is_dir() else [Path(p)])})
+    if not files:
+        raise IppbenchError(f"no episodes.parquet under {', '.join(map(str, paths))}")
+    episodes = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    return format_summary(aggregate(episodes))
+
+
+__all__ = ["execute_run", "run_missions", "summarize", "validate_run"]
