@@ -164,5 +164,6 @@ class CameraSensor(Sensor):
                 cells = self.grid.cell_of(np.asarray(to_m, float)[None])
             var = self.noise_std**2 if self.feature == "continuous" else 0.0
             hit = Sites(cells, self.grid.centres[cells], np.full(len(cells), var))
-            self._cache[key] = hit
+            if len(self._cache) < 4096:  # off-lattice waypoints (CMA-ES) are not worth keeping
+                self._cache[key] = hit
         return hit

@@ -15,3 +15,13 @@ class TestCoverage(PlannerConformance):
 
 class TestGreedy(PlannerConformance):
     planner_name = "greedy"
+
+
+class TestMCTS(PlannerConformance):
+    planner_name = "mcts"
+    planner_params = {"n_simulations": 20, "depth": 3}
+
+
+class TestCMAES(PlannerConformance):
+    planner_name = "cmaes"
+    planner_params = {"horizon": 3, "popsize": 6, "max_iter": 4}

@@ -78,8 +78,7 @@ class GaussianBase:
         ``rng`` is accepted for interface symmetry with discrete maps and ignored: the
         Gaussian variance update is deterministic.
         """
-        return GaussianView(self._root(), np.zeros((self._root().n, 0)), None,
-                            []).simulate(sites)
+        return GaussianView.root(self._root()).simulate(sites)
 
     def _root(self) -> GaussianBelief:
         raise NotImplementedError
@@ -231,22 +230,32 @@ class GPBelief(GaussianBelief):
 class GaussianView(GaussianBase):
     """A look-ahead posterior ``P = P_t − U Uᵀ`` over a live Gaussian belief.
 
+    ``U`` has one column per simulated site and is kept as a list of per-batch blocks, so a
+    simulated batch of ``m`` sites after ``k`` earlier ones costs ``O(n·m·(k + m))`` and the
+    view's variance is its parent's minus the new block's row sums of squares.
+
     Attributes (all derived, never written back to the belief):
-        U: Low-rank factor on the grid, shape ``(n, k)`` for ``k`` simulated sites.
+        blocks: Factor blocks on the grid, each ``(n, m_b)``; ``U = hstack(blocks)``.
         L: Lower Cholesky factor of ``P_t(Z, Z) + R_Z`` over the simulated sites Z,
             shape ``(k, k)``, so that ``U = P_t(grid, Z) L⁻ᵀ`` and the factor rows at any
             new site ``x`` are ``L⁻¹ P_t(Z, x)``.
     """
 
-    def __init__(self, base: GaussianBelief, U: np.ndarray, L: np.ndarray | None,
-                 batches: list[Sites]) -> None:
+    def __init__(self, base: GaussianBelief, blocks: list[np.ndarray], L: np.ndarray | None,
+                 batches: list[Sites], variance: np.ndarray) -> None:
         self.base = base
-        self.U = U
+        self.blocks = blocks
         self.L = L
         self.batches = batches
         self.f_th = base.f_th
         self.base_version = base.version
-        self._var: np.ndarray | None = None
+        self._var = variance
+        self._U: np.ndarray | None = None
+
+    @classmethod
+    def root(cls, base: GaussianBelief) -> GaussianView:
+        """The empty view (no simulated measurement) of ``base``."""
+        return cls(base, [], None, [], base.variance)
 
     def _root(self) -> GaussianBelief:
         return self.base
@@ -258,7 +267,14 @@ class GaussianView(GaussianBase):
 
     @property
     def n_simulated(self) -> int:
-        return self.U.shape[1]
+        return 0 if self.L is None else self.L.shape[0]
+
+    @property
+    def U(self) -> np.ndarray:
+        """The low-rank factor, shape ``(n, k)``."""
+        if self._U is None:
+            self._U = np.hstack(self.blocks) if self.blocks else np.zeros((self.base.n, 0))
+        return self._U
 
     @property
     def mean(self) -> np.ndarray:
@@ -268,9 +284,6 @@ class GaussianView(GaussianBase):
     @property
     def variance(self) -> np.ndarray:
         self._check()
-        if self._var is None:
-            reduction = np.einsum("ij,ij->i", self.U, self.U)
-            self._var = np.maximum(self.base.variance - reduction, MIN_VAR)
         return self._var
 
     def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> GaussianView:
@@ -278,22 +291,21 @@ class GaussianView(GaussianBase):
         base = self.base
         C_g = base.cov_grid_sites(sites)  # P_t(grid, X'), (n, m)
         C_x = base.cov_sites(sites, sites)  # P_t(X', X'), (m, m)
-        if self.n_simulated:
+        k, m = self.n_simulated, len(sites)
+        if k:
             Z = Sites.concat(self.batches)
             Ux = solve_triangular(self.L, base.cov_sites(Z, sites), lower=True).T  # (m, k)
             C_g = C_g - self.U @ Ux.T
             C_x = C_x - Ux @ Ux.T
-        else:
-            Ux = np.zeros((len(sites), 0))
         Lx = cholesky(C_x + np.diag(sites.noise_var + JITTER), lower=True)
         U_new = solve_triangular(Lx, C_g.T, lower=True).T  # (n, m)
-        k, m = self.n_simulated, len(sites)
         L = np.zeros((k + m, k + m))
         if k:
             L[:k, :k] = self.L
             L[k:, :k] = Ux
         L[k:, k:] = Lx
-        return GaussianView(base, np.hstack([self.U, U_new]), L, [*self.batches, sites])
+        var = np.maximum(self._var - np.einsum("ij,ij->i", U_new, U_new), MIN_VAR)
+        return GaussianView(base, [*self.blocks, U_new], L, [*self.batches, sites], var)
 
 
 def dense_lookahead_variance(P: np.ndarray, batches: list[Sites]) -> np.ndarray:

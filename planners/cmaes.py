@@ -1,0 +1,125 @@
+"""CMA-ES path optimisation over continuous waypoints, executed one step at a time.
+
+Each replanning step optimises a sequence of ``horizon`` waypoints ``(x, y)`` in metres with
+the ``cma`` package and executes the first one, snapped to the action set:
+
+* **Initialisation**: the sequential greedy path over lattice actions (one-step look-ahead,
+  chained), so CMA-ES starts from greedy and can only keep or improve on it.
+* **Objective** (maximised): the formulation reward accumulated along the path with the
+  belief look-ahead (expected observations for discrete maps, so the objective is
+  deterministic), divided by the path's total flight time (trapezoidal profile between
+  consecutive waypoints). Waypoints are box-bounded inside the terrain by CMA-ES's bound
+  handling; a path longer than the remaining budget is *repaired* by truncation (only the
+  prefix that fits counts).
+* **Execution**: the valid action whose destination lies nearest to the first optimised
+  waypoint (ties: the cheaper move).
+* **Randomness**: CMA-ES samples from the planner's stream (``randn`` option) and is told
+  not to seed ``numpy.random``; the global RNG state is saved and restored around it as a
+  guard, so the planner never touches global state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ippbench.errors import IppbenchError, check_positive
+from ippbench.mission import PlanningContext
+from ippbench.planner import Planner
+from planners.greedy import one_step_scores
+
+
+class CMAESPlanner(Planner):
+    """CMA-ES over ``horizon`` continuous waypoints (see the module docstring)."""
+
+    name = "cmaes"
+    version = 1
+    stochastic = True
+
+    @dataclass
+    class Params:
+        """CMA-ES hyperparameters (reference: population 12, 32 iterations)."""
+
+        horizon: int = 5  # waypoints optimised per step
+        popsize: int = 12
+        max_iter: int = 32
+        sigma0_m: float = 5.0  # initial step size in metres (one lattice spacing)
+
+    def validate_params(self) -> None:
+        p = self.params
+        for key in ("horizon", "popsize", "max_iter"):
+            v = getattr(p, key)
+            if int(v) != v or v < 1:
+                raise IppbenchError(f"planner.params.{key} must be an integer >= 1, got {v!r}")
+        if p.popsize < 2:
+            raise IppbenchError(f"planner.params.popsize must be >= 2, got {p.popsize!r}")
+        check_positive("planner.params.sigma0_m", p.sigma0_m)
+
+    # --- path evaluation -------------------------------------------------------------------
+    def path_value(self, ctx: PlanningContext, waypoints_m: np.ndarray) -> float:
+        """Reward per second of flight along ``waypoints_m`` (shape ``(H, 2)``), truncated to
+        the remaining budget."""
+        view, prev = ctx.belief, ctx.position_m
+        total_r, total_t, budget = 0.0, 0.0, ctx.budget_left_s
+        for wp in waypoints_m:
+            t = float(self.spec.kinematics.flight_time(float(np.hypot(*(wp - prev)))))
+            if t <= 1e-9:
+                continue
+            if total_t + t > budget:
+                break
+            nxt = view.simulate(ctx.sensor.sites(prev, wp))
+            total_r += self.formulation.reward(view, nxt)
+            total_t += t
+            view, prev = nxt, wp
+        return total_r / total_t if total_t > 0 else 0.0
+
+    def greedy_path(self, ctx: PlanningContext) -> np.ndarray:
+        """Sequential greedy lattice path of up to ``horizon`` waypoints, shape ``(H, 2)``."""
+        spec, view = self.spec, ctx.belief
+        pos, budget, pts = np.asarray(ctx.position), ctx.budget_left_s, []
+        for _ in range(int(self.params.horizon)):
+            valid = np.flatnonzero(spec.valid_mask(pos, budget))
+            if len(valid) == 0:
+                break
+            scores = one_step_scores(ctx, self.formulation, valid, True, view, pos)
+            a = int(valid[int(np.argmax(scores))])
+            view = view.simulate(ctx.sites(a, pos))
+            budget -= float(spec.action_costs_s[a])
+            pos = spec.destination(pos, a)
+            pts.append(spec.lattice.position_m(pos))
+        while len(pts) < int(self.params.horizon):  # pad so the search space has fixed size
+            pts.append(pts[-1] if pts else ctx.position_m)
+        return np.array(pts, float)
+
+    def snap(self, ctx: PlanningContext, target_m: np.ndarray) -> int:
+        """The valid action whose destination is nearest to ``target_m``."""
+        spec = self.spec
+        valid = np.flatnonzero(ctx.valid_mask)
+        dest = spec.lattice.position_m(np.asarray(ctx.position)[None, :] + spec.actions.moves[valid])
+        key = np.hypot(*(dest - target_m[None, :]).T) * 1e3 + spec.action_costs_s[valid]
+        return int(valid[int(np.argmin(key))])
+
+    def plan(self, ctx: PlanningContext) -> int:
+        import cma
+
+        init = self.greedy_path(ctx)
+        best_x, best_v = init, self.path_value(ctx, init)
+        side = self.spec.grid.side_m
+        opts = {"popsize": int(self.params.popsize), "maxiter": int(self.params.max_iter),
+                "bounds": [0.0, side], "seed": np.nan, "verbose": -9, "verb_log": 0,
+                "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6,
+                "randn": lambda lam, n: self.rng.standard_normal((lam, n))}
+        saved = np.random.get_state()  # noqa: NPY002 - guard: cma must not leave a trace
+        try:
+            es = cma.CMAEvolutionStrategy(init.ravel(), float(self.params.sigma0_m), opts)
+            while not es.stop():
+                xs = es.ask()
+                values = [self.path_value(ctx, np.asarray(x).reshape(-1, 2)) for x in xs]
+                es.tell(xs, [-v for v in values])
+                i = int(np.argmax(values))
+                if values[i] > best_v:
+                    best_v, best_x = values[i], np.asarray(xs[i]).reshape(-1, 2)
+        finally:
+            np.random.set_state(saved)  # noqa: NPY002
+        return self.snap(ctx, best_x[0])

@@ -1,0 +1,203 @@
+"""Finite-horizon rollout Monte-Carlo tree search (UCT with progressive widening).
+
+Every replanning step builds a fresh tree over action sequences from the current pose:
+
+* **Nodes** are identified by their path (the action sequence from the root; children are
+  keyed by action index), never by hashing arrays. A node holds the belief look-ahead view
+  after its path, its lattice pose and its remaining budget.
+* **Selection**: UCT on min–max normalised mean returns,
+  ``Q̃ + c·sqrt(ln N_parent / N_child)``, with ``Q̃ = (Q − min Q)/(max Q − min Q)`` over the
+  node's children.
+* **Progressive widening**: a node with ``N`` visits may have ``ceil(k·N^α)`` children (at
+  most its valid actions). A new child is the untried action with the best one-step
+  reward with probability ``1 − ε_expand``, otherwise a random untried one.
+* **Rollout** from a new child to the horizon ``depth``: ε-greedy (best one-step reward with
+  probability ``1 − ε_rollout``, else a random valid action), respecting the simulated
+  remaining budget.
+* **Rewards** are the formulation's (``ours`` or ``prev``) per step, divided by the move's
+  flight time when ``per_cost``, simulated with the belief look-ahead; returns are
+  discounted by ``γ`` both in rollouts and in the tree backup.
+* **Discrete maps**: observations are *sampled* from the belief's predictive distribution
+  with the planner's stream (one sampled outcome per tree edge, drawn when the child is
+  created), so deeper nodes see the sampled posteriors. Continuous maps need no sampling:
+  the variance update is deterministic.
+* **Decision**: the root child with the highest mean return (ties: most visits).
+
+``time_limit_s`` turns the fixed simulation count into an anytime budget (stop when either
+is reached); wall-clock limits make results machine-dependent, so it is off by default.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ippbench.errors import IppbenchError, check_positive, check_range
+from ippbench.mission import MissionSpec, PlanningContext
+from ippbench.planner import Planner
+
+
+@dataclass(eq=False)
+class Node:
+    """A tree node: the state reached by one action path from the root."""
+
+    view: object
+    position: np.ndarray
+    budget_left_s: float
+    valid: np.ndarray  # valid action indices here
+    n: int = 0
+    w: float = 0.0
+    children: dict[int, Node] = field(default_factory=dict)
+    reward: float = 0.0  # reward of the edge into this node
+    scores: dict[int, tuple[object, float]] | None = None  # action -> (view, reward) cache
+
+    @property
+    def q(self) -> float:
+        return self.w / self.n if self.n else 0.0
+
+
+class MCTSPlanner(Planner):
+    """Rollout MCTS over the action set (see the module docstring)."""
+
+    name = "mcts"
+    version = 1
+    stochastic = True
+
+    @dataclass
+    class Params:
+        """MCTS hyperparameters (reference values: 100 simulations, depth 5, c = 2, γ = 0.95)."""
+
+        n_simulations: int = 100  # simulations per replanning step
+        depth: int = 5  # horizon in actions
+        c: float = 2.0  # UCT exploration constant (on normalised Q)
+        gamma: float = 0.95  # discount
+        pw_k: float = 4.0  # progressive widening: children <= ceil(k N^alpha)
+        pw_alpha: float = 0.75
+        epsilon_expand: float = 0.2  # random (not best one-step) expansion probability
+        epsilon_rollout: float = 0.5  # random (not best one-step) rollout-action probability
+        per_cost: bool = True  # rewards per second of flight time
+        time_limit_s: float | None = None  # optional anytime wall-clock limit per step
+
+    def validate_params(self) -> None:
+        p = self.params
+        if int(p.n_simulations) != p.n_simulations or p.n_simulations < 1:
+            raise IppbenchError(f"planner.params.n_simulations must be an integer >= 1, "
+                                f"got {p.n_simulations!r}")
+        if int(p.depth) != p.depth or p.depth < 1:
+            raise IppbenchError(f"planner.params.depth must be an integer >= 1, got {p.depth!r}")
+        check_positive("planner.params.c", p.c, allow_zero=True)
+        check_range("planner.params.gamma", p.gamma, 0.0, 1.0)
+        check_positive("planner.params.pw_k", p.pw_k)
+        check_range("planner.params.pw_alpha", p.pw_alpha, 0.0, 1.0)
+        check_range("planner.params.epsilon_expand", p.epsilon_expand, 0.0, 1.0)
+        check_range("planner.params.epsilon_rollout", p.epsilon_rollout, 0.0, 1.0)
+        if p.time_limit_s is not None:
+            check_positive("planner.params.time_limit_s", p.time_limit_s)
+
+    def reset(self, spec: MissionSpec, formulation, rng: np.random.Generator) -> None:
+        super().reset(spec, formulation, rng)
+        # discrete maps need sampled observations; Gaussian views ignore the generator
+        self._sample = spec.feature == "discrete"
+
+    # --- tree mechanics --------------------------------------------------------------------
+    def _node(self, view, position: np.ndarray, budget: float) -> Node:
+        valid = np.flatnonzero(self.spec.valid_mask(position, budget))
+        return Node(view, position, budget, valid)
+
+    def _edge(self, ctx: PlanningContext, node: Node, a: int) -> tuple[object, float]:
+        view = node.view.simulate(ctx.sites(a, node.position),
+                                  self.rng if self._sample else None)
+        r = self.formulation.reward(node.view, view)
+        if self.params.per_cost:
+            r /= float(self.spec.action_costs_s[a])
+        return view, r
+
+    def _scores(self, ctx: PlanningContext, node: Node) -> dict[int, tuple[object, float]]:
+        if node.scores is None:
+            node.scores = {int(a): self._edge(ctx, node, int(a)) for a in node.valid}
+        return node.scores
+
+    def _child(self, node: Node, a: int, view, reward: float) -> Node:
+        child = self._node(view, self.spec.destination(node.position, a),
+                           node.budget_left_s - float(self.spec.action_costs_s[a]))
+        child.reward = reward
+        node.children[a] = child
+        return child
+
+    def _expand(self, ctx: PlanningContext, node: Node) -> Node:
+        scores = self._scores(ctx, node)
+        untried = [a for a in scores if a not in node.children]
+        if self.rng.random() < self.params.epsilon_expand:
+            a = untried[int(self.rng.integers(len(untried)))]
+        else:
+            a = max(untried, key=lambda u: scores[u][1])
+        view, r = scores[a]
+        return self._child(node, a, view, r)
+
+    def _select(self, node: Node) -> Node:
+        kids = list(node.children.values())
+        q = np.array([k.q for k in kids])
+        span = q.max() - q.min()
+        qn = (q - q.min()) / span if span > 0 else np.zeros_like(q)
+        n = np.array([k.n for k in kids], float)
+        ucb = qn + self.params.c * np.sqrt(np.log(max(node.n, 1)) / np.maximum(n, 1e-9))
+        return kids[int(np.argmax(ucb))]
+
+    def _rollout(self, ctx: PlanningContext, node: Node, steps: int) -> float:
+        view, pos, budget = node.view, node.position, node.budget_left_s
+        total, disc = 0.0, 1.0
+        for _ in range(steps):
+            valid = np.flatnonzero(self.spec.valid_mask(pos, budget))
+            if len(valid) == 0:
+                break
+            probe = Node(view, pos, budget, valid)
+            if self.rng.random() < self.params.epsilon_rollout:
+                a = int(valid[int(self.rng.integers(len(valid)))])
+                view, r = self._edge(ctx, probe, a)
+            else:
+                scores = self._scores(ctx, probe)
+                a = max(scores, key=lambda u: scores[u][1])
+                view, r = scores[a]
+            total += disc * r
+            disc *= self.params.gamma
+            pos = self.spec.destination(pos, a)
+            budget -= float(self.spec.action_costs_s[a])
+        return total
+
+    def _simulate(self, ctx: PlanningContext, root: Node) -> None:
+        p = self.params
+        path, node, tail = [root], root, 0.0
+        for depth in range(p.depth):
+            if len(node.valid) == 0:
+                break
+            allowed = min(len(node.valid), math.ceil(p.pw_k * max(node.n, 1) ** p.pw_alpha))
+            if len(node.children) < allowed:
+                node = self._expand(ctx, node)
+                path.append(node)
+                tail = self._rollout(ctx, node, p.depth - depth - 1)
+                break
+            node = self._select(node)
+            path.append(node)
+        ret = tail
+        for nd in reversed(path):  # a node's value includes the reward of the edge into it
+            ret = nd.reward + p.gamma * ret
+            nd.n += 1
+            nd.w += ret
+
+    def plan(self, ctx: PlanningContext) -> int:
+        root = self._node(ctx.belief, np.asarray(ctx.position), ctx.budget_left_s)
+        root.valid = np.flatnonzero(ctx.valid_mask)
+        if len(root.valid) == 1:
+            return int(root.valid[0])
+        deadline = None if self.params.time_limit_s is None \
+            else time.perf_counter() + self.params.time_limit_s
+        for _ in range(int(self.params.n_simulations)):
+            self._simulate(ctx, root)
+            if deadline is not None and time.perf_counter() > deadline:
+                break
+        kids = sorted(root.children.items())
+        best = max(kids, key=lambda kv: (kv[1].q, kv[1].n))
+        return int(best[0])

@@ -1,0 +1,200 @@
+"""Formulations ``ours`` and ``prev`` (DESIGN.md §7, paper eqs. 3–6), recomputed with numpy."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+from scipy.stats import entropy as scipy_entropy
+from scipy.stats import norm
+
+from ippbench.errors import IppbenchError
+from ippbench.formulations import OursFormulation, PrevFormulation, make_formulation
+from ippbench.testing import small_mission
+
+pytestmark = pytest.mark.unit
+
+G = 12  # small_mission grid size
+
+
+def advanced(feature: str, n_steps: int = 3, index: int = 0):
+    """A small mission after ``n_steps`` real steps (first valid action each time)."""
+    mission = small_mission(feature, index)
+    ctx = mission.reset(seed=4)
+    for _ in range(n_steps):
+        ctx = mission.context()
+        a = int(np.flatnonzero(ctx.valid_mask)[-1])
+        mission.step(a)
+    return mission, mission.context()
+
+
+def first_valid_view(ctx, rng=None):
+    a = int(np.flatnonzero(ctx.valid_mask)[0])
+    return ctx.belief.simulate(ctx.sites(a), rng=rng)
+
+
+# --- ours -------------------------------------------------------------------------------------
+def test_ours_reward_continuous_is_eq6_with_variance():
+    mission, ctx = advanced("continuous")
+    b = ctx.belief
+    view = first_valid_view(ctx)
+    mu, var_b, var_a = np.asarray(b.mean), np.asarray(b.variance), np.asarray(view.variance)
+    p_i = norm.sf(mission.spec.f_th, loc=mu, scale=np.sqrt(var_b))  # eq. 5
+    expected = np.sum((var_b - var_a) / var_b * p_i)
+    got = OursFormulation(mission.spec).reward(b, view)
+    assert expected > 0
+    assert got == pytest.approx(expected, rel=1e-10)
+
+
+def test_ours_reward_discrete_is_eq6_with_exp_entropy():
+    mission, ctx = advanced("discrete")
+    b = ctx.belief
+    # a sampled view has concrete probabilities, so H_{t+1} can be recomputed independently
+    view = first_valid_view(ctx, rng=np.random.default_rng(3))
+    h_b = np.exp(scipy_entropy(b.probs, axis=1))
+    h_a = np.exp(scipy_entropy(view.probs, axis=1))
+    p_i = b.probs[:, list(mission.spec.interesting_classes)].sum(axis=1)  # eq. 4
+    expected = np.sum((h_b - h_a) / h_b * p_i)
+    got = OursFormulation(mission.spec).reward(b, view)
+    assert got == pytest.approx(expected, rel=1e-10)
+    # with plain entropy instead of its exponential the value would differ
+    e_b, e_a = scipy_entropy(b.probs, axis=1), scipy_entropy(view.probs, axis=1)
+    assert got != pytest.approx(np.sum((e_b - e_a) / e_b * p_i), rel=1e-3)
+
+
+def test_ours_reward_discrete_expected_view():
+    mission, ctx = advanced("discrete")
+    b = ctx.belief
+    view = first_valid_view(ctx)
+    h_b = np.exp(scipy_entropy(b.probs, axis=1))
+    h_a = view.uncertainty("exp_entropy")
+    p_i = b.probs[:, list(mission.spec.interesting_classes)].sum(axis=1)
+    got = OursFormulation(mission.spec).reward(b, view)
+    assert got > 0
+    assert got == pytest.approx(np.sum((h_b - h_a) / h_b * p_i), rel=1e-10)
+
+
+def test_ours_state_continuous():
+    mission, ctx = advanced("continuous")
+    spec = mission.spec
+    st = OursFormulation(spec).state(ctx.belief, ctx.position_m, ctx.budget_left_s)
+    assert st.grid.shape == (2, G, G)
+    b = ctx.belief
+    p_i = norm.sf(spec.f_th, loc=b.mean, scale=np.sqrt(b.variance))
+    np.testing.assert_allclose(st.grid[0], p_i.reshape(G, G), rtol=1e-12)
+    np.testing.assert_allclose(st.grid[1], np.asarray(b.variance).reshape(G, G))
+    x, y = ctx.position_m / spec.grid.side_m
+    np.testing.assert_allclose(st.vector, [x, y, ctx.budget_left_s / spec.budget_s, 0.35, 0.4])
+    assert 0 < st.vector[2] < 1
+
+
+def test_ours_state_discrete_encodes_hyperparameters():
+    mission, ctx = advanced("discrete")
+    spec = mission.spec
+    assert spec.interesting_classes == (0, 2) and spec.n_classes == 3
+    st = OursFormulation(spec).state(ctx.belief, ctx.position_m, ctx.budget_left_s)
+    assert st.grid.shape == (2, G, G)
+    probs = ctx.belief.probs
+    np.testing.assert_allclose(st.grid[0], (probs[:, 0] + probs[:, 2]).reshape(G, G))
+    # the state channel is the Shannon entropy (nats), not its exponential
+    np.testing.assert_allclose(st.grid[1], scipy_entropy(probs, axis=1).reshape(G, G),
+                               atol=1e-12)
+    x, y = ctx.position_m / spec.grid.side_m
+    # l_GP = 0 for occupancy maps; f_th = 1 - |F_I|/K = 1 - 2/3
+    np.testing.assert_allclose(st.vector, [x, y, ctx.budget_left_s / spec.budget_s, 0.0, 1 / 3])
+
+
+# --- prev-C -----------------------------------------------------------------------------------
+@pytest.mark.parametrize("beta", [0.0, 1.0])
+def test_prev_c_reward_is_variance_reduction_over_ucb_region(beta):
+    mission, ctx = advanced("continuous", n_steps=5, index=1)
+    spec = mission.spec
+    b = ctx.belief
+    view = first_valid_view(ctx)
+    mu, var_b, var_a = np.asarray(b.mean), np.asarray(b.variance), np.asarray(view.variance)
+    region = mu + beta * np.sqrt(var_b) >= spec.f_th
+    if beta == 0.0:
+        assert 0 < region.sum() < len(region), "fixture must make Î a proper subset"
+    expected = np.sum((var_b - var_a)[region])
+    form = PrevFormulation(spec, beta=beta)
+    assert form.variant == "prev-C"
+    np.testing.assert_array_equal(form.interest_weights(b), region.astype(float))
+    assert form.reward(b, view) == pytest.approx(expected, rel=1e-10)
+
+
+def test_prev_c_uses_standard_deviation_not_variance():
+    mission, ctx = advanced("continuous", n_steps=5, index=1)
+    b = ctx.belief
+    mu, var = np.asarray(b.mean), np.asarray(b.variance)
+    beta = 0.5
+    with_sigma = mu + beta * np.sqrt(var) >= mission.spec.f_th
+    with_var = mu + beta * var >= mission.spec.f_th
+    assert (with_sigma != with_var).any(), "fixture must distinguish σ from σ²"
+    w = PrevFormulation(mission.spec, beta=beta).interest_weights(b)
+    np.testing.assert_array_equal(w, with_sigma.astype(float))
+
+
+def test_prev_c_state():
+    mission, ctx = advanced("continuous")
+    st = PrevFormulation(mission.spec).state(ctx.belief, ctx.position_m, ctx.budget_left_s)
+    assert st.grid.shape == (2, G, G)
+    np.testing.assert_allclose(st.grid[0], np.asarray(ctx.belief.mean).reshape(G, G))
+    np.testing.assert_allclose(st.grid[1], np.asarray(ctx.belief.variance).reshape(G, G))
+    x, y = ctx.position_m / 20.0
+    np.testing.assert_allclose(st.vector, [x, y, ctx.budget_left_s / 40.0])
+
+
+# --- prev-D -----------------------------------------------------------------------------------
+def test_prev_d_weights_around_prior():
+    spec = small_mission("discrete").spec  # |F_I| = 2, K = 3 -> prior p_I,0 = 2/3
+    form = PrevFormulation(spec, undecided_margin=0.05)
+    assert form.variant == "prev-D"
+    # band: (2/3 - 0.05, 2/3 + 0.05) = (0.6167, 0.7167)
+    p_i = np.array([0.98, 0.72, 0.7, 2 / 3, 0.62, 0.61, 0.1])
+    fake = SimpleNamespace(interest_probability=lambda: p_i)
+    np.testing.assert_array_equal(form.interest_weights(fake), [1, 1, 0.5, 0.5, 0.5, 0, 0])
+    wide = PrevFormulation(spec, undecided_margin=0.3)  # band (0.3667, 0.9667)
+    np.testing.assert_array_equal(wide.interest_weights(fake), [1, 0.5, 0.5, 0.5, 0.5, 0.5, 0])
+
+
+def test_prev_d_reward_is_weighted_entropy_reduction():
+    mission, ctx = advanced("discrete")
+    spec = mission.spec
+    b = ctx.belief
+    view = first_valid_view(ctx, rng=np.random.default_rng(8))
+    p_i = b.probs[:, [0, 2]].sum(axis=1)
+    prior = 2 / 3
+    w = np.where(p_i > prior + 0.05, 1.0, np.where(p_i < prior - 0.05, 0.0, 0.5))
+    assert len(np.unique(w)) >= 2, "fixture must have more than one weight class"
+    h_b, h_a = scipy_entropy(b.probs, axis=1), scipy_entropy(view.probs, axis=1)
+    expected = np.sum(w * (h_b - h_a))
+    assert PrevFormulation(spec).reward(b, view) == pytest.approx(expected, rel=1e-10)
+
+
+def test_prev_d_state():
+    mission, ctx = advanced("discrete")
+    st = PrevFormulation(mission.spec).state(ctx.belief, ctx.position_m, ctx.budget_left_s)
+    k = mission.spec.n_classes
+    assert st.grid.shape == (k + 1, G, G)
+    probs = ctx.belief.probs
+    for c in range(k):
+        np.testing.assert_allclose(st.grid[c], probs[:, c].reshape(G, G))
+    np.testing.assert_allclose(st.grid[k], scipy_entropy(probs, axis=1).reshape(G, G),
+                               atol=1e-12)
+    assert st.vector.shape == (3,)
+
+
+# --- factory ----------------------------------------------------------------------------------
+def test_make_formulation_unknown_name():
+    spec = small_mission("continuous").spec
+    with pytest.raises(IppbenchError, match=r"unknown formulation 'our'.*Did you mean 'ours'"):
+        make_formulation("our", spec)
+
+
+def test_prev_rejects_negative_beta():
+    spec = small_mission("continuous").spec
+    with pytest.raises(IppbenchError, match="beta"):
+        PrevFormulation(spec, beta=-0.1)
+    assert make_formulation("prev", spec, beta=0.0).beta == 0.0
+    assert make_formulation("ours", spec).id == "ours-v1"

@@ -1,0 +1,151 @@
+"""Metrics (DESIGN.md §8) on hand-computed fixtures and against scikit-learn."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from sklearn.metrics import f1_score, jaccard_score
+
+from ippbench import metrics
+
+pytestmark = pytest.mark.unit
+
+ROI4 = np.array([True, True, False, True])
+
+
+def test_roi_masks():
+    truth = np.array([0.1, 0.4, 0.39999, 0.9])
+    np.testing.assert_array_equal(metrics.roi_continuous(truth, 0.4), [False, True, False, True])
+    labels = np.array([0, 1, 2, 2, 1])
+    np.testing.assert_array_equal(metrics.roi_discrete(labels, np.array([0, 2])),
+                                  [True, False, True, True, False])
+
+
+def test_unc_continuous_log1p_ratio():
+    var_t = np.array([0.5, 0.2, 0.0, 0.3])
+    var_0 = np.array([1.0, 1.0, 5.0, 1.0])
+    # ROI cells 0, 1, 3: tr Σ_t = 0.5 + 0.2 + 0.3 = 1.0, tr Σ_0 = 3.0
+    # Unc = log(1 + 1) / log(1 + 3) = ln 2 / ln 4 = 0.5 (cell 2 is outside the ROI)
+    assert metrics.unc_continuous(var_t, var_0, ROI4) == pytest.approx(0.5, abs=1e-12)
+    # the prior itself has Unc = 1
+    assert metrics.unc_continuous(var_0, var_0, ROI4) == pytest.approx(1.0, abs=1e-12)
+
+
+def test_unc_continuous_small_trace_stays_defined():
+    # tr Σ_0 = 0.5 < 1 would make a plain log ratio negative/undefined; log1p keeps it:
+    # log(1.25) / log(1.5) = 0.2231436 / 0.4054651 = 0.5503397
+    var_0 = np.array([0.25, 0.25])
+    var_t = np.array([0.125, 0.125])
+    got = metrics.unc_continuous(var_t, var_0, np.array([True, True]))
+    assert got == pytest.approx(0.5503397, abs=1e-6)
+
+
+def test_unc_discrete_entropy_ratio():
+    h_t = np.array([0.2, 0.4, 1.0, 0.1])
+    h_0 = np.array([0.5, 0.5, 9.0, 1.0])
+    # (0.2 + 0.4 + 0.1) / (0.5 + 0.5 + 1.0) = 0.7 / 2.0 = 0.35
+    assert metrics.unc_discrete(h_t, h_0, ROI4) == pytest.approx(0.35, abs=1e-12)
+
+
+def test_information_integral_hold_at_last_value():
+    # curve (0, 1) -> (50, 0.5), held at 0.5 until B = 100:
+    # ∫ = 0.75·50 + 0.5·50 = 62.5 -> II = 1 - 62.5/100 = 0.375
+    ii = metrics.information_integral(np.array([0.0, 50.0]), np.array([1.0, 0.5]), 100.0)
+    assert ii == pytest.approx(0.375, abs=1e-12)
+
+
+def test_information_integral_three_segments():
+    # (0,1) -> (10,0.6) -> (30,0.2), held to 100:
+    # 0.8·10 + 0.4·20 + 0.2·70 = 8 + 8 + 14 = 30 -> II = 0.7
+    ii = metrics.information_integral(np.array([0.0, 10.0, 30.0]),
+                                      np.array([1.0, 0.6, 0.2]), 100.0)
+    assert ii == pytest.approx(0.7, abs=1e-12)
+
+
+def test_information_integral_uses_fixed_grid_trapezoid():
+    # Unc drops 1 -> 0 at b = 0.5 s, B = 2 s. On the 1 s grid b = (0, 1, 2) the curve is
+    # (1, 0, 0): trapezoid = 0.5·(1 + 0)·1 + 0 = 0.5 -> II = 1 - 0.5/2 = 0.75.
+    # (the exact integral 0.25 would give 0.875: the 1 s grid is what is specified)
+    used, unc = np.array([0.0, 0.5]), np.array([1.0, 0.0])
+    assert metrics.information_integral(used, unc, 2.0) == pytest.approx(0.75, abs=1e-12)
+    # on a 0.5 s grid (0, .5, 1, 1.5, 2) -> (1, 0, 0, 0, 0): 0.25 -> II = 0.875
+    assert metrics.information_integral(used, unc, 2.0, step_s=0.5) == pytest.approx(
+        0.875, abs=1e-12)
+
+
+def test_information_integral_partial_last_step_and_no_progress():
+    # B = 2.5 s with a 1 s grid: nodes (0, 1, 2, 2.5); constant Unc = 1 -> ∫ = 2.5 -> II = 0
+    used, unc = np.array([0.0, 1.7]), np.array([1.0, 1.0])
+    assert metrics.information_integral(used, unc, 2.5) == pytest.approx(0.0, abs=1e-12)
+    # Unc = 1 -> 0.5 linearly over 0..2.5: ∫ = 0.75·2.5 = 1.875 -> II = 0.25 (exact on nodes)
+    ii = metrics.information_integral(np.array([0.0, 2.5]), np.array([1.0, 0.5]), 2.5)
+    assert ii == pytest.approx(0.25, abs=1e-12)
+
+
+def test_information_integral_nan_propagates():
+    ii = metrics.information_integral(np.array([0.0, 5.0]), np.array([1.0, np.nan]), 10.0)
+    assert math.isnan(ii)
+
+
+def test_rmse_hand():
+    mean = np.array([0.5, 0.7, 0.2, 0.9])
+    truth = np.array([0.6, 0.4, 0.9, 0.9])
+    # ROI errors -0.1, 0.3, 0.0 -> squares 0.01, 0.09, 0 -> mean 0.1/3 -> √ = 0.1825742
+    assert metrics.rmse(mean, truth, ROI4) == pytest.approx(0.1825742, abs=1e-7)
+
+
+def test_mll_divides_by_two_sigma_squared():
+    mean, var, truth = np.array([0.5, 0.7]), np.array([0.04, 0.25]), np.array([0.7, 0.2])
+    roi = np.array([True, True])
+    # cell 0: 0.5 ln(2π·0.04) + 0.2²/(2·0.04) = -0.6904994 + 0.5 = -0.1904994
+    # cell 1: 0.5 ln(2π·0.25) + 0.5²/(2·0.25) =  0.2257914 + 0.5 =  0.7257914
+    # mean = 0.2676460
+    got = metrics.mll(mean, var, truth, roi)
+    assert got == pytest.approx(0.2676460, abs=1e-6)
+    # the published bug multiplies: 0.04·0.08 = 0.0032 and 0.25·0.5 = 0.125 instead of 0.5
+    wrong = np.mean(0.5 * np.log(2 * np.pi * var) + (truth - mean) ** 2 * (2 * var))
+    assert abs(got - wrong) > 0.3
+
+
+def test_miou_f1_hand():
+    truth = np.array([0, 0, 1, 2])
+    pred = np.array([0, 1, 1, 1])
+    roi = np.ones(4, bool)
+    # class 0: tp 1 fp 0 fn 1 -> IoU 1/2, F1 2/3
+    # class 1: tp 1 fp 2 fn 0 -> IoU 1/3, F1 2/4
+    # class 2: tp 0 fp 0 fn 1 -> IoU 0,   F1 0
+    assert metrics.miou(pred, truth, roi, 3) == pytest.approx((1 / 2 + 1 / 3) / 3, abs=1e-12)
+    assert metrics.f1(pred, truth, roi, 3) == pytest.approx((2 / 3 + 1 / 2) / 3, abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_miou_f1_match_sklearn_on_roi_with_absent_class(seed):
+    rng = np.random.default_rng(seed)
+    k = 4  # class 3 never appears in truth or prediction; counts as 0
+    n = 300
+    truth = rng.integers(0, 3, n)
+    pred = np.where(rng.random(n) < 0.6, truth, rng.integers(0, 3, n))
+    pred[pred == 2] = rng.choice([0, 1], size=(pred == 2).sum())  # class 2: truth only
+    roi = rng.random(n) < 0.5
+    kw = {"labels": list(range(k)), "average": "macro", "zero_division": 0}
+    ref_iou = jaccard_score(truth[roi], pred[roi], **kw)
+    ref_f1 = f1_score(truth[roi], pred[roi], **kw)
+    assert metrics.miou(pred, truth, roi, k) == pytest.approx(ref_iou, abs=1e-12)
+    assert metrics.f1(pred, truth, roi, k) == pytest.approx(ref_f1, abs=1e-12)
+    # the ROI restriction matters: the full-map scores differ
+    assert metrics.miou(pred, truth, np.ones(n, bool), k) != pytest.approx(ref_iou, abs=1e-9)
+
+
+def test_empty_roi_gives_nan_for_every_metric():
+    n = 5
+    roi = np.zeros(n, bool)
+    x = np.linspace(0.1, 0.9, n)
+    lab = np.arange(n) % 3
+    assert math.isnan(metrics.unc_continuous(x, x + 1, roi))
+    assert math.isnan(metrics.unc_discrete(x, x + 1, roi))
+    assert math.isnan(metrics.rmse(x, x[::-1], roi))
+    assert math.isnan(metrics.mll(x, x, x[::-1], roi))
+    assert math.isnan(metrics.miou(lab, lab, roi, 3))
+    assert math.isnan(metrics.f1(lab, lab, roi, 3))
