@@ -89,6 +89,17 @@ def precheck_overrides(args: list[str]) -> None:
                 raise unknown_name_error(group, choice, known)
 
 
+def remove_empty_dirs(leaf: Path, stop: Path) -> None:
+    """Remove ``leaf`` and its ancestors while they are empty, never ``stop`` or above it."""
+    leaf, stop = leaf.resolve(), stop.resolve()
+    for d in [leaf, *leaf.parents]:
+        if d == stop or (stop not in d.parents and d != leaf):
+            break
+        if not d.is_dir() or any(d.iterdir()):
+            break
+        d.rmdir()
+
+
 def _run_task(cfg) -> None:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
@@ -103,8 +114,8 @@ def _run_task(cfg) -> None:
                 if k != "hydra"}
         execute_run(obj, run_dir, data, sys.argv[1:])
     except IppbenchError as exc:
-        if created and run_dir.is_dir() and not any(run_dir.iterdir()):
-            run_dir.rmdir()  # leave no empty directory behind for a rejected config
+        if created:  # leave no empty directories behind for a rejected config
+            remove_empty_dirs(run_dir, Path(str(cfg.results_dir)))
         print(f"ippbench: error: {exc}", file=sys.stderr)
         sys.exit(2)
 

@@ -92,7 +92,8 @@ def run_episode(mission: Mission, planner, formulation,
         t0 = time.perf_counter()
         action = planner.plan(ctx)
         dt = time.perf_counter() - t0
-        if not isinstance(action, int | np.integer) or not (0 <= action < len(ctx.valid_mask)) \
+        if isinstance(action, bool | np.bool_) or not isinstance(action, int | np.integer) \
+                or not (0 <= action < len(ctx.valid_mask)) \
                 or not ctx.valid_mask[action]:
             raise PlannerError(f"planner {planner.id} returned invalid action {action!r} at "
                                f"step {ctx.step} (valid: {np.flatnonzero(ctx.valid_mask)})")

@@ -52,6 +52,10 @@ class Formulation:
 
     def reward(self, before, after) -> float:
         """Reward of moving from belief/view ``before`` to look-ahead ``after``."""
+        return float(self.rewards(before, [after])[0])
+
+    def rewards(self, before, afters: list) -> np.ndarray:
+        """Rewards from ``before`` to each look-ahead in ``afters``, shape ``(len(afters),)``."""
         raise NotImplementedError
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
@@ -85,10 +89,11 @@ class OursFormulation(Formulation):
         """``(l_GP, f_th)`` as the policy sees them."""
         return self.spec.l_gp_encoded, self.spec.f_th_encoded
 
-    def reward(self, before, after) -> float:
+    def rewards(self, before, afters: list) -> np.ndarray:
         m = self.reward_measure
-        h_b, h_a = before.uncertainty(m), after.uncertainty(m)
-        return float(np.sum((h_b - h_a) / h_b * before.interest_probability()))
+        h_b = before.uncertainty(m)
+        h_a = np.stack([a.uncertainty(m) for a in afters])  # (g, n)
+        return (h_b - h_a) @ (before.interest_probability() / h_b)
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
         grid = self._grid(belief.interest_probability(), belief.uncertainty(self.state_measure))
@@ -128,10 +133,10 @@ class PrevFormulation(Formulation):
         w[p_i < prior - self.undecided_margin] = 0.0
         return w
 
-    def reward(self, before, after) -> float:
+    def rewards(self, before, afters: list) -> np.ndarray:
         m = "variance" if self.spec.feature == "continuous" else "entropy"
-        w = self.interest_weights(before)
-        return float(np.sum(w * (before.uncertainty(m) - after.uncertainty(m))))
+        h_a = np.stack([a.uncertainty(m) for a in afters])  # (g, n)
+        return (before.uncertainty(m) - h_a) @ self.interest_weights(before)
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
         if self.spec.feature == "continuous":

@@ -123,7 +123,7 @@ def prepare_raster(raw: np.ndarray, *, feature: str, grid_size: int, name: str =
                                 "needs varying values to normalise to [0, 1]")
         a = ndimage.zoom((a - lo) / (hi - lo), zoom, order=1, mode="nearest", grid_mode=True)
         return np.clip(a[:grid_size, :grid_size], 0.0, 1.0)
-    if not np.allclose(a, np.round(a)):
+    if not np.allclose(a, np.round(a), rtol=0.0, atol=1e-6):
         raise IppbenchError(f"raster {name!r} holds non-integer values; a discrete raster "
                             "needs integer class values")
     a = np.round(a).astype(np.int64)

@@ -117,6 +117,9 @@ def summarize(paths: list[Path]) -> str:
     then mean (std) over seeds)."""
     import pandas as pd
 
+    for p in paths:
+        if not Path(p).exists():
+            raise IppbenchError(f"{str(p)!r} does not exist")
     files = sorted({f for p in paths for f in (Path(p).rglob("episodes.parquet")
                                                if Path(p).is_dir() else [Path(p)])})
     if not files:

@@ -42,6 +42,12 @@ class Sites:
     xy: np.ndarray
     noise_var: np.ndarray
 
+    def __post_init__(self) -> None:
+        for name in ("cells", "xy", "noise_var"):  # shared through caches: keep immutable
+            a = np.array(getattr(self, name), copy=True)
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
+
     def __len__(self) -> int:
         return len(self.cells)
 
@@ -121,9 +127,18 @@ class PointSensor(Sensor):
             )
         self.spacing_m = check_positive("sensor.spacing_m", spacing_m)
         self.noise_std = check_positive("sensor.noise_std", noise_std)
+        self._cache: dict[tuple[float, ...], Sites] = {}
 
     def sites(self, from_m: np.ndarray, to_m: np.ndarray) -> Sites:
-        from_m, to_m = np.asarray(from_m, float), np.asarray(to_m, float)
+        key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist())
+        hit = self._cache.get(key)
+        if hit is None:
+            hit = self._segment_sites(np.asarray(from_m, float), np.asarray(to_m, float))
+            if len(self._cache) < 65536:  # lattice moves repeat; arbitrary waypoints do not
+                self._cache[key] = hit
+        return hit
+
+    def _segment_sites(self, from_m: np.ndarray, to_m: np.ndarray) -> Sites:
         dist = float(np.hypot(*(to_m - from_m)))
         n = max(1, int(np.ceil(dist / self.spacing_m - 1e-9)))
         frac = np.arange(1, n + 1) / n

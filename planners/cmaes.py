@@ -96,7 +96,8 @@ class CMAESPlanner(Planner):
         """The valid action whose destination is nearest to ``target_m``."""
         spec = self.spec
         valid = np.flatnonzero(ctx.valid_mask)
-        dest = spec.lattice.position_m(np.asarray(ctx.position)[None, :] + spec.actions.moves[valid])
+        here = np.asarray(ctx.position)[None, :]
+        dest = spec.lattice.position_m(here + spec.actions.moves[valid])
         key = np.hypot(*(dest - target_m[None, :]).T) * 1e3 + spec.action_costs_s[valid]
         return int(valid[int(np.argmin(key))])
 

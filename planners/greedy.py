@@ -32,8 +32,8 @@ def one_step_scores(ctx: PlanningContext, formulation, actions: np.ndarray,
         Scores, shape ``(m,)``.
     """
     view = ctx.belief if view is None else view
-    scores = np.array([formulation.reward(view, view.simulate(ctx.sites(int(a), origin)))
-                       for a in actions])
+    afters = view.simulate_many([ctx.sites(int(a), origin) for a in actions])
+    scores = formulation.rewards(view, afters)
     if per_cost:
         scores = scores / ctx.action_costs_s[actions]
     return scores

@@ -80,6 +80,7 @@ class MCTSPlanner(Planner):
         epsilon_rollout: float = 0.5  # random (not best one-step) rollout-action probability
         per_cost: bool = True  # rewards per second of flight time
         time_limit_s: float | None = None  # optional anytime wall-clock limit per step
+        discrete_observations: str = "expected"  # expected | sampled (see module docstring)
 
     def validate_params(self) -> None:
         p = self.params
@@ -96,11 +97,15 @@ class MCTSPlanner(Planner):
         check_range("planner.params.epsilon_rollout", p.epsilon_rollout, 0.0, 1.0)
         if p.time_limit_s is not None:
             check_positive("planner.params.time_limit_s", p.time_limit_s)
+        if p.discrete_observations not in ("sampled", "expected"):
+            raise IppbenchError("planner.params.discrete_observations must be 'sampled' or "
+                                f"'expected', got {p.discrete_observations!r}")
 
     def reset(self, spec: MissionSpec, formulation, rng: np.random.Generator) -> None:
         super().reset(spec, formulation, rng)
         # discrete maps need sampled observations; Gaussian views ignore the generator
-        self._sample = spec.feature == "discrete"
+        self._sample = spec.feature == "discrete" and \
+            self.params.discrete_observations == "sampled"
 
     # --- tree mechanics --------------------------------------------------------------------
     def _node(self, view, position: np.ndarray, budget: float) -> Node:
@@ -116,8 +121,18 @@ class MCTSPlanner(Planner):
         return view, r
 
     def _scores(self, ctx: PlanningContext, node: Node) -> dict[int, tuple[object, float]]:
+        """Look-ahead and reward of every valid action at ``node`` (computed once, batched)."""
         if node.scores is None:
-            node.scores = {int(a): self._edge(ctx, node, int(a)) for a in node.valid}
+            sites = [ctx.sites(int(a), node.position) for a in node.valid]
+            if self._sample:
+                views = node.view.simulate_many(sites, self.rng)
+            else:
+                views = node.view.simulate_many(sites)
+            r = self.formulation.rewards(node.view, views)
+            if self.params.per_cost:
+                r = r / self.spec.action_costs_s[node.valid]
+            node.scores = {int(a): (v, float(x)) for a, v, x in zip(node.valid, views, r,
+                                                                    strict=True)}
         return node.scores
 
     def _child(self, node: Node, a: int, view, reward: float) -> Node:

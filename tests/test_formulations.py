@@ -185,6 +185,21 @@ def test_prev_d_state():
     assert st.vector.shape == (3,)
 
 
+# --- batched rewards --------------------------------------------------------------------------
+@pytest.mark.parametrize("name", ["ours", "prev"])
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_rewards_equal_individual_rewards(feature, name):
+    mission, ctx = advanced(feature, index=1)
+    form = make_formulation(name, mission.spec)
+    valid = np.flatnonzero(ctx.valid_mask)
+    afters = [ctx.belief.simulate(ctx.sites(int(a))) for a in valid]
+    batched = form.rewards(ctx.belief, afters)
+    assert batched.shape == (len(valid),)
+    single = [form.reward(ctx.belief, v) for v in afters]
+    np.testing.assert_allclose(batched, single, rtol=1e-12, atol=1e-15)
+    assert len(set(np.round(batched, 9))) > 1  # the candidates really differ
+
+
 # --- factory ----------------------------------------------------------------------------------
 def test_make_formulation_unknown_name():
     spec = small_mission("continuous").spec

@@ -215,6 +215,49 @@ def test_gp_lookahead_from_prior():
     np.testing.assert_allclose(belief.simulate(s).variance, twin.variance, rtol=0, atol=1e-9)
 
 
+def start_k(view) -> int:
+    """Simulated sites so far (0 for a live belief)."""
+    return getattr(view, "n_simulated", 0)
+
+
+@pytest.mark.parametrize("make", [kf, gp], ids=["kf", "gp"])
+def test_simulate_many_equals_individual_simulations(make):
+    rng = np.random.default_rng(11)
+    belief = make()
+    belief.update(Measurement(raw_sites(rng, 6, 0.01), rng.random(6)))
+    # mixed batch sizes (the implementation groups equal sizes) and a repeated cell
+    cands = [centre_sites([3], 0.01), centre_sites([4, 5, 4], 0.02), raw_sites(rng, 3, 0.01),
+             raw_sites(rng, 2, 0.03), centre_sites([40, 41, 42], 0.005)]
+    for start in (belief, belief.simulate(raw_sites(rng, 4, 0.01))):  # root and deeper view
+        many = start.simulate_many(cands)
+        assert len(many) == len(cands)
+        for view, s in zip(many, cands, strict=True):
+            one = start.simulate(s)
+            np.testing.assert_allclose(view.variance, one.variance, rtol=0, atol=1e-12)
+            np.testing.assert_allclose(view.interest_probability(), one.interest_probability(),
+                                       rtol=0, atol=1e-12)
+            assert view.n_simulated == one.n_simulated == start_k(start) + len(s)
+    # views from simulate_many chain on like any other view
+    s_next = centre_sites([9, 10], 0.01)
+    for view, s in zip(belief.simulate_many(cands), cands, strict=True):
+        twin = copy.deepcopy(belief)
+        for b in (s, s_next):
+            twin.update(Measurement(b, np.zeros(len(b))))
+        np.testing.assert_allclose(view.simulate(s_next).variance, twin.variance, rtol=0,
+                                   atol=1e-9)
+
+
+def test_gaussian_interest_probability_cache_cannot_be_corrupted():
+    belief = kf()
+    ref = norm.sf(F_TH, loc=belief.mean, scale=np.sqrt(belief.variance))
+    p = belief.interest_probability()
+    try:
+        p *= 0.0  # a caller doing arithmetic in place
+    except ValueError:
+        pass  # read-only arrays are the intended protection (as for .mean and .probs)
+    np.testing.assert_allclose(belief.interest_probability(), ref, rtol=1e-12)
+
+
 @pytest.mark.parametrize("make", [kf, gp], ids=["kf", "gp"])
 def test_simulate_never_changes_belief(make):
     rng = np.random.default_rng(9)
@@ -368,6 +411,30 @@ def test_categorical_expected_lookahead_equals_brute_force(measure):
     # and the belief itself is untouched
     np.testing.assert_array_equal(b.probs, probs0)
     assert b.version == 1
+
+
+def test_categorical_view_uncertainty_cache_cannot_be_corrupted():
+    b = cat(4)
+    view = b.simulate(label_sites([1]))
+    ref = np.array(view.uncertainty(), copy=True)
+    h = view.uncertainty()
+    try:
+        h += 1.0
+    except ValueError:
+        pass
+    np.testing.assert_array_equal(view.uncertainty(), ref)
+
+
+def test_categorical_simulate_many():
+    b = cat(6)
+    b.update(Measurement(label_sites([0, 1]), np.array([0, 2])))
+    cands = [label_sites([0]), label_sites([1, 2]), label_sites([3, 4, 5])]
+    for view, s in zip(b.simulate_many(cands), cands, strict=True):
+        np.testing.assert_array_equal(view.uncertainty(), b.simulate(s).uncertainty())
+    a1 = b.simulate_many(cands, rng=np.random.default_rng(5))
+    a2 = b.simulate_many(cands, rng=np.random.default_rng(5))
+    for x, y in zip(a1, a2, strict=True):
+        np.testing.assert_array_equal(x.probs, y.probs)
 
 
 def test_categorical_sampled_lookahead_reproducible_and_local():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import Any, ClassVar
+
 import pytest
 
 from ippbench.testing import PlannerConformance
@@ -19,9 +21,9 @@ class TestGreedy(PlannerConformance):
 
 class TestMCTS(PlannerConformance):
     planner_name = "mcts"
-    planner_params = {"n_simulations": 20, "depth": 3}
+    planner_params: ClassVar[dict[str, Any]] = {"n_simulations": 20, "depth": 3}
 
 
 class TestCMAES(PlannerConformance):
     planner_name = "cmaes"
-    planner_params = {"horizon": 3, "popsize": 6, "max_iter": 4}
+    planner_params: ClassVar[dict[str, Any]] = {"horizon": 3, "popsize": 6, "max_iter": 4}

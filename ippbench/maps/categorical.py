@@ -126,7 +126,7 @@ class CategoricalBase:
                 raise ValueError("cannot take an expected look-ahead from a sampled view")
             counts = counts.copy()
             counts[cells] += 1
-            return CategoricalView(base, probs=None, counts=counts)
+            return CategoricalView(base, self, cells, probs=None, counts=counts)
         probs = self.probs.copy()
         p = probs[cells]
         q = p @ self.confusion  # predictive label distribution per cell, (m, K)
@@ -134,7 +134,13 @@ class CategoricalBase:
         labels = np.minimum((u > np.cumsum(q, axis=1)).sum(axis=1), self.n_classes - 1)
         post = p * self.confusion[:, labels].T
         probs[cells] = post / post.sum(axis=1, keepdims=True)
-        return CategoricalView(self._root(), probs=probs, counts=None)
+        probs.flags.writeable = False
+        return CategoricalView(self._root(), self, cells, probs=probs, counts=None)
+
+    def simulate_many(self, sites_list: list[Sites], rng: np.random.Generator | None = None
+                      ) -> list[CategoricalView]:
+        """Look-ahead views for several alternative measurements (one per action)."""
+        return [self.simulate(s, rng) for s in sites_list]
 
     def _root(self) -> CategoricalBelief:
         raise NotImplementedError
@@ -160,6 +166,7 @@ class CategoricalBelief(CategoricalBase):
         prior = np.full(n_classes, 1.0 / n_classes) if prior is None else np.asarray(prior)
         self._logp = np.tile(np.log(prior), (self.n, 1))
         self._probs: np.ndarray | None = None
+        self._cache: dict[str, np.ndarray] = {}
         #: Incremented by every update; views made before an update refuse to be used.
         self.version = 0
 
@@ -175,6 +182,20 @@ class CategoricalBelief(CategoricalBase):
             self._probs = np.exp(self._logp)
             self._probs.flags.writeable = False
         return self._probs
+
+    def uncertainty(self, measure: str = "entropy") -> np.ndarray:
+        if measure not in self._cache:  # cleared by update()
+            h = uncertainty_of(self.probs, measure)
+            h.flags.writeable = False
+            self._cache[measure] = h
+        return self._cache[measure]
+
+    def interest_probability(self) -> np.ndarray:
+        if "p_interest" not in self._cache:
+            p = super().interest_probability()
+            p.flags.writeable = False
+            self._cache["p_interest"] = p
+        return self._cache["p_interest"]
 
     @property
     def log_probs(self) -> np.ndarray:
@@ -193,15 +214,22 @@ class CategoricalBelief(CategoricalBase):
         logp[touched] -= logsumexp(logp[touched], axis=1, keepdims=True)
         self._logp = logp
         self._probs = None
+        self._cache = {}
         self.version += 1
 
 
 class CategoricalView(CategoricalBase):
-    """A look-ahead over a :class:`CategoricalBelief` (expected or sampled, see module)."""
+    """A look-ahead over a :class:`CategoricalBelief` (expected or sampled, see module).
 
-    def __init__(self, base: CategoricalBelief, probs: np.ndarray | None,
-                 counts: np.ndarray | None) -> None:
+    A view links to its parent (belief or view) and the cells its step touched, so its
+    uncertainty is the parent's with only those cells recomputed.
+    """
+
+    def __init__(self, base: CategoricalBelief, parent: CategoricalBase, cells: np.ndarray,
+                 probs: np.ndarray | None, counts: np.ndarray | None) -> None:
         self.base = base
+        self.parent = parent
+        self.cells = cells
         self.n_classes = base.n_classes
         self.interesting = base.interesting
         self.confusion = base.confusion
@@ -227,15 +255,24 @@ class CategoricalView(CategoricalBase):
         self._check()
         return self.base.probs if self._probs is None else self._probs
 
+    def interest_probability(self) -> np.ndarray:
+        self._check()
+        if self._probs is None:  # expected view: E[posterior] is the current belief
+            return self.base.interest_probability()
+        return super().interest_probability()
+
     def uncertainty(self, measure: str = "entropy") -> np.ndarray:
         self._check()
-        if self._probs is not None:
-            return uncertainty_of(self._probs, measure)
         if measure not in self._cache:
-            h = self.base.uncertainty(measure).copy()
-            for n_obs in np.unique(self.counts[self.counts > 0]):
-                cells = np.flatnonzero(self.counts == n_obs)
-                h[cells] = expected_uncertainty(self.base.probs[cells], int(n_obs),
-                                                self.confusion, measure)
+            h = np.array(self.parent.uncertainty(measure), copy=True)
+            c = self.cells
+            if self._probs is not None:
+                h[c] = uncertainty_of(self._probs[c], measure)
+            else:
+                for n_obs in np.unique(self.counts[c]):
+                    sel = c[self.counts[c] == n_obs]
+                    h[sel] = expected_uncertainty(self.base.probs[sel], int(n_obs),
+                                                  self.confusion, measure)
+            h.flags.writeable = False
             self._cache[measure] = h
         return self._cache[measure]

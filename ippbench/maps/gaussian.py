@@ -18,7 +18,9 @@ simulated variance is exact; the simulated mean is the current mean (its expecta
 from __future__ import annotations
 
 import numpy as np
-from scipy.linalg import cho_solve, cholesky, solve_triangular
+from scipy.linalg import cho_solve
+from scipy.linalg import cholesky as _cholesky
+from scipy.linalg import solve_triangular as _solve_triangular
 from scipy.spatial.distance import cdist
 from scipy.special import ndtr
 
@@ -28,6 +30,15 @@ from ippbench.sensors import Measurement, Sites
 MIN_VAR = 1e-12
 #: Diagonal jitter added to innovation covariances before a Cholesky factorisation.
 JITTER = 1e-10
+
+
+def cholesky(a: np.ndarray, lower: bool = True) -> np.ndarray:
+    """Lower Cholesky factor (inputs are finite by construction, so skip the check)."""
+    return _cholesky(a, lower=lower, check_finite=False)
+
+
+def solve_triangular(a: np.ndarray, b: np.ndarray, lower: bool = True) -> np.ndarray:
+    return _solve_triangular(a, b, lower=lower, check_finite=False)
 
 
 def matern32(xa: np.ndarray, xb: np.ndarray, lengthscale: float, signal_var: float) -> np.ndarray:
@@ -70,7 +81,23 @@ class GaussianBase:
 
     def interest_probability(self) -> np.ndarray:
         """Unified belief ``p(F(x) >= f_th) = 1 − Φ((f_th − μ)/σ)`` (eq. 5), shape ``(n,)``."""
-        return ndtr((self.mean - self.f_th) / np.sqrt(self.variance))
+        key = getattr(self, "version", None)
+        cached = getattr(self, "_p_interest", None)
+        if cached is None or cached[0] != key:
+            p = ndtr((self.mean - self.f_th) / np.sqrt(self.variance))
+            p.flags.writeable = False  # a cached array must not be corrupted by a caller
+            cached = (key, p)
+            self._p_interest = cached
+        return cached[1]
+
+    def simulate_many(self, sites_list: list[Sites]) -> list[GaussianView]:
+        """Look-ahead views for several alternative measurements (e.g. one per action).
+
+        Equivalent to ``[self.simulate(s) for s in sites_list]`` but shares the work: one
+        cross-covariance product for all candidates, and batched Cholesky factorisations
+        for candidates with the same number of sites.
+        """
+        return GaussianView.root(self._root()).simulate_many(sites_list)
 
     def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> GaussianView:
         """Look ahead: the posterior after measuring ``sites`` (values not needed).
@@ -145,7 +172,7 @@ class KalmanBelief(GaussianBelief):
         return v
 
     def cov_grid_sites(self, sites: Sites) -> np.ndarray:
-        return self._P[:, sites.cells]
+        return self._P[sites.cells].T  # P is symmetric; gathering rows is contiguous
 
     def cov_sites(self, sa: Sites, sb: Sites) -> np.ndarray:
         return self._P[np.ix_(sa.cells, sb.cells)]
@@ -230,32 +257,34 @@ class GPBelief(GaussianBelief):
 class GaussianView(GaussianBase):
     """A look-ahead posterior ``P = P_t − U Uᵀ`` over a live Gaussian belief.
 
-    ``U`` has one column per simulated site and is kept as a list of per-batch blocks, so a
-    simulated batch of ``m`` sites after ``k`` earlier ones costs ``O(n·m·(k + m))`` and the
-    view's variance is its parent's minus the new block's row sums of squares.
-
-    Attributes (all derived, never written back to the belief):
-        blocks: Factor blocks on the grid, each ``(n, m_b)``; ``U = hstack(blocks)``.
-        L: Lower Cholesky factor of ``P_t(Z, Z) + R_Z`` over the simulated sites Z,
-            shape ``(k, k)``, so that ``U = P_t(grid, Z) L⁻ᵀ`` and the factor rows at any
-            new site ``x`` are ``L⁻¹ P_t(Z, x)``.
+    ``U`` has one column per simulated site. A view stores only what its own batch added
+    (``U_new`` (n, m), the Cholesky blocks ``Ux`` (m, k) and ``Lx`` (m, m)) plus a link to
+    its parent view; the full factor ``U``, the sites ``Z`` and the Cholesky factor ``L``
+    of ``P_t(Z, Z) + R_Z`` are assembled on demand. A batch of ``m`` sites after ``k``
+    earlier ones costs ``O(n·m·(k + m))``, and the view's variance is its parent's minus the
+    row sums of squares of ``U_new``. Nothing is ever written back to the belief.
     """
 
-    def __init__(self, base: GaussianBelief, blocks: list[np.ndarray], L: np.ndarray | None,
-                 batches: list[Sites], variance: np.ndarray) -> None:
+    def __init__(self, base: GaussianBelief, parent: GaussianView | None, sites: Sites | None,
+                 Ux: np.ndarray | None, Lx: np.ndarray | None, U_new: np.ndarray | None,
+                 variance: np.ndarray) -> None:
         self.base = base
-        self.blocks = blocks
-        self.L = L
-        self.batches = batches
+        self.parent = parent
+        self.sites = sites
+        self.Ux, self.Lx, self.U_new = Ux, Lx, U_new
         self.f_th = base.f_th
         self.base_version = base.version
+        self.n_simulated = (0 if parent is None else parent.n_simulated) + \
+            (0 if sites is None else len(sites))
         self._var = variance
         self._U: np.ndarray | None = None
+        self._L: np.ndarray | None = None
+        self._Z: Sites | None = None
 
     @classmethod
     def root(cls, base: GaussianBelief) -> GaussianView:
         """The empty view (no simulated measurement) of ``base``."""
-        return cls(base, [], None, [], base.variance)
+        return cls(base, None, None, None, None, None, base.variance)
 
     def _root(self) -> GaussianBelief:
         return self.base
@@ -266,15 +295,37 @@ class GaussianView(GaussianBase):
                                "simulate again from the updated belief")
 
     @property
-    def n_simulated(self) -> int:
-        return 0 if self.L is None else self.L.shape[0]
-
-    @property
     def U(self) -> np.ndarray:
         """The low-rank factor, shape ``(n, k)``."""
         if self._U is None:
-            self._U = np.hstack(self.blocks) if self.blocks else np.zeros((self.base.n, 0))
+            if self.parent is None:
+                self._U = np.zeros((self.base.n, 0))
+            else:
+                self._U = np.hstack([self.parent.U, self.U_new])
         return self._U
+
+    @property
+    def L(self) -> np.ndarray:
+        """Cholesky factor of ``P_t(Z, Z) + R_Z``, shape ``(k, k)``."""
+        if self._L is None:
+            if self.parent is None:
+                self._L = np.zeros((0, 0))
+            else:
+                Lp, k, m = self.parent.L, self.parent.n_simulated, len(self.sites)
+                L = np.zeros((k + m, k + m))
+                L[:k, :k] = Lp
+                L[k:, :k] = self.Ux
+                L[k:, k:] = self.Lx
+                self._L = L
+        return self._L
+
+    @property
+    def Z(self) -> Sites | None:
+        """All simulated sites so far (``None`` for the root view)."""
+        if self._Z is None and self.parent is not None:
+            pz = self.parent.Z
+            self._Z = self.sites if pz is None else Sites.concat([pz, self.sites])
+        return self._Z
 
     @property
     def mean(self) -> np.ndarray:
@@ -284,28 +335,56 @@ class GaussianView(GaussianBase):
     @property
     def variance(self) -> np.ndarray:
         self._check()
+        self._var.flags.writeable = False
         return self._var
 
+    def interest_probability(self) -> np.ndarray:
+        self._check()
+        if getattr(self, "_p_interest", None) is None:
+            p = ndtr((self.base.mean - self.f_th) / np.sqrt(self._var))
+            p.flags.writeable = False
+            self._p_interest = (None, p)
+        return self._p_interest[1]
+
     def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> GaussianView:
+        return self._simulate_many([sites])[0]
+
+    def simulate_many(self, sites_list: list[Sites]) -> list[GaussianView]:
+        return self._simulate_many(sites_list)
+
+    def _simulate_many(self, sites_list: list[Sites]) -> list[GaussianView]:
         self._check()
         base = self.base
-        C_g = base.cov_grid_sites(sites)  # P_t(grid, X'), (n, m)
-        C_x = base.cov_sites(sites, sites)  # P_t(X', X'), (m, m)
-        k, m = self.n_simulated, len(sites)
+        allsites = sites_list[0] if len(sites_list) == 1 else Sites.concat(sites_list)
+        C_g = base.cov_grid_sites(allsites)  # P_t(grid, X'), (n, M)
+        k = self.n_simulated
+        Ux_all = None
         if k:
-            Z = Sites.concat(self.batches)
-            Ux = solve_triangular(self.L, base.cov_sites(Z, sites), lower=True).T  # (m, k)
-            C_g = C_g - self.U @ Ux.T
-            C_x = C_x - Ux @ Ux.T
-        Lx = cholesky(C_x + np.diag(sites.noise_var + JITTER), lower=True)
-        U_new = solve_triangular(Lx, C_g.T, lower=True).T  # (n, m)
-        L = np.zeros((k + m, k + m))
-        if k:
-            L[:k, :k] = self.L
-            L[k:, :k] = Ux
-        L[k:, k:] = Lx
-        var = np.maximum(self._var - np.einsum("ij,ij->i", U_new, U_new), MIN_VAR)
-        return GaussianView(base, [*self.blocks, U_new], L, [*self.batches, sites], var)
+            Ux_all = solve_triangular(self.L, base.cov_sites(self.Z, allsites)).T  # (M, k)
+            C_g = C_g - self.U @ Ux_all.T
+        offsets = np.cumsum([0] + [len(s) for s in sites_list])
+        out: list[GaussianView | None] = [None] * len(sites_list)
+        by_size: dict[int, list[int]] = {}
+        for i, s in enumerate(sites_list):
+            by_size.setdefault(len(s), []).append(i)
+        for m, idx in by_size.items():
+            sl = [slice(offsets[i], offsets[i] + m) for i in idx]
+            Cx = np.stack([base.cov_sites(sites_list[i], sites_list[i]) for i in idx])
+            if k:
+                Uxs = np.stack([Ux_all[s] for s in sl])  # (g, m, k)
+                Cx = Cx - Uxs @ Uxs.transpose(0, 2, 1)
+            noise = np.stack([np.diag(sites_list[i].noise_var + JITTER) for i in idx])
+            Lx = np.linalg.cholesky(Cx + noise)  # (g, m, m), batched
+            Cg = np.stack([C_g[:, s].T for s in sl])  # (g, m, n)
+            # Lx⁻¹ C_g: invert the tiny (m×m) factors, then one batched matrix product
+            Unew = np.linalg.inv(Lx) @ Cg
+            red = np.einsum("gmn,gmn->gn", Unew, Unew)
+            for j, i in enumerate(idx):
+                var = np.maximum(self._var - red[j], MIN_VAR)
+                out[i] = GaussianView(base, self, sites_list[i],
+                                      Ux_all[sl[j]] if k else np.zeros((m, 0)), Lx[j],
+                                      Unew[j].T, var)
+        return out  # type: ignore[return-value]
 
 
 def dense_lookahead_variance(P: np.ndarray, batches: list[Sites]) -> np.ndarray:

@@ -1,0 +1,211 @@
+"""The inherited conformance suite (ippbench/testing.py) really fails broken planners, and the
+registry is strict.
+
+Each broken planner breaks exactly one rule; the matching check must raise, and a correct
+control planner must pass the same checks, so a failure is due to the planted bug.
+"""
+
+from __future__ import annotations
+
+import itertools
+import pickle
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from ippbench.errors import IppbenchError
+from ippbench.planner import Planner
+from ippbench.registry import PlannerRegistry, registry
+from ippbench.sensors import Measurement
+from ippbench.testing import PlannerConformance
+
+pytestmark = pytest.mark.unit
+
+
+class _FirstValid(Planner):
+    """Correct control: the first valid action."""
+
+    name = "_test_first_valid"
+
+    def plan(self, ctx):
+        return int(np.flatnonzero(ctx.valid_mask)[0])
+
+
+class _InvalidAction(Planner):
+    name = "_test_broken_invalid_action"
+
+    def plan(self, ctx):
+        invalid = np.flatnonzero(~ctx.valid_mask)
+        return int(invalid[0]) if len(invalid) else len(ctx.valid_mask)
+
+
+class _GlobalRng(Planner):
+    name = "_test_broken_global_rng"
+
+    def plan(self, ctx):
+        valid = np.flatnonzero(ctx.valid_mask)
+        return int(valid[int(np.random.rand() * len(valid))])  # noqa: NPY002 - the bug
+
+
+class _MutatesBelief(Planner):
+    name = "_test_broken_mutates_belief"
+
+    def plan(self, ctx):
+        a = int(np.flatnonzero(ctx.valid_mask)[0])
+        sites = ctx.sites(a)
+        values = np.zeros(len(sites), dtype=np.int64 if ctx.spec.feature == "discrete"
+                          else float)
+        ctx.belief.update(Measurement(sites, values))  # the bug: planners must only simulate
+        return a
+
+
+class _Nondeterministic(Planner):
+    """Hidden process-global state: the n-th mission this class plans differs from the first,
+    whatever the seed (as a clock or ``id(object())`` would, but without flakiness)."""
+
+    name = "_test_broken_nondeterministic"
+    _missions = itertools.count()
+
+    def reset(self, spec, formulation, rng):
+        super().reset(spec, formulation, rng)
+        self._offset = next(type(self)._missions)
+
+    def plan(self, ctx):
+        valid = np.flatnonzero(ctx.valid_mask)
+        return int(valid[(self._offset + ctx.step) % len(valid)])
+
+
+class _Unpicklable(_FirstValid):
+    name = "_test_broken_unpicklable"
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.callback = lambda x: x  # lambdas do not pickle
+
+
+class _ClaimsContinuousOnly(_FirstValid):
+    """Declares continuous-only support but its reset never checks (skips super().reset)."""
+
+    name = "_test_broken_no_refusal"
+    feature_types = frozenset({"continuous"})
+
+    def reset(self, spec, formulation, rng):
+        self.spec, self.formulation, self.rng = spec, formulation, rng
+
+
+class _ParamsDoNotRoundTrip(_FirstValid):
+    name = "_test_broken_params"
+
+    @dataclass
+    class Params:
+        depth: int = 2
+
+    def get_params(self):
+        return {"depth": self.params.depth + 1}
+
+
+BROKEN = (_FirstValid, _InvalidAction, _GlobalRng, _MutatesBelief, _Nondeterministic,
+          _Unpicklable, _ClaimsContinuousOnly, _ParamsDoNotRoundTrip)
+for _cls in BROKEN:
+    if _cls.name not in registry.names():  # the module may be imported twice
+        registry.register(_cls.name, _cls, source="tests/test_conformance_catches_bugs.py")
+
+
+def suite(planner_name: str) -> PlannerConformance:
+    cls = type(f"Conformance_{planner_name}", (PlannerConformance,),
+               {"planner_name": planner_name})
+    return cls()
+
+
+CONTROL = suite(_FirstValid.name)
+
+
+def test_control_planner_passes_all_checks():
+    CONTROL.test_valid_actions_and_budget("ours")
+    CONTROL.test_valid_actions_and_budget("prev")
+    CONTROL.test_same_seed_same_trajectory()
+    CONTROL.test_global_rng_untouched()
+    CONTROL.test_plan_does_not_mutate_belief()
+    CONTROL.test_params_round_trip()
+    CONTROL.test_picklable()
+
+
+def test_catches_invalid_actions():
+    with pytest.raises(AssertionError, match="invalid action"):
+        suite(_InvalidAction.name).test_valid_actions_and_budget("ours")
+
+
+def test_catches_global_rng():
+    s = suite(_GlobalRng.name)
+    s.test_valid_actions_and_budget("ours")  # otherwise a legal planner
+    with pytest.raises(AssertionError):
+        s.test_global_rng_untouched()
+
+
+def test_catches_belief_mutation():
+    s = suite(_MutatesBelief.name)
+    s.test_global_rng_untouched()
+    with pytest.raises(AssertionError, match="mutated"):
+        s.test_plan_does_not_mutate_belief()
+
+
+def test_catches_nondeterminism():
+    s = suite(_Nondeterministic.name)
+    s.test_valid_actions_and_budget("ours")
+    with pytest.raises(AssertionError):
+        s.test_same_seed_same_trajectory()
+
+
+def test_catches_unpicklable():
+    with pytest.raises((pickle.PicklingError, AttributeError, TypeError)):
+        suite(_Unpicklable.name).test_picklable()
+
+
+def test_catches_missing_refusal():
+    # the class-level check refuses, but reset() does not: pytest.raises inside fails
+    with pytest.raises(pytest.fail.Exception, match="DID NOT RAISE"):
+        suite(_ClaimsContinuousOnly.name).test_refuses_unsupported_missions()
+
+
+def test_catches_params_round_trip():
+    with pytest.raises(AssertionError):
+        suite(_ParamsDoNotRoundTrip.name).test_params_round_trip()
+
+
+# --- registry ---------------------------------------------------------------------------------
+def test_duplicate_registration_raises():
+    reg = PlannerRegistry(group=None)
+    reg.register("alpha", _FirstValid)
+    with pytest.raises(IppbenchError, match="'alpha' is registered twice"):
+        reg.register("alpha", "somewhere:Else")
+    with pytest.raises(IppbenchError, match="registered twice"):
+        registry.register("greedy", _FirstValid)
+
+
+def test_unknown_name_lists_known_and_suggests():
+    reg = PlannerRegistry(group=None)
+    for n in ("greedy", "coverage", "mcts"):
+        reg.register(n, f"planners.{n}:X")
+    with pytest.raises(IppbenchError, match=r"known: coverage, greedy, mcts\. Did you mean "
+                                            r"'greedy'\?"):
+        reg.get("gredy")
+    with pytest.raises(IppbenchError, match=r"unknown planner 'zzz'; known: coverage"):
+        reg.get("zzz")
+    with pytest.raises(IppbenchError, match="Did you mean 'coverage'"):
+        registry.make("coverag")
+
+
+def test_registry_checks_declared_name_and_targets():
+    reg = PlannerRegistry(group=None)
+    reg.register("other_name", _FirstValid)
+    with pytest.raises(IppbenchError, match="declares name='_test_first_valid'"):
+        reg.get("other_name")
+    reg.register("missing", "no_such_module_xyz:Planner")
+    with pytest.raises(IppbenchError, match="cannot be loaded"):
+        reg.get("missing")
+
+
+def test_unknown_parameter_suggests():
+    with pytest.raises(IppbenchError, match=r"no parameter 'per_cots'.*Did you mean 'per_cost'"):
+        registry.make("greedy", per_cots=True)
