@@ -44,8 +44,10 @@ class Sites:
 
     def __post_init__(self) -> None:
         for name in ("cells", "xy", "noise_var"):  # shared through caches: keep immutable
-            a = np.array(getattr(self, name), copy=True)
-            a.flags.writeable = False
+            a = np.asarray(getattr(self, name))
+            if a.flags.writeable:
+                a = a.copy()
+                a.flags.writeable = False
             object.__setattr__(self, name, a)
 
     def __len__(self) -> int:

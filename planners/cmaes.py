@@ -41,7 +41,7 @@ class CMAESPlanner(Planner):
     class Params:
         """CMA-ES hyperparameters (reference: population 12, 32 iterations)."""
 
-        horizon: int = 5  # waypoints optimised per step
+        horizon: int = 4  # waypoints optimised per step (cost grows ~ horizon²)
         popsize: int = 12
         max_iter: int = 32
         sigma0_m: float = 5.0  # initial step size in metres (one lattice spacing)

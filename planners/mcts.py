@@ -17,10 +17,14 @@ Every replanning step builds a fresh tree over action sequences from the current
 * **Rewards** are the formulation's (``ours`` or ``prev``) per step, divided by the move's
   flight time when ``per_cost``, simulated with the belief look-ahead; returns are
   discounted by ``γ`` both in rollouts and in the tree backup.
-* **Discrete maps**: observations are *sampled* from the belief's predictive distribution
-  with the planner's stream (one sampled outcome per tree edge, drawn when the child is
-  created), so deeper nodes see the sampled posteriors. Continuous maps need no sampling:
-  the variance update is deterministic.
+* **Discrete maps** (``discrete_observations``): by default observations are taken in
+  *expectation*: a look-ahead view counts how often each cell has been observed along the
+  path and reports the exact expected uncertainty after those observations, while
+  ``p_I`` stays the current belief's (its expectation). With ``"sampled"``, one outcome per
+  tree edge is drawn from the predictive distribution with the planner's stream when the
+  child is created, so deeper nodes see sampled posteriors (noisier value estimates; on 6
+  static missions it scored lower II than expected mode). Continuous maps need neither:
+  the Gaussian variance update does not depend on the measured values.
 * **Decision**: the root child with the highest mean return (ties: most visits).
 
 ``time_limit_s`` turns the fixed simulation count into an anytime budget (stop when either
@@ -77,7 +81,7 @@ class MCTSPlanner(Planner):
         pw_k: float = 4.0  # progressive widening: children <= ceil(k N^alpha)
         pw_alpha: float = 0.75
         epsilon_expand: float = 0.2  # random (not best one-step) expansion probability
-        epsilon_rollout: float = 0.5  # random (not best one-step) rollout-action probability
+        epsilon_rollout: float = 1.0  # random (not best one-step) rollout-action probability
         per_cost: bool = True  # rewards per second of flight time
         time_limit_s: float | None = None  # optional anytime wall-clock limit per step
         discrete_observations: str = "expected"  # expected | sampled (see module docstring)
@@ -162,6 +166,12 @@ class MCTSPlanner(Planner):
         return kids[int(np.argmax(ucb))]
 
     def _rollout(self, ctx: PlanningContext, node: Node, steps: int) -> float:
+        """Discounted return of an ε-greedy rollout of ``steps`` actions from ``node``.
+
+        The default ``epsilon_rollout = 1`` (uniformly random rollouts) scored the same II as
+        the reference's 0.5 on 6 paired continuous missions at 2.4x less replanning time,
+        because a greedy rollout step costs a look-ahead of every valid action.
+        """
         view, pos, budget = node.view, node.position, node.budget_left_s
         total, disc = 0.0, 1.0
         for _ in range(steps):

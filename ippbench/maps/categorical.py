@@ -34,8 +34,7 @@ P_FLOOR = 1e-12
 
 def shannon_entropy(probs: np.ndarray) -> np.ndarray:
     """Shannon entropy in nats of each row of ``probs`` (shape ``(..., K)``) -> ``(...)``."""
-    p = np.clip(probs, P_FLOOR, 1.0)
-    return -(probs * np.log(p)).sum(axis=-1)
+    return -(probs * np.log(np.maximum(probs, P_FLOOR))).sum(axis=-1)
 
 
 def uncertainty_of(probs: np.ndarray, measure: str) -> np.ndarray:
@@ -67,6 +66,18 @@ def _count_vectors(n_obs: int, k: int) -> tuple[np.ndarray, np.ndarray]:
     return counts, coef
 
 
+@lru_cache(maxsize=256)
+def _count_likelihoods(n_obs: int, confusion_bytes: bytes, k: int) -> np.ndarray:
+    """``coef(c) · Π_o C[k, o]^{c_o}`` for every count vector ``c`` and true class ``k``:
+    the probability of observing counts ``c`` in ``n_obs`` looks at a cell of class ``k``,
+    shape ``(J, K)``."""
+    confusion = np.frombuffer(confusion_bytes).reshape(k, k)
+    counts, coef = _count_vectors(n_obs, k)
+    lik = np.exp(counts @ np.log(np.maximum(confusion, P_FLOOR)).T) * coef[:, None]
+    lik.flags.writeable = False
+    return lik
+
+
 def expected_uncertainty(probs: np.ndarray, n_obs: int, confusion: np.ndarray,
                          measure: str) -> np.ndarray:
     """Exact ``E[H(posterior)]`` after ``n_obs`` independent observations of each cell.
@@ -80,9 +91,7 @@ def expected_uncertainty(probs: np.ndarray, n_obs: int, confusion: np.ndarray,
     Returns:
         Expected uncertainty per cell, shape ``(m,)``.
     """
-    counts, coef = _count_vectors(int(n_obs), confusion.shape[0])
-    # likelihood of each count vector under each true class: Π_o C[k, o]^{c_o} -> (J, K)
-    lik = np.exp(counts @ np.log(np.clip(confusion, P_FLOOR, 1.0)).T) * coef[:, None]
+    lik = _count_likelihoods(int(n_obs), confusion.tobytes(), confusion.shape[0])
     joint = probs[:, None, :] * lik[None, :, :]  # (m, J, K)
     p_counts = joint.sum(axis=-1)  # (m, J)
     post = joint / np.maximum(p_counts[..., None], P_FLOOR)

@@ -347,7 +347,21 @@ class GaussianView(GaussianBase):
         return self._p_interest[1]
 
     def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> GaussianView:
-        return self._simulate_many([sites])[0]
+        # single-candidate path: the same algebra as _simulate_many without the batching
+        self._check()
+        base, k = self.base, self.n_simulated
+        C_g = base.cov_grid_sites(sites)  # (n, m)
+        C_x = base.cov_sites(sites, sites)  # (m, m)
+        if k:
+            Ux = solve_triangular(self.L, base.cov_sites(self.Z, sites)).T  # (m, k)
+            C_g = C_g - self.U @ Ux.T
+            C_x = C_x - Ux @ Ux.T
+        else:
+            Ux = np.zeros((len(sites), 0))
+        Lx = cholesky(C_x + np.diag(sites.noise_var + JITTER))
+        U_new = C_g @ np.linalg.inv(Lx).T  # (n, m); inverting the tiny Lx beats a solve
+        var = np.maximum(self._var - np.einsum("ij,ij->i", U_new, U_new), MIN_VAR)
+        return GaussianView(base, self, sites, Ux, Lx, U_new, var)
 
     def simulate_many(self, sites_list: list[Sites]) -> list[GaussianView]:
         return self._simulate_many(sites_list)
