@@ -123,4 +123,5 @@ class CMAESPlanner(Planner):
                     best_v, best_x = values[i], np.asarray(xs[i]).reshape(-1, 2)
         finally:
             np.random.set_state(saved)  # noqa: NPY002
+        self.last_path_m, self.last_value = best_x, best_v  # for inspection and tests
         return self.snap(ctx, best_x[0])
