@@ -5,6 +5,7 @@
     ippbench run [HYDRA OVERRIDES...]     run a benchmark (Hydra app; -m for multirun)
     ippbench planners                     list the registered planners and capabilities
     ippbench summarize PATH...            aggregate the episodes.parquet files under PATH
+    ippbench tables PATH... [--out DIR]   paper-style LaTeX tables + comparison with the paper
     ippbench --version
 
 ``run`` is a thin Hydra shell around :func:`ippbench.runner.execute_run`. User mistakes
@@ -27,13 +28,16 @@ CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 #: Keys that do not change what a run computes, so they are not part of its directory.
 NON_IDENTITY_KEYS = ("hydra", "n_missions", "progress", "results_dir")
 
-USAGE = """usage: ippbench {run,planners,summarize} ...
+USAGE = """usage: ippbench {run,planners,summarize,tables} ...
 
   run [OVERRIDES]      run a benchmark; e.g. ippbench run planner=greedy mission=discrete
                        (Hydra overrides; -m/--multirun for sweeps, --cfg job to print config)
   planners             list registered planners
   summarize PATH...    aggregate episodes.parquet files (mean over missions per seed,
                        mean (std) over seeds)
+  tables PATH... [--out DIR]
+                       LaTeX fragments shaped like the paper's Tables I and III, and a
+                       markdown comparison with the paper's reference numbers
   --version            print the version
 """
 
@@ -151,6 +155,33 @@ def list_planners() -> str:
     return "\n".join(lines)
 
 
+def write_tables_cli(args: list[str]) -> None:
+    """``ippbench tables PATH... [--out DIR]``: Table I / III fragments and a comparison."""
+    import argparse
+
+    import pandas as pd
+
+    from ippbench.tables import write_tables
+
+    ap = argparse.ArgumentParser(prog="ippbench tables",
+                                 description="render paper-style tables from results")
+    ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default: <first path>/tables)")
+    ns = ap.parse_args(args)
+    files = []
+    for p in ns.paths:
+        if not p.exists():
+            raise IppbenchError(f"{str(p)!r} does not exist")
+        files += sorted(p.rglob("episodes.parquet")) if p.is_dir() else [p]
+    if not files:
+        raise IppbenchError(f"no episodes.parquet under {', '.join(map(str, ns.paths))}")
+    episodes = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    out = ns.out or (ns.paths[0] if ns.paths[0].is_dir() else ns.paths[0].parent) / "tables"
+    for path in write_tables(episodes, out):
+        print(path)
+
+
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else list(argv)
     try:
@@ -166,6 +197,8 @@ def main(argv: list[str] | None = None) -> None:
             run_app(rest)
         elif cmd == "planners":
             print(list_planners())
+        elif cmd == "tables":
+            write_tables_cli(rest)
         elif cmd == "summarize":
             from ippbench.runner import summarize
 
@@ -173,7 +206,7 @@ def main(argv: list[str] | None = None) -> None:
                 raise IppbenchError("summarize needs at least one results directory or file")
             print(summarize([Path(p) for p in rest]))
         else:
-            raise unknown_name_error("command", cmd, ["run", "planners", "summarize"])
+            raise unknown_name_error("command", cmd, ["run", "planners", "summarize", "tables"])
     except IppbenchError as exc:
         print(f"ippbench: error: {exc}", file=sys.stderr)
         sys.exit(2)

@@ -1,0 +1,71 @@
+"""Tables are generated and tested like code: golden files pin the rendering, and the
+marking rule (bold best, underline the second when std intervals overlap) is checked."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from ippbench.tables import comparison_markdown, marks, render_table1, render_table3
+
+pytestmark = pytest.mark.golden
+GOLDEN = Path(__file__).parent / "golden"
+
+
+def synthetic_episodes() -> pd.DataFrame:
+    """Two seeds × two missions for a few planner/formulation cells, values by formula."""
+    rows = []
+    cells = [("continuous", "greedy", "prev", 0.20), ("continuous", "greedy", "ours", 0.21),
+             ("continuous", "mcts", "ours", 0.23), ("continuous", "coverage", "ours", 0.15),
+             ("discrete", "greedy", "ours", 0.30), ("discrete", "mcts", "prev", 0.31)]
+    for feature, planner, form, base in cells:
+        for protocol, shift in (("static", 0.0), ("varying", -0.01)):
+            for seed in (0, 1):
+                for i in range(2):
+                    ii = base + shift + 0.01 * seed + 0.002 * i
+                    cont = feature == "continuous"
+                    rows.append({"feature": feature, "planner": planner, "formulation": form,
+                                 "protocol": protocol, "mission": feature, "seed": seed,
+                                 "mission_index": i, "ii": ii, "unc": 1 - 1.5 * ii,
+                                 "rmse": 0.1 - ii / 10 if cont else np.nan,
+                                 "mll": -ii if cont else np.nan,
+                                 "miou": np.nan if cont else ii / 2,
+                                 "f1": np.nan if cont else ii / 1.5,
+                                 "replan_time_median_s": 0.001 * (1 + len(planner))})
+    return pd.DataFrame(rows)
+
+
+def check_golden(name: str, text: str) -> None:
+    path = GOLDEN / name
+    if os.environ.get("UPDATE_GOLDEN"):
+        path.write_text(text)
+    assert path.exists(), f"golden file {path} missing; run with UPDATE_GOLDEN=1 once"
+    assert text == path.read_text()
+
+
+def test_table1_golden():
+    check_golden("table1.tex", render_table1(synthetic_episodes()))
+
+
+def test_table3_golden():
+    check_golden("table3.tex", render_table3(synthetic_episodes()))
+
+
+def test_comparison_lists_paper_reference():
+    md = comparison_markdown(synthetic_episodes())
+    # greedy/prev continuous varying exists in the paper's Table I and III: 25.2 (0.66)
+    assert "| continuous | varying | greedy | prev | ii |" in md
+    assert "25.2 (0.66) [I]; 25.2 (0.66) [III]" in md
+
+
+def test_marks_rule():
+    # higher is better: 3.0 best; 2.5 second and underlined since |3.0-2.5| <= 0.3+0.3
+    assert marks([3.0, 2.5, 1.0], [0.3, 0.3, 0.1], 1) == ["best", "second", ""]
+    # no overlap (|3.0-2.0| = 1.0 > 0.2+0.2): the second best is not underlined
+    assert marks([3.0, 2.0], [0.2, 0.2], 1) == ["best", ""]
+    # lower is better; NaN entries are ignored
+    assert marks([0.5, np.nan, 0.4], [0.1, 0.0, 0.1], -1) == ["second", "", "best"]
