@@ -25,7 +25,9 @@ Every replanning step builds a fresh tree over action sequences from the current
   child is created, so deeper nodes see sampled posteriors (noisier value estimates; on 6
   static missions it scored lower II than expected mode). Continuous maps need neither:
   the Gaussian variance update does not depend on the measured values.
-* **Decision**: the root child with the highest mean return (ties: most visits).
+* **Decision**: the most visited root child (the "robust child"; ties: higher mean), or
+  with ``final_action="mean"`` the highest mean return, which can pick a child whose few
+  visits were lucky.
 
 ``time_limit_s`` turns the fixed simulation count into an anytime budget (stop when either
 is reached); wall-clock limits make results machine-dependent, so it is off by default.
@@ -85,6 +87,7 @@ class MCTSPlanner(Planner):
         per_cost: bool = True  # rewards per second of flight time
         time_limit_s: float | None = None  # optional anytime wall-clock limit per step
         discrete_observations: str = "expected"  # expected | sampled (see module docstring)
+        final_action: str = "visits"  # visits (robust child) | mean (highest mean return)
 
     def validate_params(self) -> None:
         p = self.params
@@ -101,6 +104,9 @@ class MCTSPlanner(Planner):
         check_range("planner.params.epsilon_rollout", p.epsilon_rollout, 0.0, 1.0)
         if p.time_limit_s is not None:
             check_positive("planner.params.time_limit_s", p.time_limit_s)
+        if p.final_action not in ("visits", "mean"):
+            raise IppbenchError("planner.params.final_action must be 'visits' or 'mean', "
+                                f"got {p.final_action!r}")
         if p.discrete_observations not in ("sampled", "expected"):
             raise IppbenchError("planner.params.discrete_observations must be 'sampled' or "
                                 f"'expected', got {p.discrete_observations!r}")
@@ -224,5 +230,8 @@ class MCTSPlanner(Planner):
             if deadline is not None and time.perf_counter() > deadline:
                 break
         kids = sorted(root.children.items())
-        best = max(kids, key=lambda kv: (kv[1].q, kv[1].n))
+        if self.params.final_action == "visits":
+            best = max(kids, key=lambda kv: (kv[1].n, kv[1].q))
+        else:
+            best = max(kids, key=lambda kv: (kv[1].q, kv[1].n))
         return int(best[0])

@@ -1,0 +1,568 @@
+"""A Gymnasium environment over ippbench missions, for training learned planners.
+
+:class:`IPPEnv` wraps a :class:`~ippbench.mission.Mission` and a formulation (``ours`` or
+``prev``) in the Gymnasium API:
+
+* ``reset(seed=…)`` draws a mission from a *mission sampler* with the env's own
+  :attr:`np_random` (standard Gymnasium seeding) and resets it with a sensor seed drawn from
+  the same generator, so the same seed gives the same terrain, start, noise and observations.
+* ``step(action)`` flies the action with :meth:`Mission.step`; the reward is the
+  formulation's reward between a read-only snapshot of the belief before the step and the
+  updated belief, times :attr:`IPPEnv.reward_scale` (see :func:`default_reward_scale`).
+  Invalid actions raise :class:`~ippbench.errors.IppbenchError`; use :meth:`action_masks`
+  (the sb3-contrib ``MaskablePPO`` convention). The episode terminates when no action fits
+  the remaining budget (:attr:`Mission.done`); it is never truncated.
+* Observations are ``Dict(grid=Box(C, S, S), vector=Box(d,))`` built by
+  :func:`build_observation`, the one function the RL planners also use at inference time.
+
+Observation (``S = obs_size``):
+    ``grid``: the formulation's state channels (:meth:`Formulation.state`) scaled to O(1)
+    (variances divided by the prior variance ``σ_f²``, entropies by ``log K``), resampled
+    from the ``G×G`` map grid to ``S×S`` by area averaging (exact 2×2 average pooling for
+    ``G = 32, S = 16``; piecewise-constant upsampling when ``G < S``), plus optionally a
+    one-hot ``pose`` channel marking the UAV's cell. float32.
+
+    * ``ours``: ``(p_I, H/H_0[, pose])`` for both feature types.
+    * ``prev`` continuous (prev-C): ``(mean, variance/σ_f²[, pose])``.
+    * ``prev`` discrete (prev-D): ``(p(class 0), …, p(class K−1), entropy/log K[, pose])``.
+
+    ``vector``: the formulation's state vector: ``(x/L, y/L, B_t/B)`` and for ``ours`` the
+    hyperparameters ``(l_GP, f_th)`` as the unified state encodes them. float32.
+
+Because the map is resampled to a fixed observation resolution and positions are
+normalised, one policy serves missions of any grid size with the same action set; the
+observation *signature* (:func:`observation_signature`) names everything a policy's input
+and output layer depend on.
+
+Speed: the ``kf`` map's dense covariance update (``O(n²)`` per step, 8 MB temporaries at
+``G = 32``) dominates a continuous step. With ``fast_kf=True`` (default) the env installs a
+:class:`LowRankKalmanBelief`, the same Kalman filter in the form ``P = P_0 − U Uᵀ``, whose
+mean and variance agree with :class:`~ippbench.maps.KalmanBelief` to round-off (tested);
+evaluation through :func:`ippbench.episode.run_episode` always uses the mission's own belief.
+
+Registered as the Gymnasium id ``ippbench/IPP-v0`` (``gymnasium.make("ippbench/IPP-v0",
+sampler=…)`` after ``import ippbench.gym_env``). Nothing here imports torch.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from ippbench.config import MissionConfig, ProtocolConfig
+from ippbench.errors import IppbenchError
+from ippbench.formulations import Formulation, make_formulation
+from ippbench.maps import KalmanBelief
+from ippbench.maps.categorical import uncertainty_of
+from ippbench.maps.gaussian import (
+    JITTER,
+    MIN_VAR,
+    GaussianBelief,
+    cholesky,
+    matern32,
+    solve_triangular,
+)
+from ippbench.mission import Mission, MissionSpec
+
+CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+ENV_ID = "ippbench/IPP-v0"
+#: Version of the observation encoding; bump when :func:`build_observation` changes meaning.
+OBS_FORMAT = "ippbench-obs-v1"
+
+__all__ = ["ENV_ID", "BeliefSnapshot", "IPPEnv", "LowRankKalmanBelief", "MissionSampler",
+           "build_observation", "default_reward_scale", "load_mission_config",
+           "load_protocol_config", "observation_signature", "observation_space"]
+
+
+# --- configs and mission samplers ---------------------------------------------------------
+def load_mission_config(name: str) -> MissionConfig:
+    """The :class:`MissionConfig` of ``conf/mission/<name>.yaml``."""
+    return _load_config("mission", name, MissionConfig)
+
+
+def load_protocol_config(name: str) -> ProtocolConfig:
+    """The :class:`ProtocolConfig` of ``conf/protocol/<name>.yaml``."""
+    return _load_config("protocol", name, ProtocolConfig)
+
+
+def _load_config(group: str, name: str, schema: type):
+    from omegaconf import OmegaConf
+
+    from ippbench.errors import unknown_name_error
+
+    path = CONF_DIR / group / f"{name}.yaml"
+    if not path.is_file():
+        known = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
+        raise unknown_name_error(group, name, known)
+    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema),
+                                               OmegaConf.load(path)))
+
+
+@dataclass(frozen=True)
+class MissionSampler:
+    """Draws missions from a mixture of ``(MissionConfig, ProtocolConfig)`` sources.
+
+    Called with a :class:`numpy.random.Generator` it picks a source (by ``weights``) and a
+    random mission index in ``[0, 2³¹)`` and builds that mission with root seed
+    ``root_seed`` (training). Called with an int ``i`` it builds mission ``i // n_sources``
+    of source ``i % n_sources`` (a fixed, enumerable set, e.g. held-out evaluation missions
+    under a root seed distinct from training). Picklable.
+
+    Attributes:
+        sources: The mission types and protocols to draw from.
+        root_seed: Root seed of :func:`missions.builders.build_mission`.
+        weights: Relative source probabilities (default: uniform).
+    """
+
+    sources: tuple[tuple[MissionConfig, ProtocolConfig], ...]
+    root_seed: int = 0
+    weights: tuple[float, ...] | None = None
+    _p: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if not self.sources:
+            raise IppbenchError("a mission sampler needs at least one (mission, protocol) source")
+        object.__setattr__(self, "sources", tuple(tuple(s) for s in self.sources))
+        if self.weights is not None:
+            w = np.asarray(self.weights, float)
+            if w.shape != (len(self.sources),) or np.any(w < 0) or w.sum() <= 0:
+                raise IppbenchError(f"sampler weights must be {len(self.sources)} non-negative "
+                                    f"numbers with a positive sum, got {self.weights!r}")
+            object.__setattr__(self, "_p", w / w.sum())
+
+    @classmethod
+    def from_names(cls, pairs: Sequence[tuple[str, str]], root_seed: int = 0,
+                   weights: Sequence[float] | None = None) -> MissionSampler:
+        """Sampler over ``conf/mission/<m>.yaml`` × ``conf/protocol/<p>.yaml`` pairs."""
+        return cls(tuple((load_mission_config(m), load_protocol_config(p)) for m, p in pairs),
+                   int(root_seed), None if weights is None else tuple(weights))
+
+    @property
+    def features(self) -> frozenset[str]:
+        return frozenset(m.feature for m, _ in self.sources)
+
+    def __call__(self, key: np.random.Generator | int) -> Mission:
+        from missions.builders import build_mission
+
+        if isinstance(key, np.random.Generator):
+            s = int(key.choice(len(self.sources), p=self._p))
+            index = int(key.integers(0, 2**31 - 1))
+        else:
+            s, index = int(key) % len(self.sources), int(key) // len(self.sources)
+        mission_cfg, protocol = self.sources[s]
+        return build_mission(mission_cfg, protocol, self.root_seed, index)
+
+
+# --- observation ----------------------------------------------------------------------------
+def _channel_layout(spec: MissionSpec, formulation: str) -> tuple[list[str], np.ndarray,
+                                                                    list[tuple[float, float]]]:
+    """Channel names, per-channel scale factors and ``(low, high)`` bounds after scaling."""
+    unc_scale = 1.0 / spec.signal_var if spec.feature == "continuous" \
+        else 1.0 / math.log(spec.n_classes)
+    if formulation == "ours":
+        return ["p_interest", "uncertainty"], np.array([1.0, unc_scale]), [(0.0, 1.0)] * 2
+    if formulation == "prev":
+        if spec.feature == "continuous":
+            return ["mean", "variance"], np.array([1.0, unc_scale]), \
+                [(-np.inf, np.inf), (0.0, 1.0)]
+        k = spec.n_classes
+        return [f"p_class{c}" for c in range(k)] + ["entropy"], \
+            np.array([1.0] * k + [unc_scale]), [(0.0, 1.0)] * (k + 1)
+    raise IppbenchError(f"formulation must be 'ours' or 'prev', got {formulation!r}")
+
+
+def _vector_layout(formulation: str) -> list[str]:
+    base = ["x", "y", "budget_fraction"]
+    return [*base, "l_gp", "f_th"] if formulation == "ours" else base
+
+
+def observation_signature(spec: MissionSpec, formulation: str, obs_size: int,
+                          pose_channel: bool) -> dict[str, Any]:
+    """Everything a policy's input and output layers depend on, as plain data.
+
+    Two missions with equal signatures can be served by the same policy.
+    """
+    names, _, _ = _channel_layout(spec, formulation)
+    if pose_channel:
+        names = [*names, "pose"]
+    variant = formulation if formulation == "ours" else \
+        ("prev-C" if spec.feature == "continuous" else "prev-D")
+    vec = _vector_layout(formulation)
+    return {"format": OBS_FORMAT, "formulation": formulation, "variant": variant,
+            "channels": names, "obs_size": int(obs_size), "vector": vec,
+            "vector_dim": len(vec), "n_actions": int(spec.n_actions),
+            "pose_channel": bool(pose_channel)}
+
+
+def observation_space(signature: dict[str, Any], spec: MissionSpec) -> spaces.Dict:
+    """The Gymnasium observation space of ``signature`` (bounds per channel)."""
+    _, _, bounds = _channel_layout(spec, signature["formulation"])
+    if signature["pose_channel"]:
+        bounds = [*bounds, (0.0, 1.0)]
+    s = signature["obs_size"]
+    lo = np.stack([np.full((s, s), b[0], np.float32) for b in bounds])
+    hi = np.stack([np.full((s, s), b[1], np.float32) for b in bounds])
+    d = signature["vector_dim"]
+    vlo = np.zeros(d, np.float32)
+    vhi = np.ones(d, np.float32)
+    if signature["formulation"] == "ours":
+        vhi[3] = np.inf  # l_GP in normalised units: any positive lengthscale
+    return spaces.Dict({"grid": spaces.Box(lo, hi, dtype=np.float32),
+                        "vector": spaces.Box(vlo, vhi, dtype=np.float32)})
+
+
+@lru_cache(maxsize=32)
+def _resample_matrix(g: int, s: int) -> np.ndarray:
+    """Area-averaging matrix ``A`` (s, g): ``A[i, j]`` = share of output cell ``i`` covered
+    by input cell ``j``; rows sum to one. ``A X Aᵀ`` resamples a ``(g, g)`` map to ``(s, s)``."""
+    edges_in = np.linspace(0.0, 1.0, g + 1)
+    edges_out = np.linspace(0.0, 1.0, s + 1)
+    lo = np.maximum(edges_out[:-1, None], edges_in[None, :-1])
+    hi = np.minimum(edges_out[1:, None], edges_in[None, 1:])
+    a = np.clip(hi - lo, 0.0, None) * s
+    a /= a.sum(axis=1, keepdims=True)
+    a.flags.writeable = False
+    return a
+
+
+def build_observation(formulation: Formulation, belief, position: tuple[int, int],
+                      budget_left_s: float, obs_size: int, pose_channel: bool
+                      ) -> dict[str, np.ndarray]:
+    """The observation of a policy at the current belief, lattice pose and budget.
+
+    Args:
+        formulation: The formulation bound to the mission (its ``spec`` is used).
+        belief: The live belief (read only).
+        position: Lattice index ``(row, col)`` of the UAV.
+        budget_left_s: Remaining flight-time budget in seconds.
+        obs_size: Side ``S`` of the observation grid.
+        pose_channel: Append a one-hot channel marking the UAV's cell.
+
+    Returns:
+        ``{"grid": (C, S, S) float32, "vector": (d,) float32}``, fresh arrays.
+    """
+    spec = formulation.spec
+    pos_m = spec.lattice.position_m(position)
+    st = formulation.state(belief, pos_m, budget_left_s)
+    _, scale, bounds = _channel_layout(spec, formulation.name)
+    a = _resample_matrix(spec.grid.size, int(obs_size))
+    grid = np.einsum("ij,cjk,lk->cil", a, st.grid * scale[:, None, None], a, optimize=True)
+    lo = np.array([b[0] for b in bounds])[:, None, None]
+    hi = np.array([b[1] for b in bounds])[:, None, None]
+    grid = np.clip(grid, lo, hi)
+    if pose_channel:
+        pose = np.zeros((1, obs_size, obs_size))
+        xy = np.clip(np.asarray(pos_m) / spec.grid.side_m, 0.0, 1.0 - 1e-9)
+        pose[0, int(xy[1] * obs_size), int(xy[0] * obs_size)] = 1.0  # row = y, col = x
+        grid = np.concatenate([grid, pose])
+    vec = np.clip(np.asarray(st.vector, float), 0.0, None)
+    vec[:3] = np.minimum(vec[:3], 1.0)
+    if formulation.name == "ours":
+        vec[4] = min(vec[4], 1.0)
+    return {"grid": grid.astype(np.float32), "vector": vec.astype(np.float32)}
+
+
+# --- belief snapshot and the low-rank Kalman filter -----------------------------------------
+class BeliefSnapshot:
+    """A frozen, read-only copy of what a reward needs from a belief.
+
+    Copies the mean and variance (Gaussian) or class probabilities (categorical) and the
+    unified belief, so the reward of a step can compare the belief before the real update
+    with the one after it. Costs a few small array copies, where ``copy.deepcopy`` of a
+    ``kf`` belief would copy its dense ``n×n`` covariance.
+    """
+
+    def __init__(self, belief) -> None:
+        self.feature = belief.feature
+        self.f_th = getattr(belief, "f_th", None)
+        self._p_i = np.array(belief.interest_probability(), copy=True)
+        if self.feature == "continuous":
+            self._mean = np.array(belief.mean, copy=True)
+            self._var = np.array(belief.variance, copy=True)
+            self._probs = None
+        else:
+            self._probs = np.array(belief.probs, copy=True)
+            self.n_classes = belief.n_classes
+            self.interesting = belief.interesting
+        for a in (self._p_i, self._mean if self._probs is None else self._probs):
+            a.flags.writeable = False
+        if self._probs is None:
+            self._var.flags.writeable = False
+
+    @property
+    def mean(self) -> np.ndarray:
+        return self._mean
+
+    @property
+    def variance(self) -> np.ndarray:
+        return self._var
+
+    @property
+    def probs(self) -> np.ndarray:
+        return self._probs
+
+    def uncertainty(self, measure: str | None = None) -> np.ndarray:
+        if self.feature == "continuous":
+            if measure not in (None, "variance"):
+                raise ValueError(f"Gaussian maps measure uncertainty as 'variance', "
+                                 f"not {measure!r}")
+            return self._var
+        return uncertainty_of(self._probs, measure or "entropy")
+
+    def interest_probability(self) -> np.ndarray:
+        return self._p_i
+
+
+@lru_cache(maxsize=4)
+def _prior_covariance(centres_bytes: bytes, n: int, lengthscale: float,
+                      signal_var: float) -> np.ndarray:
+    centres = np.frombuffer(centres_bytes).reshape(n, 2)
+    p0 = matern32(centres, centres, lengthscale, signal_var)
+    p0.flags.writeable = False
+    return p0
+
+
+class LowRankKalmanBelief(KalmanBelief):
+    """The grid Kalman filter of :class:`~ippbench.maps.KalmanBelief` as ``P = P_0 − U Uᵀ``.
+
+    Same model and the same update equations, but the covariance is never formed: each
+    measurement batch of ``m`` sites appends ``m`` rows to ``Uᵀ`` (``W = P[:, idx] L⁻ᵀ``) and
+    subtracts their squares from the maintained variance. A step costs ``O(n·m·k)`` (``k``
+    sites so far) instead of the dense ``O(n²·m)`` plus two ``n×n`` temporaries. The prior
+    ``P_0`` is cached per lengthscale. Look-ahead works unchanged through the covariance
+    oracle (:meth:`cov_grid_sites`, :meth:`cov_sites`).
+    """
+
+    def __init__(self, centres: np.ndarray, lengthscale: float, signal_var: float = 1.0,
+                 prior_mean: float = 0.5, f_th: float = 0.5) -> None:
+        GaussianBelief.__init__(self, centres, lengthscale, signal_var, prior_mean, f_th)
+        c = np.ascontiguousarray(self.centres, dtype=float)
+        self._P0 = _prior_covariance(c.tobytes(), self.n, self.lengthscale, self.signal_var)
+        self._mu = np.full(self.n, self.prior_mean)
+        self._var = np.diag(self._P0).copy()
+        self._Ut = np.empty((64, self.n))  # rows 0..k-1 hold Uᵀ
+        self._k = 0
+
+    @property
+    def variance(self) -> np.ndarray:
+        return np.maximum(self._var, MIN_VAR)
+
+    @property
+    def covariance(self) -> np.ndarray:
+        u = self._Ut[:self._k]
+        p = self._P0 - u.T @ u
+        p.flags.writeable = False
+        return p
+
+    def _rows(self, cells: np.ndarray) -> np.ndarray:
+        """``P[cells, :]``, shape ``(m, n)``."""
+        u = self._Ut[:self._k]
+        return self._P0[cells] - u[:, cells].T @ u
+
+    def cov_grid_sites(self, sites) -> np.ndarray:
+        return self._rows(sites.cells).T
+
+    def cov_sites(self, sa, sb) -> np.ndarray:
+        u = self._Ut[:self._k]
+        return self._P0[np.ix_(sa.cells, sb.cells)] - u[:, sa.cells].T @ u[:, sb.cells]
+
+    def update(self, measurement) -> None:
+        idx = measurement.sites.cells
+        m = len(idx)
+        rows = self._rows(idx)  # P[idx, :]
+        S = rows[:, idx] + np.diag(measurement.sites.noise_var + JITTER)
+        L = cholesky(0.5 * (S + S.T), lower=True)
+        Wt = solve_triangular(L, rows, lower=True)  # (P[:, idx] L⁻ᵀ)ᵀ, (m, n)
+        innov = solve_triangular(L, measurement.values - self._mu[idx], lower=True)
+        self._mu = self._mu + Wt.T @ innov
+        if self._k + m > len(self._Ut):
+            grown = np.empty((max(2 * len(self._Ut), self._k + m), self.n))
+            grown[:self._k] = self._Ut[:self._k]
+            self._Ut = grown
+        self._Ut[self._k:self._k + m] = Wt
+        self._k += m
+        self._var = self._var - np.einsum("ij,ij->j", Wt, Wt)
+        self.version += 1
+
+
+_BLAS = None
+
+
+def _blas_one_thread():
+    """Context manager limiting BLAS to one thread (small matrices are faster that way)."""
+    global _BLAS
+    if _BLAS is None:
+        from threadpoolctl import ThreadpoolController
+
+        _BLAS = ThreadpoolController()
+    return _BLAS.limit(limits=1, user_api="blas")
+
+
+def default_reward_scale(n_cells: int) -> float:
+    """``10 / n_cells``: the eq.-6 reward (a sum over all cells) per tenth of the map.
+
+    A cell whose uncertainty is fully resolved and that is surely interesting is worth
+    ``10/n`` (0.0098 at ``G = 32``), so the scale does not depend on the grid resolution.
+    Measured under a random policy at ``G = 32`` (``benchmarks/bench_rl.py``), episode
+    returns are about 7 (continuous, ``ours``) and 1 (discrete), steps at most ~3: O(1)
+    values for PPO's value head without running reward normalisation.
+    """
+    return 10.0 / float(n_cells)
+
+
+# --- the env ----------------------------------------------------------------------------------
+class IPPEnv(gym.Env):
+    """Gymnasium env over ippbench missions (see the module docstring).
+
+    Args:
+        sampler: Callable ``(Generator | int) -> Mission``, e.g. a :class:`MissionSampler`
+            (default: continuous missions, static protocol, root seed 0).
+        formulation: ``"ours"`` or ``"prev"``.
+        obs_size: Side ``S`` of the observation grid.
+        pose_channel: Append a one-hot UAV-position channel to the grid.
+        reward_scale: Multiplier of the formulation reward (default:
+            :func:`default_reward_scale` of the probe mission's grid).
+        formulation_params: Extra formulation arguments (``beta``, ``undecided_margin``).
+        fast_kf: Replace ``kf`` beliefs by the equivalent :class:`LowRankKalmanBelief`.
+        probe_seed: Seed of the probe mission that fixes the spaces.
+
+    Raises:
+        IppbenchError: For an unknown formulation, or (at ``reset``) a drawn mission whose
+            observation signature differs from the env's (e.g. ``prev`` over mixed feature
+            types, whose channel counts differ).
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 - gymnasium convention
+
+    def __init__(self, sampler: Callable[[np.random.Generator | int], Mission] | None = None,
+                 formulation: str = "ours", obs_size: int = 16, pose_channel: bool = True,
+                 reward_scale: float | None = None,
+                 formulation_params: dict[str, Any] | None = None, fast_kf: bool = True,
+                 probe_seed: int = 0) -> None:
+        if formulation not in ("ours", "prev"):
+            raise IppbenchError(f"formulation must be 'ours' or 'prev', got {formulation!r}")
+        if int(obs_size) != obs_size or obs_size < 2:
+            raise IppbenchError(f"obs_size must be an integer >= 2, got {obs_size!r}")
+        self.sampler = sampler if sampler is not None else \
+            MissionSampler.from_names([("continuous", "static")])
+        self.formulation_name = formulation
+        self.formulation_params = dict(formulation_params or {})
+        if formulation == "ours":
+            self.formulation_params = {}
+        self.obs_size = int(obs_size)
+        self.pose_channel = bool(pose_channel)
+        self.fast_kf = bool(fast_kf)
+        probe = self.sampler(np.random.default_rng(probe_seed))
+        self.signature = observation_signature(probe.spec, formulation, self.obs_size,
+                                               self.pose_channel)
+        self.reward_scale = float(reward_scale) if reward_scale is not None \
+            else default_reward_scale(probe.spec.grid.n_cells)
+        self.observation_space = observation_space(self.signature, probe.spec)
+        self.action_space = spaces.Discrete(probe.spec.n_actions)
+        self.mission: Mission | None = None
+        self.formulation: Formulation | None = None
+        self._before: BeliefSnapshot | None = None
+
+    # --- gymnasium API ------------------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """Draw a mission and start it.
+
+        Args:
+            seed: Seeds the env's generator (Gymnasium semantics).
+            options: ``{"index": i}`` builds the sampler's mission ``i`` instead of a random
+                one (the sensor seed still comes from the env's generator).
+        """
+        super().reset(seed=seed)
+        with _blas_one_thread():
+            if options and "index" in options:
+                mission = self.sampler(int(options["index"]))
+            else:
+                mission = self.sampler(self.np_random)
+            sig = observation_signature(mission.spec, self.formulation_name, self.obs_size,
+                                        self.pose_channel)
+            if sig != self.signature:
+                raise IppbenchError(
+                    f"mission {mission.spec.feature}/{mission.spec.protocol}#"
+                    f"{mission.spec.mission_index} has observation signature {_diff(sig, self.signature)} "
+                    f"but this env was built for {self.signature['variant']} with "
+                    f"{len(self.signature['channels'])} channels and "
+                    f"{self.signature['n_actions']} actions; use one feature type per env "
+                    f"with formulation 'prev'")
+            sensor_seed = int(self.np_random.integers(0, 2**63 - 1))
+            mission.reset(seed=sensor_seed)
+            spec = mission.spec
+            if self.fast_kf and spec.map_kind == "kf":
+                mission.belief = LowRankKalmanBelief(spec.grid.centres, spec.l_gp,
+                                                     spec.signal_var, spec.prior_mean, spec.f_th)
+            self.mission = mission
+            self.formulation = make_formulation(self.formulation_name, spec,
+                                                **self.formulation_params)
+            obs = self._observe()
+        return obs, self._info()
+
+    def step(self, action):
+        """Fly ``action``; returns ``(obs, reward, terminated, truncated, info)``."""
+        if self.mission is None:
+            raise IppbenchError("call reset() before step()")
+        m = self.mission
+        mask = m.valid_mask()
+        try:
+            a = int(action)
+        except (TypeError, ValueError):
+            raise IppbenchError(f"action must be an integer index, got {action!r}") from None
+        if a != action or not (0 <= a < len(mask)) or not mask[a]:
+            raise IppbenchError(
+                f"invalid action {action!r} at lattice pose {m.position} with "
+                f"{m.budget_left_s:.2f} s of budget left; valid actions: "
+                f"{np.flatnonzero(mask).tolist()} (use action_masks())")
+        with _blas_one_thread():
+            before = self._before
+            m.step(a)
+            raw = float(self.formulation.reward(before, m.belief))
+            obs = self._observe()
+        terminated = m.done
+        return obs, raw * self.reward_scale, bool(terminated), False, self._info(raw)
+
+    def action_masks(self) -> np.ndarray:
+        """Valid actions now, shape ``(n_actions,)``, bool (all False once terminated)."""
+        if self.mission is None:
+            raise IppbenchError("call reset() before action_masks()")
+        return self.mission.valid_mask().copy()
+
+    # --- internals ------------------------------------------------------------------------
+    def _observe(self) -> dict[str, np.ndarray]:
+        m = self.mission
+        obs = build_observation(self.formulation, m.belief, m.position, m.budget_left_s,
+                                self.obs_size, self.pose_channel)
+        self._before = BeliefSnapshot(m.belief)
+        return obs
+
+    def _info(self, raw_reward: float | None = None) -> dict[str, Any]:
+        m = self.mission
+        info: dict[str, Any] = {"feature": m.spec.feature, "budget_left_s": m.budget_left_s,
+                                "steps": m.steps}
+        if raw_reward is not None:
+            info["raw_reward"] = raw_reward
+        return info
+
+
+def _diff(a: dict, b: dict) -> str:
+    keys = [k for k in a if a.get(k) != b.get(k)]
+    return "{" + ", ".join(f"{k}={a[k]!r}" for k in keys) + "}"
+
+
+def _register() -> None:
+    if ENV_ID not in gym.registry:
+        gym.register(id=ENV_ID, entry_point="ippbench.gym_env:IPPEnv",
+                     disable_env_checker=True)
+
+
+_register()
