@@ -35,6 +35,7 @@ class TerrainConfig:
     band: int | None = None  # band of a multi-band raster
     nodata: float | None = None  # raw value meaning "no data"
     class_map: dict[str, int] | None = None  # discrete rasters: raw value -> class id
+    crop_square: bool = True  # crop a rectangular raster to its central square
 
 
 @dataclass

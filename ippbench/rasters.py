@@ -24,9 +24,23 @@ from ippbench.errors import IppbenchError
 SUFFIXES = (".npy", ".npz", ".png", ".tif", ".tiff")
 
 
+#: Path prefix for rasters shipped inside matplotlib's ``mpl-data`` folder.
+MPL_DATA = "mpl-data:"
+
+
+def resolve_path(path: str | Path) -> Path:
+    """Resolve ``mpl-data:<relative path>`` inside matplotlib's data folder; expand ``~``."""
+    text = str(path)
+    if text.startswith(MPL_DATA):
+        import matplotlib
+
+        return Path(matplotlib.get_data_path()) / text[len(MPL_DATA):]
+    return Path(text).expanduser()
+
+
 def read_array(path: str | Path, npz_key: str | None = None) -> np.ndarray:
     """Read the raw array of a raster file (no validation of values)."""
-    p = Path(path).expanduser()
+    p = resolve_path(path)
     if p.suffix.lower() not in SUFFIXES:
         raise IppbenchError(f"raster {str(p)!r}: unsupported file type {p.suffix!r}; "
                             f"allowed: {', '.join(SUFFIXES)}")
@@ -93,7 +107,8 @@ def _fill_nodata(a: np.ndarray, name: str) -> np.ndarray:
 
 def prepare_raster(raw: np.ndarray, *, feature: str, grid_size: int, name: str = "raster",
                    band: int | None = None, nodata: float | None = None,
-                   class_map: dict | None = None, n_classes: int = 3) -> np.ndarray:
+                   class_map: dict | None = None, n_classes: int = 3,
+                   crop_square: bool = True) -> np.ndarray:
     """Validate and convert a raw raster into a ground-truth field of shape ``(G, G)``.
 
     Args:
@@ -105,6 +120,8 @@ def prepare_raster(raw: np.ndarray, *, feature: str, grid_size: int, name: str =
         nodata: Raw value meaning "no data" (besides NaN).
         class_map: Discrete only: raw value -> class id in ``0..K-1``.
         n_classes: ``K``.
+        crop_square: Crop a non-square raster to its central square before resampling
+            (the terrain is square; resampling a rectangle would distort it).
     """
     a = _select_band(np.asarray(raw), band, name)
     if min(a.shape) < 2:
@@ -115,6 +132,10 @@ def prepare_raster(raw: np.ndarray, *, feature: str, grid_size: int, name: str =
     if nodata is not None:
         a[a == nodata] = np.nan
     a = _fill_nodata(a, name)
+    if crop_square and a.shape[0] != a.shape[1]:
+        s = min(a.shape)
+        r0, c0 = (a.shape[0] - s) // 2, (a.shape[1] - s) // 2
+        a = a[r0:r0 + s, c0:c0 + s]
     zoom = (grid_size / a.shape[0], grid_size / a.shape[1])
     if feature == "continuous":
         lo, hi = a.min(), a.max()

@@ -9,7 +9,6 @@ planner sees the same missions.
 from __future__ import annotations
 
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 
@@ -17,7 +16,7 @@ from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.errors import IppbenchError
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice
 from ippbench.mission import Mission, MissionSpec, SensorSpec
-from ippbench.rasters import prepare_raster, read_array
+from ippbench.rasters import prepare_raster, read_array, resolve_path
 from ippbench.seeding import mission_rng
 from missions.protocols import sample_hyperparameters
 from missions.terrains import continuous_field, discrete_field
@@ -26,10 +25,11 @@ from missions.terrains import continuous_field, discrete_field
 @lru_cache(maxsize=16)
 def _raster_field(path: str, mtime: float, feature: str, grid_size: int, npz_key: str | None,
                   band: int | None, nodata: float | None, class_map: tuple | None,
-                  n_classes: int) -> np.ndarray:
+                  n_classes: int, crop_square: bool) -> np.ndarray:
     field = prepare_raster(read_array(path, npz_key), feature=feature, grid_size=grid_size,
                            name=path, band=band, nodata=nodata,
-                           class_map=dict(class_map) if class_map else None, n_classes=n_classes)
+                           class_map=dict(class_map) if class_map else None, n_classes=n_classes,
+                           crop_square=crop_square)
     field.flags.writeable = False
     return field
 
@@ -48,12 +48,12 @@ def terrain_field(cfg: MissionConfig, rng: np.random.Generator) -> tuple[np.ndar
     if t.source == "raster":
         if not t.path:
             raise IppbenchError("mission.terrain.source='raster' needs mission.terrain.path")
-        p = Path(t.path).expanduser().resolve()
+        p = resolve_path(t.path).resolve()
         mtime = p.stat().st_mtime if p.is_file() else -1.0
         cmap = tuple(sorted((str(k), int(v)) for k, v in t.class_map.items())) \
             if t.class_map else None
         field = _raster_field(str(p), mtime, cfg.feature, cfg.grid_size, t.npz_key, t.band,
-                              t.nodata, cmap, cfg.n_classes)
+                              t.nodata, cmap, cfg.n_classes, bool(t.crop_square))
         return field, f"raster({p.name})"
     raise IppbenchError(f"mission.terrain.source must be 'synthetic' or 'raster', "
                         f"got {t.source!r}")
