@@ -65,7 +65,10 @@ def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="run_schema", node=RunConfig)
     for name in registry.names():
-        cls = registry.get(name)
+        try:
+            cls = registry.get(name)
+        except IppbenchError:
+            continue  # a broken plugin must not break the others; precheck reports it if used
         node = dataclasses.make_dataclass(
             f"{name}_planner_config",
             [("name", str, dataclasses.field(default=name)),
@@ -91,6 +94,8 @@ def precheck_overrides(args: list[str]) -> None:
         for choice in value.split(","):
             if choice and choice not in known:
                 raise unknown_name_error(group, choice, known)
+            if group == "planner" and choice:
+                registry.get(choice)  # surfaces "cannot be loaded" errors of plugins
 
 
 def remove_empty_dirs(leaf: Path, stop: Path) -> None:
