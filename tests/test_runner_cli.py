@@ -201,3 +201,16 @@ def test_version_and_planners(capsys):
     code, out, _ = cli(capsys, "planners")
     assert code == 0
     assert "greedy" in out and "coverage" in out
+
+
+def test_broken_plugin_does_not_break_other_planners(capsys, tmp_path, monkeypatch):
+    from ippbench.registry import PlannerEntry, registry
+
+    registry.names()  # load the entry points first
+    monkeypatch.setitem(registry._entries, "broken_plugin",
+                        PlannerEntry("broken_plugin", "no_such_module.sub:Planner", "test"))
+    run_ok(capsys, tmp_path / "ok", "n_missions=1", "planner=greedy")
+    code, _out, err = cli(capsys, "run", f"results_dir={tmp_path / 'bad'}", *SMALL,
+                          "n_missions=1", "planner=broken_plugin")
+    assert_user_error(code, err, "cannot be loaded")
+    assert "cannot be loaded" in err and "no_such_module" in err
