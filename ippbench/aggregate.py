@@ -81,4 +81,7 @@ def format_summary(agg: pd.DataFrame) -> str:
         row["seeds"] = int(r["n_seeds"])
         row["missions"] = int(r["n_missions"])
         rows.append(row)
-    return pd.DataFrame(rows).to_string(index=False)
+    df = pd.DataFrame(rows)
+    order = [c for c in [*GROUP, *(m for m, sc in METRICS.items() if sc), "replan_s", "seeds",
+                         "missions"] if c in df]
+    return df[order].fillna("-").to_string(index=False)
