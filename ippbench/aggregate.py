@@ -22,12 +22,23 @@ def per_seed_means(episodes: pd.DataFrame, group: list[str] | None = None) -> pd
     return episodes.groupby([*group, "seed"], dropna=False)[cols].mean().reset_index()
 
 
-def aggregate(episodes: pd.DataFrame, group: list[str] | None = None) -> pd.DataFrame:
+def aggregate(episodes: pd.DataFrame, group: list[str] | None = None,
+              std_over: str = "seeds") -> pd.DataFrame:
     """Mean and std over seeds of the per-seed means; columns ``<metric>_mean/_std``.
 
-    Also reports ``n_seeds`` and ``n_missions`` (missions per seed, minimum over seeds).
+    With ``std_over="missions"`` the std is taken over individual missions instead (what a
+    single-seed run can report). Also reports ``n_seeds`` and ``n_missions`` (missions per
+    seed, minimum over seeds).
     """
     group = GROUP if group is None else group
+    if std_over == "missions":
+        cols = [m for m in METRICS if m in episodes]
+        g = episodes.groupby(group, dropna=False)
+        out = g[cols].mean().add_suffix("_mean").join(g[cols].std(ddof=1).fillna(0.0)
+                                                      .add_suffix("_std"))
+        out["n_seeds"] = g["seed"].nunique()
+        out["n_missions"] = g.size()
+        return out.reset_index()
     per_seed = per_seed_means(episodes, group)
     cols = [m for m in METRICS if m in per_seed]
     g = per_seed.groupby(group, dropna=False)

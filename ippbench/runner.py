@@ -106,7 +106,8 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
               file=sys.stderr)
     run_missions(cfg, store, todo, progress=cfg.progress)
     episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
-    table = format_summary(aggregate(episodes))
+    table = format_summary(aggregate(episodes, std_over="missions"))
+    print("mean (std over missions); accuracy metrics x100, replanning time in s")
     print(table)
     print(f"results: {run_dir}")
     return table
@@ -125,7 +126,8 @@ def summarize(paths: list[Path]) -> str:
     if not files:
         raise IppbenchError(f"no episodes.parquet under {', '.join(map(str, paths))}")
     episodes = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
-    return format_summary(aggregate(episodes))
+    return ("mean over missions per seed, then mean (std) over seeds; accuracy metrics x100, "
+            "replanning time in s\n" + format_summary(aggregate(episodes)))
 
 
 __all__ = ["execute_run", "run_missions", "summarize", "validate_run"]
