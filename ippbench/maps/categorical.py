@@ -26,6 +26,7 @@ from math import factorial
 import numpy as np
 from scipy.special import logsumexp
 
+from ippbench.maps.base import ViewOfBelief
 from ippbench.sensors import Measurement, Sites
 
 #: Probabilities are clipped to this floor before logs, so entropies stay finite.
@@ -227,7 +228,7 @@ class CategoricalBelief(CategoricalBase):
         self.version += 1
 
 
-class CategoricalView(CategoricalBase):
+class CategoricalView(ViewOfBelief, CategoricalBase):
     """A look-ahead over a :class:`CategoricalBelief` (expected or sampled, see module).
 
     A view links to its parent (belief or view) and the cells its step touched, so its
@@ -246,14 +247,6 @@ class CategoricalView(CategoricalBase):
         self.counts = counts
         self.base_version = base.version
         self._cache: dict[str, np.ndarray] = {}
-
-    def _root(self) -> CategoricalBelief:
-        return self.base
-
-    def _check(self) -> None:
-        if self.base.version != self.base_version:
-            raise RuntimeError("look-ahead view used after its belief was updated; "
-                               "simulate again from the updated belief")
 
     def _base_and_counts(self) -> tuple[CategoricalBelief, np.ndarray | None]:
         self._check()

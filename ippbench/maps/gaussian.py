@@ -24,6 +24,7 @@ from scipy.linalg import solve_triangular as _solve_triangular
 from scipy.spatial.distance import cdist
 from scipy.special import ndtr
 
+from ippbench.maps.base import ViewOfBelief
 from ippbench.sensors import Measurement, Sites
 
 #: Smallest variance a view or belief reports, so that σ and ratios stay finite.
@@ -254,7 +255,7 @@ class GPBelief(GaussianBelief):
         self.version += 1
 
 
-class GaussianView(GaussianBase):
+class GaussianView(ViewOfBelief, GaussianBase):
     """A look-ahead posterior ``P = P_t − U Uᵀ`` over a live Gaussian belief.
 
     ``U`` has one column per simulated site. A view stores only what its own batch added
@@ -285,14 +286,6 @@ class GaussianView(GaussianBase):
     def root(cls, base: GaussianBelief) -> GaussianView:
         """The empty view (no simulated measurement) of ``base``."""
         return cls(base, None, None, None, None, None, base.variance)
-
-    def _root(self) -> GaussianBelief:
-        return self.base
-
-    def _check(self) -> None:
-        if self.base.version != self.base_version:
-            raise RuntimeError("look-ahead view used after its belief was updated; "
-                               "simulate again from the updated belief")
 
     @property
     def U(self) -> np.ndarray:
