@@ -3,6 +3,7 @@
 ::
 
     ippbench run [HYDRA OVERRIDES...]     run a benchmark (Hydra app; -m for multirun)
+    ippbench train [HYDRA OVERRIDES...]   train a PPO policy (rl_ours / rl_base_c / rl_base_d)
     ippbench planners                     list the registered planners and capabilities
     ippbench summarize PATH...            aggregate the episodes.parquet files under PATH
     ippbench tables PATH... [--out DIR]   paper-style LaTeX tables + comparison with the paper
@@ -28,10 +29,12 @@ CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 #: Keys that do not change what a run computes, so they are not part of its directory.
 NON_IDENTITY_KEYS = ("hydra", "n_missions", "progress", "results_dir")
 
-USAGE = """usage: ippbench {run,planners,summarize,tables} ...
+USAGE = """usage: ippbench {run,train,planners,summarize,tables} ...
 
   run [OVERRIDES]      run a benchmark; e.g. ippbench run planner=greedy mission=discrete
                        (Hydra overrides; -m/--multirun for sweeps, --cfg job to print config)
+  train [OVERRIDES]    train a PPO policy: planner=rl_ours|rl_base_c|rl_base_d
+                       total_timesteps=... (Hydra, like run; resumable)
   planners             list registered planners
   summarize PATH...    aggregate episodes.parquet files (mean over missions per seed,
                        mean (std) over seeds)
@@ -202,6 +205,10 @@ def main(argv: list[str] | None = None) -> None:
             run_app(rest)
         elif cmd == "planners":
             print(list_planners())
+        elif cmd == "train":
+            from planners.ppo.cli import train_app
+
+            train_app(rest)
         elif cmd == "tables":
             write_tables_cli(rest)
         elif cmd == "summarize":
@@ -211,7 +218,8 @@ def main(argv: list[str] | None = None) -> None:
                 raise IppbenchError("summarize needs at least one results directory or file")
             print(summarize([Path(p) for p in rest]))
         else:
-            raise unknown_name_error("command", cmd, ["run", "planners", "summarize", "tables"])
+            raise unknown_name_error("command", cmd,
+                                     ["run", "train", "planners", "summarize", "tables"])
     except IppbenchError as exc:
         print(f"ippbench: error: {exc}", file=sys.stderr)
         sys.exit(2)

@@ -76,6 +76,10 @@ CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 ENV_ID = "ippbench/IPP-v0"
 #: Version of the observation encoding; bump when :func:`build_observation` changes meaning.
 OBS_FORMAT = "ippbench-obs-v1"
+#: Clip bound of the prev-C mean channel (fields live in [0, 1]).
+MEAN_BOUND = 5.0
+#: Clip bound of the ``l_GP`` entry (normalised units; the Varying range is [0.15, 0.55]).
+MAX_LENGTHSCALE = 5.0
 
 __all__ = ["ENV_ID", "BeliefSnapshot", "IPPEnv", "LowRankKalmanBelief", "MissionSampler",
            "build_observation", "default_reward_scale", "load_mission_config",
@@ -171,8 +175,9 @@ def _channel_layout(spec: MissionSpec, formulation: str) -> tuple[list[str], np.
         return ["p_interest", "uncertainty"], np.array([1.0, unc_scale]), [(0.0, 1.0)] * 2
     if formulation == "prev":
         if spec.feature == "continuous":
+            # the mean of a [0, 1] field stays near it; the bound only guards outliers
             return ["mean", "variance"], np.array([1.0, unc_scale]), \
-                [(-np.inf, np.inf), (0.0, 1.0)]
+                [(-MEAN_BOUND, MEAN_BOUND), (0.0, 1.0)]
         k = spec.n_classes
         return [f"p_class{c}" for c in range(k)] + ["entropy"], \
             np.array([1.0] * k + [unc_scale]), [(0.0, 1.0)] * (k + 1)
@@ -214,7 +219,7 @@ def observation_space(signature: dict[str, Any], spec: MissionSpec) -> spaces.Di
     vlo = np.zeros(d, np.float32)
     vhi = np.ones(d, np.float32)
     if signature["formulation"] == "ours":
-        vhi[3] = np.inf  # l_GP in normalised units: any positive lengthscale
+        vhi[3] = MAX_LENGTHSCALE
     return spaces.Dict({"grid": spaces.Box(lo, hi, dtype=np.float32),
                         "vector": spaces.Box(vlo, vhi, dtype=np.float32)})
 
@@ -266,6 +271,7 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
     vec = np.clip(np.asarray(st.vector, float), 0.0, None)
     vec[:3] = np.minimum(vec[:3], 1.0)
     if formulation.name == "ours":
+        vec[3] = min(vec[3], MAX_LENGTHSCALE)
         vec[4] = min(vec[4], 1.0)
     return {"grid": grid.astype(np.float32), "vector": vec.astype(np.float32)}
 
@@ -491,7 +497,8 @@ class IPPEnv(gym.Env):
             if sig != self.signature:
                 raise IppbenchError(
                     f"mission {mission.spec.feature}/{mission.spec.protocol}#"
-                    f"{mission.spec.mission_index} has observation signature {_diff(sig, self.signature)} "
+                    f"{mission.spec.mission_index} has observation signature "
+                    f"{_diff(sig, self.signature)} "
                     f"but this env was built for {self.signature['variant']} with "
                     f"{len(self.signature['channels'])} channels and "
                     f"{self.signature['n_actions']} actions; use one feature type per env "

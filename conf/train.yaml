@@ -1,0 +1,47 @@
+# ippbench train: PPO training of a learned planner (schema: planners.ppo.train.TrainConfig).
+#   ippbench train planner=rl_base_d total_timesteps=300000 export_dir=planners/checkpoints
+# The planner fixes the formulation and the training missions (rl_ours: ours, continuous +
+# discrete, varying; rl_base_c / rl_base_d: prev, continuous / discrete, static).
+defaults:
+  - train_schema
+  - override hydra/job_logging: stdout
+  - _self_
+
+planner: rl_ours
+total_timesteps: 200000
+n_envs: 8
+n_steps: 128
+batch_size: 256
+n_epochs: 4
+learning_rate: 0.0003
+gamma: 0.99
+gae_lambda: 0.95
+ent_coef: 0.01
+clip_range: 0.2
+vf_coef: 0.5
+max_grad_norm: 0.5
+obs_size: 16
+pose_channel: true
+reward_scale: null      # null: 10 / n_cells
+cnn_channels: [16, 32, 32]
+cnn_features: 256
+vector_features: 64
+head_units: [64]
+activation: tanh
+beta: 1.0               # prev-C confidence factor (rl_base_c)
+undecided_margin: 0.05  # prev-D undecided band (rl_base_d)
+seed: 0
+out_dir: results/train/${planner}-seed${seed}   # git-ignored
+export_dir: null        # null: the policy goes to out_dir
+eval_every_steps: 20000
+n_eval_missions: 8
+resume: false
+progress: true
+torch_threads: 1        # 2 only on an otherwise idle machine (see TrainConfig)
+
+hydra:
+  run:
+    dir: ${out_dir}
+  output_subdir: null
+  job:
+    chdir: false

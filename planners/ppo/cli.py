@@ -1,0 +1,55 @@
+"""``ippbench train``: a Hydra app around :func:`planners.ppo.train.train`.
+
+::
+
+    ippbench train planner=rl_ours total_timesteps=1000000 seed=0
+    ippbench train planner=rl_base_d export_dir=planners/checkpoints
+    ippbench train planner=rl_ours out_dir=runs/ours resume=true   # continue a run
+    ippbench train --cfg job                                       # print the config
+
+The config is ``conf/train.yaml`` over the schema :class:`~planners.ppo.train.TrainConfig`
+(stored in Hydra's ConfigStore as ``train_schema``), so a misspelled key fails when the
+config is composed. Bad values print ``ippbench: error: …`` and exit with status 2.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ippbench.errors import IppbenchError
+
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+
+
+def _task(cfg) -> None:
+    from omegaconf import OmegaConf
+
+    from planners.ppo.train import train
+
+    try:
+        obj = OmegaConf.to_object(cfg)
+        path = train(obj)
+    except IppbenchError as exc:
+        print(f"ippbench: error: {exc}", file=sys.stderr)
+        sys.exit(2)
+    print(f"policy written to {path} (config and seed in {path.with_suffix('.yaml')})")
+
+
+def train_app(args: list[str]) -> None:
+    """Compose ``conf/train.yaml`` with Hydra overrides ``args`` and train."""
+    import hydra
+    from hydra.core.config_store import ConfigStore
+
+    from planners.ppo.train import TrainConfig
+
+    if not (CONF_DIR / "train.yaml").is_file():
+        raise IppbenchError(f"config file {CONF_DIR / 'train.yaml'} is missing; install "
+                            "ippbench from its source tree with `pip install -e .`")
+    ConfigStore.instance().store(name="train_schema", node=TrainConfig)
+    argv = sys.argv
+    sys.argv = ["ippbench train", *args]
+    try:
+        hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")(_task)()
+    finally:
+        sys.argv = argv

@@ -1,0 +1,136 @@
+"""The policy network: an IMPALA CNN over the grid channels and an MLP over the vector.
+
+* :class:`IPPEncoder` (plain torch): IMPALA stacks (conv 3×3 → max-pool 3×3/2 → two
+  residual blocks ``x + conv(relu(conv(relu(x))))``), one stack per entry of
+  ``cnn_channels``; ReLU, flatten, ``Linear → cnn_features`` + ReLU; in parallel
+  ``Linear(vector_dim → vector_features)`` + ReLU; the two are concatenated.
+* :class:`IPPFeaturesExtractor`: the encoder as a Stable-Baselines3 features extractor
+  (for ``MaskablePPO`` with ``MaskableActorCriticPolicy``; the policy and value heads are
+  SB3's MLP heads, ``net_arch = dict(pi=head_units, vf=head_units)``).
+* :class:`PolicyNet` (plain torch): encoder + policy head + action logits, rebuilt from a
+  checkpoint's ``network`` description and actor ``state_dict`` for inference, so shipped
+  files never contain pickled SB3 objects.
+
+A network is described by a plain dict (:func:`network_config`), stored in checkpoints.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import torch
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from torch import nn
+
+ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
+
+
+def network_config(in_channels: int, obs_size: int, vector_dim: int, n_actions: int,
+                   cnn_channels: list[int], cnn_features: int, vector_features: int,
+                   head_units: list[int], activation: str = "tanh") -> dict[str, Any]:
+    """The plain-data description of a network (what :class:`PolicyNet` needs)."""
+    if activation not in ACTIVATIONS:
+        raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
+    return {"in_channels": int(in_channels), "obs_size": int(obs_size),
+            "vector_dim": int(vector_dim), "n_actions": int(n_actions),
+            "cnn_channels": [int(c) for c in cnn_channels], "cnn_features": int(cnn_features),
+            "vector_features": int(vector_features), "head_units": [int(u) for u in head_units],
+            "activation": activation}
+
+
+class ResidualBlock(nn.Module):
+    """``x + conv(relu(conv(relu(x))))`` with 3×3 convolutions keeping the channel count."""
+
+    def __init__(self, channels: int) -> None:
+        super().__init__()
+        self.conv0 = nn.Conv2d(channels, channels, 3, padding=1)
+        self.conv1 = nn.Conv2d(channels, channels, 3, padding=1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return x + self.conv1(torch.relu(self.conv0(torch.relu(x))))
+
+
+class ImpalaStack(nn.Module):
+    """conv 3×3 → max-pool 3×3 stride 2 (halves the side, rounding up) → 2 residual blocks."""
+
+    def __init__(self, in_channels: int, out_channels: int) -> None:
+        super().__init__()
+        self.conv = nn.Conv2d(in_channels, out_channels, 3, padding=1)
+        self.pool = nn.MaxPool2d(3, stride=2, padding=1)
+        self.res0 = ResidualBlock(out_channels)
+        self.res1 = ResidualBlock(out_channels)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.res1(self.res0(self.pool(self.conv(x))))
+
+
+class IPPEncoder(nn.Module):
+    """IMPALA CNN over ``grid`` (B, C, S, S) ⊕ MLP over ``vector`` (B, d) -> (B, F)."""
+
+    def __init__(self, in_channels: int, obs_size: int, vector_dim: int,
+                 cnn_channels: list[int], cnn_features: int, vector_features: int) -> None:
+        super().__init__()
+        stacks, c, s = [], in_channels, obs_size
+        for out in cnn_channels:
+            stacks.append(ImpalaStack(c, out))
+            c, s = out, (s + 1) // 2
+        self.cnn = nn.Sequential(*stacks)
+        self.cnn_head = nn.Linear(c * s * s, cnn_features)
+        self.vec_head = nn.Linear(vector_dim, vector_features)
+        self.features_dim = cnn_features + vector_features
+
+    def forward(self, grid: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
+        x = torch.relu(self.cnn(grid)).flatten(1)
+        return torch.cat([torch.relu(self.cnn_head(x)), torch.relu(self.vec_head(vector))], 1)
+
+
+class IPPFeaturesExtractor(BaseFeaturesExtractor):
+    """:class:`IPPEncoder` as an SB3 features extractor over a ``Dict(grid, vector)`` space."""
+
+    def __init__(self, observation_space, cnn_channels: list[int] = (16, 32, 32),
+                 cnn_features: int = 256, vector_features: int = 64) -> None:
+        c, s, _ = observation_space["grid"].shape
+        d = observation_space["vector"].shape[0]
+        encoder = IPPEncoder(c, s, d, list(cnn_channels), cnn_features, vector_features)
+        super().__init__(observation_space, encoder.features_dim)
+        self.encoder = encoder
+
+    def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
+        return self.encoder(observations["grid"], observations["vector"])
+
+
+def _mlp(in_dim: int, units: list[int], activation: str) -> nn.Sequential:
+    # The same layout as SB3's MlpExtractor.policy_net, so state_dict keys carry over.
+    layers: list[nn.Module] = []
+    for u in units:
+        layers += [nn.Linear(in_dim, u), ACTIVATIONS[activation]()]
+        in_dim = u
+    return nn.Sequential(*layers)
+
+
+class PolicyNet(nn.Module):
+    """Inference policy: action logits ``(B, n_actions)`` from ``(grid, vector)``."""
+
+    def __init__(self, config: dict[str, Any]) -> None:
+        super().__init__()
+        self.config = dict(config)
+        self.encoder = IPPEncoder(config["in_channels"], config["obs_size"],
+                                  config["vector_dim"], config["cnn_channels"],
+                                  config["cnn_features"], config["vector_features"])
+        self.pi = _mlp(self.encoder.features_dim, config["head_units"], config["activation"])
+        last = config["head_units"][-1] if config["head_units"] else self.encoder.features_dim
+        self.action_net = nn.Linear(last, config["n_actions"])
+
+    def forward(self, grid: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
+        return self.action_net(self.pi(self.encoder(grid, vector)))
+
+
+def actor_state_dict(sb3_policy) -> dict[str, torch.Tensor]:
+    """The :class:`PolicyNet` state of an SB3 ``MaskableActorCriticPolicy`` (copied tensors)."""
+    out: dict[str, torch.Tensor] = {}
+    parts = {"encoder": sb3_policy.features_extractor.encoder,
+             "pi": sb3_policy.mlp_extractor.policy_net, "action_net": sb3_policy.action_net}
+    for prefix, module in parts.items():
+        for k, v in module.state_dict().items():
+            out[f"{prefix}.{k}"] = v.detach().clone().cpu()
+    return out

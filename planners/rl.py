@@ -1,0 +1,171 @@
+"""Learned planners: PPO policies trained with :mod:`planners.ppo` (paper §IV-C).
+
+* ``rl_ours``: the unified state of formulation ``ours``, trained on mixed continuous and
+  discrete missions with Varying hyperparameters and conditioned on ``(l_GP, f_th)``.
+* ``rl_base_c`` / ``rl_base_d``: the paper's baselines, on the prev-C / prev-D states and
+  rewards, trained on Static missions of their own feature type only.
+
+``plan(ctx)`` builds the observation with :func:`ippbench.gym_env.build_observation` (the
+function the training env uses), runs the policy network, masks invalid actions and takes
+the arg-max (``deterministic=True``) or samples from the masked softmax with the planner's
+own stream. The checkpoint (default: the shipped ``planners/checkpoints/<name>.pt``) is
+loaded lazily at the first ``reset``, cached per process, and checked against every mission
+it serves (observation/action signature, feature type); a missing file is reported when
+the planner is built. ``reset`` pins torch to one intra-op thread for the process (batch-1
+inference gains nothing from more). Importing this module does not import torch.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ippbench.errors import IppbenchError
+from ippbench.mission import MissionSpec, PlanningContext
+from ippbench.planner import Planner
+
+CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
+
+#: (resolved path, mtime_ns, size) -> (checkpoint data without tensors, PolicyNet)
+_CACHE: dict[tuple[str, int, int], tuple[dict[str, Any], Any]] = {}
+
+
+def shipped_checkpoint(name: str) -> Path:
+    """Path of the policy shipped for planner ``name``."""
+    return CHECKPOINT_DIR / f"{name}.pt"
+
+
+def load_policy(path: str | Path) -> tuple[dict[str, Any], Any]:
+    """Load (or fetch from the per-process cache) a verified checkpoint and its network."""
+    from planners.ppo.checkpoint import build_policy, load_checkpoint
+
+    p = Path(path).expanduser()
+    try:
+        st = p.resolve().stat()
+    except OSError:
+        raise IppbenchError(f"policy checkpoint {str(p)!r} does not exist") from None
+    key = (str(p.resolve()), st.st_mtime_ns, st.st_size)
+    if key not in _CACHE:
+        data = load_checkpoint(p)
+        net = build_policy(data)
+        meta = {k: v for k, v in data.items() if k != "state_dict"}
+        if len(_CACHE) >= 16:  # e.g. a long training run re-exporting; keep memory bounded
+            _CACHE.clear()
+        _CACHE[key] = (meta, net)
+    return _CACHE[key]
+
+
+class RLPlanner(Planner):
+    """Base of the PPO planners; subclasses set the name and capabilities."""
+
+    version = 1
+    stochastic = False
+    needs_checkpoint = True
+
+    @dataclass
+    class Params:
+        """RL planner hyperparameters."""
+
+        checkpoint: str | None = None  # policy file; None: planners/checkpoints/<name>.pt
+        deterministic: bool = True  # arg-max action; False: sample with the planner stream
+
+    #: The loaded network and checkpoint metadata (per instance; never pickled).
+    _policy: Any = None
+    _meta: dict[str, Any] | None = None
+
+    @property
+    def checkpoint_path(self) -> Path:
+        c = self.params.checkpoint
+        return Path(c).expanduser() if c else shipped_checkpoint(self.name)
+
+    def validate_params(self) -> None:
+        # Fail when the planner is built (before a run touches its directory), not at the
+        # first mission; loading and the signature check wait for reset().
+        path = self.checkpoint_path
+        if not path.is_file():
+            if self.params.checkpoint is None:
+                raise IppbenchError(
+                    f"planner {self.name!r} has no trained policy at {str(path)!r}; train one "
+                    f"with `ippbench train planner={self.name}` or pass "
+                    f"planner.params.checkpoint=PATH")
+            raise IppbenchError(f"policy checkpoint {str(path)!r} does not exist")
+
+    def reset(self, spec: MissionSpec, formulation, rng: np.random.Generator) -> None:
+        super().reset(spec, formulation, rng)
+        self._load(spec, formulation)
+
+    def _load(self, spec: MissionSpec, formulation) -> None:
+        """Load the checkpoint and check it against ``spec`` (raises IppbenchError)."""
+        from ippbench.gym_env import observation_signature
+        from planners.ppo.checkpoint import check_signature
+
+        path = self.checkpoint_path
+        meta, net = load_policy(path)
+        sig = meta["observation_signature"]
+        expected = observation_signature(spec, formulation.name, sig["obs_size"],
+                                         sig["pose_channel"])
+        check_signature(meta, expected, spec.feature, self.name, path)
+        import torch
+
+        torch.set_num_threads(1)  # batch-1 inference: threads only add overhead
+        self._policy, self._meta = net, meta
+
+    def action_logits(self, ctx: PlanningContext) -> np.ndarray:
+        """Unmasked policy logits for ``ctx``, shape ``(n_actions,)``."""
+        import torch
+
+        from ippbench.gym_env import build_observation
+
+        if self._policy is None:
+            if getattr(self, "spec", None) is None:
+                raise IppbenchError(f"planner {self.name!r}: call reset() before plan()")
+            self._load(self.spec, self.formulation)  # unpickled mid-mission
+        sig = self._meta["observation_signature"]
+        obs = build_observation(self.formulation, ctx.belief, ctx.position, ctx.budget_left_s,
+                                sig["obs_size"], sig["pose_channel"])
+        with torch.inference_mode():
+            logits = self._policy(torch.from_numpy(obs["grid"])[None],
+                                  torch.from_numpy(obs["vector"])[None])
+        return logits[0].numpy().astype(float)
+
+    def plan(self, ctx: PlanningContext) -> int:
+        logits = self.action_logits(ctx)
+        mask = np.asarray(ctx.valid_mask, bool)
+        logits = np.where(mask, logits, -np.inf)
+        if self.params.deterministic:
+            return int(np.argmax(logits))
+        p = np.exp(logits - logits.max())
+        return int(self.rng.choice(len(p), p=p / p.sum()))
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state.pop("_policy", None)  # torch modules stay out of pickles; reloaded by reset()
+        state.pop("_meta", None)
+        return state
+
+
+class RLOursPlanner(RLPlanner):
+    """PPO on the unified state (formulation ``ours``), both feature types."""
+
+    name = "rl_ours"
+    feature_types = frozenset({"continuous", "discrete"})
+    formulations = frozenset({"ours"})
+
+
+class RLBaseCPlanner(RLPlanner):
+    """PPO baseline on the prev-C state, continuous missions only."""
+
+    name = "rl_base_c"
+    feature_types = frozenset({"continuous"})
+    formulations = frozenset({"prev"})
+
+
+class RLBaseDPlanner(RLPlanner):
+    """PPO baseline on the prev-D state, discrete missions only."""
+
+    name = "rl_base_d"
+    feature_types = frozenset({"discrete"})
+    formulations = frozenset({"prev"})

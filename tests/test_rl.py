@@ -1,0 +1,319 @@
+"""The PPO planners: training, checkpoints, loading errors, inference, conformance."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+import pytest
+
+from ippbench.episode import run_episode
+from ippbench.errors import IppbenchError
+from ippbench.formulations import make_formulation
+from ippbench.gym_env import observation_signature
+from ippbench.registry import registry
+from ippbench.seeding import mission_seed
+from ippbench.testing import PlannerConformance, belief_fingerprint, small_mission
+from planners.rl import shipped_checkpoint
+
+pytestmark = pytest.mark.unit
+
+torch = pytest.importorskip("torch")
+
+from planners.ppo.checkpoint import (  # noqa: E402 - after the torch check
+    load_checkpoint,
+    save_checkpoint,
+    sidecar,
+)
+from planners.ppo.network import PolicyNet, network_config  # noqa: E402
+from planners.ppo.train import TRAINING_DISTRIBUTIONS, TrainConfig, train  # noqa: E402
+
+TINY = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "cnn_channels": [4, 8],
+        "cnn_features": 32, "vector_features": 16, "head_units": [16], "progress": False}
+
+
+def tiny_config(tmp: Path, planner: str = "rl_ours", **kw) -> TrainConfig:
+    opts = {**TINY, "total_timesteps": 256, "eval_every_steps": 128, "n_eval_missions": 2,
+            "out_dir": str(tmp), **kw}
+    return TrainConfig(planner=planner, **opts)
+
+
+def random_checkpoint(path: Path, planner: str, obs_size: int = 8, seed: int = 0,
+                      **override) -> Path:
+    """An untrained policy file for ``planner`` (fast fixture for loading and conformance)."""
+    form, _, features = TRAINING_DISTRIBUTIONS[planner]
+    spec = small_mission(features[0]).spec
+    sig = {**observation_signature(spec, form, obs_size, True), **override}
+    net = network_config(len(sig["channels"]), obs_size, sig["vector_dim"], sig["n_actions"],
+                         [4, 8], 16, 8, [16])
+    torch.manual_seed(seed)
+    state = PolicyNet(net).state_dict()
+    return save_checkpoint(path, planner=planner, feature_types=features,
+                           observation_signature=sig, network=net, state_dict=state)
+
+
+@pytest.fixture(scope="session")
+def rl_checkpoints(tmp_path_factory) -> dict[str, Path]:
+    """The shipped policies where they exist, else untrained stand-ins."""
+    tmp = tmp_path_factory.mktemp("ckpt")
+    return {name: shipped_checkpoint(name) if shipped_checkpoint(name).is_file()
+            else random_checkpoint(tmp / f"{name}.pt", name) for name in TRAINING_DISTRIBUTIONS}
+
+
+@pytest.fixture(scope="session")
+def trained(tmp_path_factory) -> Path:
+    """A tiny real training run of rl_ours (256 steps, 2 envs, tiny network)."""
+    out = tmp_path_factory.mktemp("train")
+    return train(tiny_config(out))
+
+
+# --- import hygiene ---------------------------------------------------------------------------
+def test_imports_do_not_load_torch():
+    code = ("import sys, ippbench, ippbench.gym_env, planners.rl, planners.ppo\n"
+            "from ippbench.registry import registry\n"
+            "for n in registry.names(): registry.get(n)\n"
+            "import gymnasium; gymnasium.spec('ippbench/IPP-v0')\n"
+            "bad = sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('torch', 'stable_baselines3', 'sb3_contrib'))\n"
+            "assert not bad, bad\n")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+# --- training ---------------------------------------------------------------------------------
+def test_tiny_training_writes_loadable_checkpoint(trained):
+    assert trained.name == "rl_ours.pt" and sidecar(trained).is_file()
+    assert trained.stat().st_size < 5 * 2**20
+    data = load_checkpoint(trained)
+    assert data["format"] == "ippbench-policy-v1" and data["planner"] == "rl_ours"
+    assert data["training"]["num_timesteps"] == 256
+    assert [e["num_timesteps"] for e in data["training"]["eval"]] == [128, 256]
+    assert 0.0 <= data["training"]["eval"][-1]["ii"] <= 1.0
+    assert data["train_config"]["seed"] == 0 and data["code_version"]["ippbench"]
+    out = trained.parent
+    for name in ("eval.csv", "progress.csv", "resume.zip", "rl_ours.yaml"):
+        assert (out / name).is_file(), name
+    assert "seed: 0" in (out / "rl_ours.yaml").read_text()
+
+
+def test_sb3_policy_and_plain_policy_agree(trained):
+    """Save/load round trip: the shipped plain torch policy acts exactly like the SB3 one."""
+    from sb3_contrib import MaskablePPO
+
+    from planners.ppo.train import make_env
+
+    cfg = tiny_config(trained.parent)
+    model = MaskablePPO.load(trained.parent / "resume.zip", device="cpu")
+    planner = registry.make("rl_ours", checkpoint=str(trained))
+    env = make_env(cfg)
+    obs, _ = env.reset(seed=4)
+    planner.reset(env.mission.spec, env.formulation, np.random.default_rng(0))
+    for _ in range(40):
+        mask = env.action_masks()
+        a_sb3, _ = model.predict(obs, action_masks=mask, deterministic=True)
+        a_plan = planner.plan(env.mission.context())
+        assert int(a_sb3) == a_plan
+        obs, _, term, _, _ = env.step(a_plan)
+        if term:
+            obs, _ = env.reset()
+            planner.reset(env.mission.spec, env.formulation, np.random.default_rng(0))
+
+
+def test_resume_continues_step_count(trained, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(trained.parent, out)
+    cfg = tiny_config(out, total_timesteps=384, resume=True)
+    path = train(cfg)
+    data = load_checkpoint(path)
+    assert data["training"]["num_timesteps"] == 384
+    assert [e["num_timesteps"] for e in data["training"]["eval"]] == [128, 256, 384]
+    rows = (out / "eval.csv").read_text().strip().splitlines()
+    assert len(rows) == 4  # header + 3 evaluations
+
+
+def test_training_is_deterministic(tmp_path):
+    kw = {"total_timesteps": 128, "eval_every_steps": 128, "n_eval_missions": 0}
+    a = load_checkpoint(train(tiny_config(tmp_path / "a", "rl_base_d", **kw)))
+    b = load_checkpoint(train(tiny_config(tmp_path / "b", "rl_base_d", **kw)))
+    assert a["tensor_sha256"] == b["tensor_sha256"]
+
+
+def test_training_leaves_global_rng_alone(tmp_path):
+    import random
+
+    random.seed(1)
+    np.random.seed(1)  # noqa: NPY002 - checking the global state is restored
+    before = (random.getstate(), np.random.get_state()[1].copy())  # noqa: NPY002
+    train(tiny_config(tmp_path, "rl_base_d", total_timesteps=64, n_steps=32, batch_size=32,
+                      eval_every_steps=64, n_eval_missions=0))
+    assert random.getstate() == before[0]
+    assert np.array_equal(np.random.get_state()[1], before[1])  # noqa: NPY002
+
+
+def test_bad_training_config(tmp_path):
+    with pytest.raises(IppbenchError, match="Did you mean 'rl_base_c'"):
+        train(TrainConfig(planner="rl_bsae_c", out_dir=str(tmp_path)))
+    with pytest.raises(IppbenchError, match="batch_size"):
+        train(TrainConfig(batch_size=4096, n_envs=2, n_steps=64, out_dir=str(tmp_path)))
+
+
+def test_train_cli_rejects_bad_values(tmp_path, capsys):
+    from planners.ppo.cli import train_app
+
+    with pytest.raises(SystemExit) as exc:
+        train_app(["planner=rl_bse_d", f"out_dir={tmp_path}"])
+    assert exc.value.code == 2
+    assert "unknown trainable planner 'rl_bse_d'" in capsys.readouterr().err
+
+
+# --- checkpoint loading errors -------------------------------------------------------------
+def reset_planner(name: str, path: Path, feature: str | None = None):
+    form, _, features = TRAINING_DISTRIBUTIONS[name]
+    mission = small_mission(feature or features[0])
+    mission.reset(seed=0)
+    planner = registry.make(name, checkpoint=str(path))
+    planner.reset(mission.spec, make_formulation(form, mission.spec), np.random.default_rng(0))
+    return planner, mission
+
+
+def test_missing_checkpoint(tmp_path):
+    with pytest.raises(IppbenchError, match="does not exist"):
+        reset_planner("rl_ours", tmp_path / "nope.pt")
+
+
+def test_corrupted_checkpoint(tmp_path):
+    path = random_checkpoint(tmp_path / "p.pt", "rl_ours")
+    raw = bytearray(path.read_bytes())
+    raw[len(raw) // 2] ^= 0xFF
+    path.write_bytes(bytes(raw))
+    with pytest.raises(IppbenchError, match="corrupted: its SHA-256"):
+        reset_planner("rl_ours", path)
+    sidecar(path).unlink()  # without the sidecar the damage is found on reading
+    with pytest.raises(IppbenchError, match="corrupted"):
+        reset_planner("rl_ours", path)
+    path.write_bytes(b"not a checkpoint at all")
+    with pytest.raises(IppbenchError, match="corrupted or not a checkpoint"):
+        reset_planner("rl_ours", path)
+
+
+def test_tampered_tensors_and_wrong_format(tmp_path):
+    path = random_checkpoint(tmp_path / "p.pt", "rl_ours")
+    data = torch.load(path, weights_only=True)
+    key = next(iter(data["state_dict"]))
+    data["state_dict"][key] += 1.0
+    torch.save(data, path)
+    sidecar(path).unlink()
+    with pytest.raises(IppbenchError, match="tensors do not match"):
+        reset_planner("rl_ours", path)
+    torch.save({"format": "someone-else-v3", "weights": torch.zeros(3)}, path)
+    with pytest.raises(IppbenchError, match="format 'someone-else-v3'"):
+        reset_planner("rl_ours", path)
+
+
+def test_wrong_signature(tmp_path):
+    path = random_checkpoint(tmp_path / "p.pt", "rl_ours", n_actions=8)
+    with pytest.raises(IppbenchError, match=r"signature \(n_actions: checkpoint 8, mission 12"):
+        reset_planner("rl_ours", path)
+    other = random_checkpoint(tmp_path / "d.pt", "rl_base_d")
+    with pytest.raises(IppbenchError, match="trained for planner 'rl_base_d', not 'rl_base_c'"):
+        reset_planner("rl_base_c", other)
+    # a prev-D file relabelled for continuous missions: channel layout mismatch
+    from ippbench.gym_env import observation_signature as sig_of
+
+    d_sig = sig_of(small_mission("discrete").spec, "prev", 8, True)
+    fake = random_checkpoint(tmp_path / "c.pt", "rl_base_d", **d_sig)
+    data = torch.load(fake, weights_only=True)
+    save_checkpoint(fake, planner="rl_base_c", feature_types=["continuous"],
+                    observation_signature=data["observation_signature"],
+                    network=data["network"], state_dict=data["state_dict"])
+    with pytest.raises(IppbenchError, match="channels: checkpoint"):
+        reset_planner("rl_base_c", fake)
+
+
+def test_base_c_refuses_discrete_and_ours_refuses_prev(rl_checkpoints):
+    with pytest.raises(IppbenchError, match="rl_base_c"):
+        reset_planner("rl_base_c", rl_checkpoints["rl_base_c"], feature="discrete")
+    mission = small_mission("continuous")
+    planner = registry.make("rl_ours", checkpoint=str(rl_checkpoints["rl_ours"]))
+    with pytest.raises(IppbenchError, match="formulation ours only"):
+        planner.reset(mission.spec, make_formulation("prev", mission.spec),
+                      np.random.default_rng(0))
+
+
+# --- inference -------------------------------------------------------------------------------
+def test_same_seed_same_actions_and_sampling(rl_checkpoints):
+    path = str(rl_checkpoints["rl_ours"])
+
+    def actions(**params):
+        mission = small_mission("discrete", 3)
+        planner = registry.make("rl_ours", checkpoint=path, **params)
+        res = run_episode(mission, planner, make_formulation("ours", mission.spec),
+                          mission_seed(0, "static", "discrete", 3, "sensor"), 5)
+        return [r["action"] for r in res.steps]
+
+    assert actions() == actions()
+    assert actions(deterministic=False) == actions(deterministic=False)
+
+
+def test_planner_pickles_without_torch_modules(rl_checkpoints):
+    import pickle
+
+    planner, mission = reset_planner("rl_ours", rl_checkpoints["rl_ours"])
+    a = planner.plan(mission.context())
+    blob = pickle.dumps(planner)
+    assert b"torch" not in blob
+    clone = pickle.loads(blob)
+    assert clone.plan(mission.context()) == a  # reloads the cached policy on demand
+
+
+# --- conformance -----------------------------------------------------------------------------
+class _RLConformance(PlannerConformance):
+    """Conformance with the shipped (or stand-in) checkpoint, under the planner's formulation."""
+
+    @pytest.fixture(autouse=True)
+    def _checkpoint(self, rl_checkpoints):
+        self.planner_params = {"checkpoint": str(rl_checkpoints[self.planner_name])}
+
+    def episode(self, feature: str, formulation: str | None = None, index: int = 0,
+                planner=None, planner_seed: int = 7):
+        return super().episode(feature, formulation or self.formulations[0], index, planner,
+                               planner_seed)
+
+    def test_plan_does_not_mutate_belief(self):
+        # the inherited check runs formulation "ours", which the prev-only baselines refuse
+        for feature in self.supported:
+            mission = small_mission(feature, 2)
+            planner = self.make()
+            ctx = mission.reset(seed=2)
+            planner.reset(mission.spec, make_formulation(self.formulations[0], mission.spec),
+                          np.random.default_rng(0))
+            for _ in range(3):
+                if mission.done:
+                    break
+                before = belief_fingerprint(mission.belief)
+                a = planner.plan(ctx)
+                for x, y in zip(before, belief_fingerprint(mission.belief), strict=True):
+                    assert np.array_equal(x, y), "plan() mutated the live belief"
+                mission.step(a)
+                ctx = mission.context()
+
+
+class TestRLOurs(_RLConformance):
+    planner_name = "rl_ours"
+    formulations: ClassVar[tuple[str, ...]] = ("ours",)
+    planner_params: ClassVar[dict[str, Any]] = {}
+
+
+class TestRLBaseC(_RLConformance):
+    planner_name = "rl_base_c"
+    formulations: ClassVar[tuple[str, ...]] = ("prev",)
+    planner_params: ClassVar[dict[str, Any]] = {}
+
+
+class TestRLBaseD(_RLConformance):
+    planner_name = "rl_base_d"
+    formulations: ClassVar[tuple[str, ...]] = ("prev",)
+    planner_params: ClassVar[dict[str, Any]] = {}
