@@ -66,6 +66,7 @@ class PlannerConformance:
 
     planner_name: ClassVar[str] = ""
     planner_params: ClassVar[dict[str, Any]] = {}
+    #: Formulations the planner serves; the single-formulation checks use the first one.
     formulations: ClassVar[tuple[str, ...]] = ("ours", "prev")
 
     # --- helpers -------------------------------------------------------------------------
@@ -76,8 +77,9 @@ class PlannerConformance:
     def supported(self) -> list[str]:
         return sorted(registry.get(self.planner_name).feature_types)
 
-    def episode(self, feature: str, formulation: str = "ours", index: int = 0,
+    def episode(self, feature: str, formulation: str | None = None, index: int = 0,
                 planner=None, planner_seed: int = 7):
+        formulation = formulation or self.formulations[0]
         mission = small_mission(feature, index)
         planner = self.make() if planner is None else planner
         return run_episode(mission, planner, make_formulation(formulation, mission.spec),
@@ -131,7 +133,7 @@ class PlannerConformance:
             mission = small_mission(feature, 2)
             planner = self.make()
             ctx = mission.reset(seed=2)
-            planner.reset(mission.spec, make_formulation("ours", mission.spec),
+            planner.reset(mission.spec, make_formulation(self.formulations[0], mission.spec),
                           np.random.default_rng(0))
             for _ in range(3):
                 if mission.done:
@@ -172,5 +174,6 @@ class PlannerConformance:
             with pytest.raises(IppbenchError, match=self.planner_name):
                 cls.check_supports(mission.spec)
             with pytest.raises(IppbenchError):
-                self.make().reset(mission.spec, make_formulation("ours", mission.spec),
+                self.make().reset(mission.spec,
+                                  make_formulation(self.formulations[0], mission.spec),
                                   np.random.default_rng(0))

@@ -17,7 +17,7 @@ from ippbench.formulations import make_formulation
 from ippbench.gym_env import observation_signature
 from ippbench.registry import registry
 from ippbench.seeding import mission_seed
-from ippbench.testing import PlannerConformance, belief_fingerprint, small_mission
+from ippbench.testing import PlannerConformance, small_mission
 from planners.rl import shipped_checkpoint
 
 pytestmark = pytest.mark.unit
@@ -276,29 +276,6 @@ class _RLConformance(PlannerConformance):
     @pytest.fixture(autouse=True)
     def _checkpoint(self, rl_checkpoints):
         self.planner_params = {"checkpoint": str(rl_checkpoints[self.planner_name])}
-
-    def episode(self, feature: str, formulation: str | None = None, index: int = 0,
-                planner=None, planner_seed: int = 7):
-        return super().episode(feature, formulation or self.formulations[0], index, planner,
-                               planner_seed)
-
-    def test_plan_does_not_mutate_belief(self):
-        # the inherited check runs formulation "ours", which the prev-only baselines refuse
-        for feature in self.supported:
-            mission = small_mission(feature, 2)
-            planner = self.make()
-            ctx = mission.reset(seed=2)
-            planner.reset(mission.spec, make_formulation(self.formulations[0], mission.spec),
-                          np.random.default_rng(0))
-            for _ in range(3):
-                if mission.done:
-                    break
-                before = belief_fingerprint(mission.belief)
-                a = planner.plan(ctx)
-                for x, y in zip(before, belief_fingerprint(mission.belief), strict=True):
-                    assert np.array_equal(x, y), "plan() mutated the live belief"
-                mission.step(a)
-                ctx = mission.context()
 
 
 class TestRLOurs(_RLConformance):
