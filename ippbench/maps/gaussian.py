@@ -82,7 +82,7 @@ class GaussianBase:
 
     def interest_probability(self) -> np.ndarray:
         """Unified belief ``p(F(x) >= f_th) = 1 − Φ((f_th − μ)/σ)`` (eq. 5), shape ``(n,)``."""
-        key = getattr(self, "version", None)
+        key = self._root().version  # a belief update (or a stale view) invalidates the cache
         cached = getattr(self, "_p_interest", None)
         if cached is None or cached[0] != key:
             p = ndtr((self.mean - self.f_th) / np.sqrt(self.variance))
@@ -330,14 +330,6 @@ class GaussianView(ViewOfBelief, GaussianBase):
         self._check()
         self._var.flags.writeable = False
         return self._var
-
-    def interest_probability(self) -> np.ndarray:
-        self._check()
-        if getattr(self, "_p_interest", None) is None:
-            p = ndtr((self.base.mean - self.f_th) / np.sqrt(self._var))
-            p.flags.writeable = False
-            self._p_interest = (None, p)
-        return self._p_interest[1]
 
     def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> GaussianView:
         # single-candidate path: the same algebra as _simulate_many without the batching
