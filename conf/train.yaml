@@ -35,6 +35,7 @@ out_dir: results/train/${planner}-seed${seed}   # git-ignored
 export_dir: null        # null: the policy goes to out_dir
 eval_every_steps: 20000
 n_eval_missions: 8
+keep_best: false         # export the held-out-eval-best policy instead of the last
 resume: false
 progress: true
 torch_threads: 1        # 2 only on an otherwise idle machine (see TrainConfig)

@@ -95,6 +95,8 @@ class TrainConfig:
     export_dir: str | None = None  # where <planner>.pt/.sha256/.yaml go; None: out_dir
     eval_every_steps: int = 20_000  # evaluate + checkpoint this often (env steps)
     n_eval_missions: int = 8  # held-out missions per evaluation (alternating sources)
+    keep_best: bool = False  # export the evaluation-best policy, not the last one (model
+    # selection on the held-out eval missions, never on the benchmark's seeds)
     resume: bool = False  # continue from out_dir/resume.zip if it exists
     progress: bool = True  # tqdm progress bar on stderr
     torch_threads: int = 1  # torch intra-op threads; 2 is ~1.5x faster on an idle 2-core box
@@ -261,6 +263,11 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
         export_policy(model, cfg, ckpt, training)  # again, now with this evaluation
         model.save(out_dir / "resume.zip")
         write_eval_row(out_dir / "eval.csv", row)
+        best = out_dir / "best" / ckpt.name
+        if cfg.keep_best and res and (state.get("best") is None
+                                      or res["ii"] > state["best"]["ii"]):
+            state["best"] = row
+            copy_checkpoint(ckpt, best)
         write_run_yaml(ckpt, cfg, training)
         if logger is not None:
             for k, v in res.items():
@@ -289,6 +296,18 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
     if cfg.progress:
         cbs.append(Progress())
     return cbs, checkpoint_now
+
+
+def copy_checkpoint(src: Path, dst: Path) -> None:
+    """Copy a checkpoint and its ``.sha256`` sidecar (atomically, sidecar last)."""
+    import shutil
+
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    for a, b in ((src, dst), (src.with_name(src.name + ".sha256"),
+                              dst.with_name(dst.name + ".sha256"))):
+        tmp = b.with_name(b.name + ".tmp")
+        shutil.copyfile(a, tmp)
+        tmp.replace(b)
 
 
 def write_eval_row(path: Path, row: dict[str, Any]) -> None:
@@ -350,6 +369,8 @@ def train(cfg: TrainConfig) -> Path:
                 prev = read_run_record(ckpt)
                 state["evals"] = prev.get("eval", [])
                 state["wall_s_before"] = float(prev.get("wall_time_s", 0.0))
+                if (out_dir / "best" / ckpt.name).is_file() and state["evals"]:
+                    state["best"] = max(state["evals"], key=lambda r: r.get("ii", -1e9))
                 log_dir = out_dir / f"resumed-{model.num_timesteps}"
             else:
                 model = MaskablePPO(
@@ -383,11 +404,29 @@ def train(cfg: TrainConfig) -> Path:
             last = state["evals"][-1]["num_timesteps"] if state["evals"] else -1
             if last != model.num_timesteps:
                 checkpoint_now(model)
+            if cfg.keep_best:
+                select_best(ckpt, out_dir, cfg, state)
             vec.close()
         finally:
             torch.set_num_threads(threads)
             torch.use_deterministic_algorithms(deterministic)
     return ckpt
+
+
+def select_best(ckpt: Path, out_dir: Path, cfg: TrainConfig, state: dict[str, Any]) -> None:
+    """Replace the exported policy by the evaluation-best one and record which it is."""
+    best = out_dir / "best" / ckpt.name
+    evals = state["evals"]
+    if not best.is_file() or not evals:
+        return
+    chosen = max(evals, key=lambda r: r.get("ii", float("-inf")))
+    copy_checkpoint(best, ckpt)
+    last = evals[-1]
+    write_run_yaml(ckpt, cfg, {"num_timesteps": last["num_timesteps"],
+                               "wall_time_s": last["wall_time_s"], "eval": evals,
+                               "selected": {"num_timesteps": chosen["num_timesteps"],
+                                            "ii": chosen["ii"],
+                                            "rule": "highest held-out eval II"}})
 
 
 def read_run_record(ckpt: Path) -> dict[str, Any]:
