@@ -84,7 +84,10 @@ class MCTSPlanner(Planner):
         pw_alpha: float = 0.75
         epsilon_expand: float = 0.2  # random (not best one-step) expansion probability
         epsilon_rollout: float = 1.0  # random (not best one-step) rollout-action probability
-        per_cost: bool = True  # rewards per second of flight time
+        per_cost: bool = True  # objective "rate": rewards per second of flight time
+        objective: str = "rate"  # rate | integral (see the module docstring)
+        opportunity: float = 1.0  # integral: value of the time left after the horizon, in
+        # units of the root's best one-step reward rate
         time_limit_s: float | None = None  # optional anytime wall-clock limit per step
         discrete_observations: str = "expected"  # expected | sampled (see module docstring)
         final_action: str = "visits"  # visits (robust child) | mean (highest mean return)
@@ -107,6 +110,10 @@ class MCTSPlanner(Planner):
         if p.final_action not in ("visits", "mean"):
             raise IppbenchError("planner.params.final_action must be 'visits' or 'mean', "
                                 f"got {p.final_action!r}")
+        if p.objective not in ("rate", "integral"):
+            raise IppbenchError("planner.params.objective must be 'rate' or 'integral', "
+                                f"got {p.objective!r}")
+        check_positive("planner.params.opportunity", p.opportunity, allow_zero=True)
         if p.discrete_observations not in ("sampled", "expected"):
             raise IppbenchError("planner.params.discrete_observations must be 'sampled' or "
                                 f"'expected', got {p.discrete_observations!r}")
@@ -122,13 +129,28 @@ class MCTSPlanner(Planner):
         valid = np.flatnonzero(self.spec.valid_mask(position, budget))
         return Node(view, position, budget, valid)
 
+    def _value(self, reward, actions, budget_before):
+        """Objective value of the formulation ``reward`` of ``actions`` taken with
+        ``budget_before`` seconds left (scalars or arrays)."""
+        cost = self.spec.action_costs_s[actions]
+        if self.params.objective == "integral":
+            # the reward is held from the move's middle to the end of the mission
+            return reward * (budget_before - 0.5 * cost) / self._b0
+        return reward / cost if self.params.per_cost else reward
+
     def _edge(self, ctx: PlanningContext, node: Node, a: int) -> tuple[object, float]:
         view = node.view.simulate(ctx.sites(a, node.position),
                                   self.rng if self._sample else None)
         r = self.formulation.reward(node.view, view)
-        if self.params.per_cost:
-            r /= float(self.spec.action_costs_s[a])
-        return view, r
+        return view, float(self._value(r, a, node.budget_left_s))
+
+    def _terminal(self, budget_left_s: float) -> float:
+        """Objective ``integral``: value of the budget left after the horizon, assuming
+        information keeps arriving at the rate ``ρ`` and each piece is held to the end,
+        ``ρ·b²/2`` (normalised like the rewards). Zero for objective ``rate``."""
+        if self.params.objective != "integral":
+            return 0.0
+        return self._rho * budget_left_s ** 2 / (2.0 * self._b0)
 
     def _scores(self, ctx: PlanningContext, node: Node) -> dict[int, tuple[object, float]]:
         """Look-ahead and reward of every valid action at ``node`` (computed once, batched)."""
@@ -139,10 +161,10 @@ class MCTSPlanner(Planner):
             else:
                 views = node.view.simulate_many(sites)
             r = self.formulation.rewards(node.view, views)
-            if self.params.per_cost:
-                r = r / self.spec.action_costs_s[node.valid]
-            node.scores = {int(a): (v, float(x)) for a, v, x in zip(node.valid, views, r,
-                                                                    strict=True)}
+            value = self._value(r, node.valid, node.budget_left_s)
+            rate = r / self.spec.action_costs_s[node.valid]
+            node.scores = {int(a): (v, float(x), float(y))
+                           for a, v, x, y in zip(node.valid, views, value, rate, strict=True)}
         return node.scores
 
     def _child(self, node: Node, a: int, view, reward: float) -> Node:
@@ -158,8 +180,8 @@ class MCTSPlanner(Planner):
         if self.rng.random() < self.params.epsilon_expand:
             a = untried[int(self.rng.integers(len(untried)))]
         else:
-            a = max(untried, key=lambda u: scores[u][1])
-        view, r = scores[a]
+            a = max(untried, key=lambda u: scores[u][2])  # best reward rate
+        view, r, _ = scores[a]
         return self._child(node, a, view, r)
 
     def _select(self, node: Node) -> Node:
@@ -172,7 +194,9 @@ class MCTSPlanner(Planner):
         return kids[int(np.argmax(ucb))]
 
     def _rollout(self, ctx: PlanningContext, node: Node, steps: int) -> float:
-        """Discounted return of an ε-greedy rollout of ``steps`` actions from ``node``.
+        """Discounted return of an ε-greedy rollout of ``steps`` actions from ``node``
+        (greedy steps take the best one-step reward rate), plus the terminal value if the
+        rollout reaches the horizon.
 
         The default ``epsilon_rollout = 1`` (uniformly random rollouts) scored the same II as
         the reference's 0.5 on 6 paired continuous missions at 2.4x less replanning time,
@@ -190,12 +214,14 @@ class MCTSPlanner(Planner):
                 view, r = self._edge(ctx, probe, a)
             else:
                 scores = self._scores(ctx, probe)
-                a = max(scores, key=lambda u: scores[u][1])
-                view, r = scores[a]
+                a = max(scores, key=lambda u: scores[u][2])
+                view, r, _ = scores[a]
             total += disc * r
             disc *= self.params.gamma
             pos = self.spec.destination(pos, a)
             budget -= float(self.spec.action_costs_s[a])
+        else:
+            total += disc * self._terminal(budget)
         return total
 
     def _simulate(self, ctx: PlanningContext, root: Node) -> None:
@@ -212,6 +238,8 @@ class MCTSPlanner(Planner):
                 break
             node = self._select(node)
             path.append(node)
+        else:  # the tree path itself reached the horizon
+            tail = self._terminal(node.budget_left_s)
         ret = tail
         for nd in reversed(path):  # a node's value includes the reward of the edge into it
             ret = nd.reward + p.gamma * ret
@@ -223,6 +251,10 @@ class MCTSPlanner(Planner):
         root.valid = np.flatnonzero(ctx.valid_mask)
         if len(root.valid) == 1:
             return int(root.valid[0])
+        self._b0 = float(ctx.budget_left_s)
+        if self.params.objective == "integral":
+            best_rate = max(x[2] for x in self._scores(ctx, root).values())
+            self._rho = self.params.opportunity * max(best_rate, 0.0)
         deadline = None if self.params.time_limit_s is None \
             else time.perf_counter() + self.params.time_limit_s
         for _ in range(int(self.params.n_simulations)):
