@@ -3,7 +3,9 @@
 For every valid action, simulate the measurement it would take with the belief's
 look-ahead (expected observations for discrete maps), score it with the formulation's
 reward, divide by the action's flight time (``per_cost``; moves differ in cost), and take
-the best. Deterministic: ties go to the lowest action index.
+the best. Deterministic: ties go to the lowest action index. ``objective="integral"`` ranks
+moves by the information-integral objective of :mod:`planners.objectives` instead (the
+one-step form of MCTS's objective, so the two can be compared at equal objective).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ import numpy as np
 
 from ippbench.mission import PlanningContext
 from ippbench.planner import Planner
+from planners.objectives import check_objective, opportunity_rate, step_values, terminal_value
 
 
 def one_step_scores(ctx: PlanningContext, formulation, actions: np.ndarray,
@@ -49,9 +52,20 @@ class GreedyPlanner(Planner):
     class Params:
         """Greedy hyperparameters."""
 
-        per_cost: bool = True  # rank by reward per second of flight time
+        per_cost: bool = True  # objective "rate": rank by reward per second of flight time
+        objective: str = "rate"  # rate | integral (planners.objectives)
+        opportunity: float = 0.25  # integral: rate of the time left, x the best one-step rate
+
+    def validate_params(self) -> None:
+        check_objective(self.params.objective, self.params.opportunity)
 
     def plan(self, ctx: PlanningContext) -> int:
+        p = self.params
         valid = np.flatnonzero(ctx.valid_mask)
-        scores = one_step_scores(ctx, self.formulation, valid, self.params.per_cost)
+        rewards = one_step_scores(ctx, self.formulation, valid, per_cost=False)
+        costs, b = ctx.action_costs_s[valid], float(ctx.budget_left_s)
+        scores = step_values(p.objective, rewards, costs, b, b, p.per_cost)
+        if p.objective == "integral":
+            rho = opportunity_rate(p.opportunity, rewards, costs)
+            scores = scores + terminal_value(p.objective, rho, b - costs, b)
         return int(valid[int(np.argmax(scores))])

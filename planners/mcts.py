@@ -44,6 +44,7 @@ import numpy as np
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import MissionSpec, PlanningContext
 from ippbench.planner import Planner
+from planners.objectives import check_objective, opportunity_rate, step_values, terminal_value
 
 
 @dataclass(eq=False)
@@ -110,10 +111,7 @@ class MCTSPlanner(Planner):
         if p.final_action not in ("visits", "mean"):
             raise IppbenchError("planner.params.final_action must be 'visits' or 'mean', "
                                 f"got {p.final_action!r}")
-        if p.objective not in ("rate", "integral"):
-            raise IppbenchError("planner.params.objective must be 'rate' or 'integral', "
-                                f"got {p.objective!r}")
-        check_positive("planner.params.opportunity", p.opportunity, allow_zero=True)
+        check_objective(p.objective, p.opportunity)
         if p.discrete_observations not in ("sampled", "expected"):
             raise IppbenchError("planner.params.discrete_observations must be 'sampled' or "
                                 f"'expected', got {p.discrete_observations!r}")
@@ -132,11 +130,8 @@ class MCTSPlanner(Planner):
     def _value(self, reward, actions, budget_before):
         """Objective value of the formulation ``reward`` of ``actions`` taken with
         ``budget_before`` seconds left (scalars or arrays)."""
-        cost = self.spec.action_costs_s[actions]
-        if self.params.objective == "integral":
-            # the reward is held from the move's middle to the end of the mission
-            return reward * (budget_before - 0.5 * cost) / self._b0
-        return reward / cost if self.params.per_cost else reward
+        return step_values(self.params.objective, reward, self.spec.action_costs_s[actions],
+                           budget_before, self._b0, self.params.per_cost)
 
     def _edge(self, ctx: PlanningContext, node: Node, a: int) -> tuple[object, float]:
         view = node.view.simulate(ctx.sites(a, node.position),
@@ -145,12 +140,8 @@ class MCTSPlanner(Planner):
         return view, float(self._value(r, a, node.budget_left_s))
 
     def _terminal(self, budget_left_s: float) -> float:
-        """Objective ``integral``: value of the budget left after the horizon, assuming
-        information keeps arriving at the rate ``ρ`` and each piece is held to the end,
-        ``ρ·b²/2`` (normalised like the rewards). Zero for objective ``rate``."""
-        if self.params.objective != "integral":
-            return 0.0
-        return self._rho * budget_left_s ** 2 / (2.0 * self._b0)
+        """Value of the budget left at the horizon (zero for objective ``rate``)."""
+        return float(terminal_value(self.params.objective, self._rho, budget_left_s, self._b0))
 
     def _scores(self, ctx: PlanningContext, node: Node) -> dict[int, tuple[object, float]]:
         """Look-ahead and reward of every valid action at ``node`` (computed once, batched)."""
@@ -251,10 +242,10 @@ class MCTSPlanner(Planner):
         root.valid = np.flatnonzero(ctx.valid_mask)
         if len(root.valid) == 1:
             return int(root.valid[0])
-        self._b0 = float(ctx.budget_left_s)
+        self._b0, self._rho = float(ctx.budget_left_s), 0.0
         if self.params.objective == "integral":
-            best_rate = max(x[2] for x in self._scores(ctx, root).values())
-            self._rho = self.params.opportunity * max(best_rate, 0.0)
+            rates = [x[2] for x in self._scores(ctx, root).values()]
+            self._rho = opportunity_rate(self.params.opportunity, rates, 1.0)
         deadline = None if self.params.time_limit_s is None \
             else time.perf_counter() + self.params.time_limit_s
         for _ in range(int(self.params.n_simulations)):

@@ -31,30 +31,45 @@ def tiny_mission(feature: str, index: int):
     return build_mission(cfg, ProtocolConfig(), 0, index)
 
 
-def brute_force(ctx, formulation, depth: int) -> dict[int, float]:
-    """Best objective value per first action, over all valid sequences of ``depth``."""
+def brute_force(ctx, formulation, depth: int, objective: str = "rate",
+                opportunity: float = 0.25) -> dict[int, float]:
+    """Best objective value per first action, over all valid sequences of ``depth``.
+
+    ``rate``: sum of reward per second. ``integral`` (written out here, independently of
+    ``planners.objectives``): each reward times the budget left at the middle of its move
+    over the root budget, plus ``ρ·b_end²/(2·b_root)`` with ``ρ = opportunity ×`` the best
+    one-step reward rate at the root.
+    """
     spec = ctx.spec
+    b0 = ctx.budget_left_s
+    root_rates = [formulation.reward(ctx.belief, ctx.belief.simulate(ctx.sites(a)))
+                  / spec.action_costs_s[a] for a in np.flatnonzero(ctx.valid_mask)]
+    rho = opportunity * max(max(root_rates), 0.0)
     best: dict[int, float] = {}
     for seq in itertools.product(range(spec.n_actions), repeat=depth):
-        view, pos, budget, total = ctx.belief, np.asarray(ctx.position), ctx.budget_left_s, 0.0
+        view, pos, budget, total = ctx.belief, np.asarray(ctx.position), b0, 0.0
         ok = True
         for a in seq:
             if not spec.valid_mask(pos, budget)[a]:
                 ok = False
                 break
             nxt = view.simulate(ctx.sites(a, pos))
-            total += formulation.reward(view, nxt) / spec.action_costs_s[a]
-            view, budget = nxt, budget - spec.action_costs_s[a]
+            r, c = formulation.reward(view, nxt), spec.action_costs_s[a]
+            total += r / c if objective == "rate" else r * (budget - c / 2) / b0
+            view, budget = nxt, budget - c
             pos = spec.destination(pos, a)
         if ok:
+            if objective == "integral":
+                total += rho * budget ** 2 / (2 * b0)
             best[seq[0]] = max(best.get(seq[0], -np.inf), total)
     return best
 
 
 def trap_instances(feature: str, n_wanted: int = 2, max_tries: int = 40,
-                   require_trap: bool = True):
-    """(ctx, formulation, optimum, greedy action) with a clear optimum first action; with
-    ``require_trap`` only instances where greedy's first action is suboptimal."""
+                   require_trap: bool = True, objective: str = "rate"):
+    """(ctx, formulation, optimum, greedy action) with a clear optimum first action under
+    ``objective``; with ``require_trap`` only instances where the same objective's one-step
+    (greedy) choice is suboptimal."""
     found = []
     for index in range(max_tries):
         mission = tiny_mission(feature, index)
@@ -64,8 +79,8 @@ def trap_instances(feature: str, n_wanted: int = 2, max_tries: int = 40,
             if ctx.valid_mask[a]:
                 mission.step(a)
                 ctx = mission.context()
-        best = brute_force(ctx, formulation, DEPTH)
-        greedy = registry.make("greedy")
+        best = brute_force(ctx, formulation, DEPTH, objective)
+        greedy = registry.make("greedy", objective=objective)
         greedy.reset(mission.spec, formulation, np.random.default_rng(0))
         g = greedy.plan(ctx)
         opt = max(best, key=best.get)
@@ -78,11 +93,12 @@ def trap_instances(feature: str, n_wanted: int = 2, max_tries: int = 40,
     return found
 
 
-def check_mcts_finds(instances) -> None:
+def check_mcts_finds(instances, objective: str = "rate") -> None:
     for ctx, formulation, opt, g in instances:
         mcts = registry.make("mcts", n_simulations=3000, depth=DEPTH, gamma=1.0, c=0.3,
                              pw_k=100.0, epsilon_expand=0.0, epsilon_rollout=0.0,
-                             discrete_observations="expected")
+                             discrete_observations="expected", objective=objective,
+                             opportunity=0.25)
         mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
         assert mcts.plan(ctx) == opt, f"MCTS missed the optimum {opt} (greedy took {g})"
 
@@ -93,6 +109,14 @@ def test_mcts_finds_lookahead_optimum_where_greedy_fails():
     assert instances, "no trap instance among the tiny continuous missions"
     assert all(g != opt for _, _, opt, g in instances)
     check_mcts_finds(instances)
+
+
+def test_mcts_integral_objective_finds_its_lookahead_optimum():
+    """The same under the information-integral objective (hand-written in brute_force)."""
+    instances = trap_instances("continuous", objective="integral")
+    assert instances, "no integral-objective trap instance among the tiny continuous missions"
+    assert all(g != opt for _, _, opt, g in instances)
+    check_mcts_finds(instances, objective="integral")
 
 
 def test_mcts_finds_brute_force_optimum_discrete():

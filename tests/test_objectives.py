@@ -1,0 +1,79 @@
+"""Planning objectives (planners/objectives.py) and their use by greedy and MCTS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ippbench.config import ProtocolConfig
+from ippbench.errors import IppbenchError
+from ippbench.formulations import make_formulation
+from ippbench.registry import registry
+from ippbench.testing import small_mission_config
+from missions.builders import build_mission
+from planners.objectives import opportunity_rate, step_values, terminal_value
+
+pytestmark = pytest.mark.unit
+
+
+def test_step_values_by_hand():
+    r, c = np.array([2.0, 3.0]), np.array([4.0, 5.0])
+    np.testing.assert_allclose(step_values("rate", r, c, 50.0, 50.0), [0.5, 0.6])
+    np.testing.assert_allclose(step_values("rate", r, c, 50.0, 50.0, per_cost=False), r)
+    # held from the middle of the move (b - c/2 = 48 and 47.5 s) over b0 = 50 s
+    np.testing.assert_allclose(step_values("integral", r, c, 50.0, 50.0), [1.92, 2.85])
+
+
+def test_terminal_and_opportunity_by_hand():
+    np.testing.assert_allclose(terminal_value("integral", 0.1, np.array([10.0, 20.0]), 50.0),
+                               [0.1, 0.4])  # 0.1 * b^2 / 100
+    np.testing.assert_allclose(terminal_value("rate", 0.1, np.array([10.0, 20.0]), 50.0), 0.0)
+    assert opportunity_rate(0.5, [2.0, 3.0], [4.0, 5.0]) == pytest.approx(0.3)  # 0.5 * 0.6
+    assert opportunity_rate(0.5, [-1.0], [4.0]) == 0.0  # never a negative rate
+
+
+def contexts(feature: str, n: int = 3):
+    """A few mid-mission planning contexts of small missions."""
+    for index in range(n):
+        mission = build_mission(small_mission_config(feature), ProtocolConfig(), 0, index)
+        ctx = mission.reset(seed=index)
+        for _ in range(2):
+            mission.step(int(np.flatnonzero(ctx.valid_mask)[-1]))
+            ctx = mission.context()
+        yield mission, ctx
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_greedy_integral_ranks_by_hand_formula(feature):
+    for mission, ctx in contexts(feature):
+        form = make_formulation("ours", mission.spec)
+        valid = np.flatnonzero(ctx.valid_mask)
+        b, c = ctx.budget_left_s, mission.spec.action_costs_s[valid]
+        r = np.array([form.reward(ctx.belief, ctx.belief.simulate(ctx.sites(int(a))))
+                      for a in valid])
+        rho = 0.25 * max((r / c).max(), 0.0)
+        by_hand = r * (b - c / 2) / b + rho * (b - c) ** 2 / (2 * b)
+        greedy = registry.make("greedy", objective="integral", opportunity=0.25)
+        greedy.reset(mission.spec, form, np.random.default_rng(0))
+        assert greedy.plan(ctx) == valid[int(np.argmax(by_hand))]
+
+
+def test_mcts_depth_one_is_greedy_under_the_same_objective():
+    """At depth 1 (exact continuous look-ahead, best-mean decision) MCTS's integral objective
+    is exactly greedy's: same action."""
+    for mission, ctx in contexts("continuous", n=4):
+        form = make_formulation("ours", mission.spec)
+        greedy = registry.make("greedy", objective="integral", opportunity=0.25)
+        mcts = registry.make("mcts", objective="integral", opportunity=0.25, depth=1,
+                             gamma=1.0, final_action="mean")
+        for p in (greedy, mcts):
+            p.reset(mission.spec, form, np.random.default_rng(0))
+        assert mcts.plan(ctx) == greedy.plan(ctx)
+
+
+@pytest.mark.parametrize("name", ["greedy", "mcts"])
+def test_bad_objective_is_a_clear_error(name):
+    with pytest.raises(IppbenchError, match="objective must be one of rate, integral"):
+        registry.make(name, objective="ii")
+    with pytest.raises(IppbenchError, match="opportunity"):
+        registry.make(name, opportunity=-1.0)
