@@ -5,29 +5,49 @@ Every replanning step builds a fresh tree over action sequences from the current
 * **Nodes** are identified by their path (the action sequence from the root; children are
   keyed by action index), never by hashing arrays. A node holds the belief look-ahead view
   after its path, its lattice pose and its remaining budget.
-* **Selection**: UCT on min–max normalised mean returns,
+* **Selection**: UCT on min–max normalised node values,
   ``Q̃ + c·sqrt(ln N_parent / N_child)``, with ``Q̃ = (Q − min Q)/(max Q − min Q)`` over the
   node's children.
 * **Progressive widening**: a node with ``N`` visits may have ``ceil(k·N^α)`` children (at
   most its valid actions). A new child is the untried action with the best one-step
-  reward with probability ``1 − ε_expand``, otherwise a random untried one.
-* **Rollout** from a new child to the horizon ``depth``: ε-greedy (best one-step reward with
-  probability ``1 − ε_rollout``, else a random valid action), respecting the simulated
-  remaining budget.
-* **Rewards** are the formulation's (``ours`` or ``prev``) per step, divided by the move's
-  flight time when ``per_cost``, simulated with the belief look-ahead; returns are
-  discounted by ``γ`` both in rollouts and in the tree backup.
+  reward rate with probability ``1 − ε_expand``, otherwise a random untried one.
+* **Rollout** from a new child to the horizon ``depth``: ε-greedy (best one-step reward
+  rate with probability ``1 − ε_rollout``, else a random valid action), respecting the
+  simulated remaining budget.
+* **Objective** (:mod:`planners.objectives`): the formulation's (``ours`` or ``prev``)
+  step rewards, simulated with the belief look-ahead, turned into values either per second
+  of flight (``rate``, the reference planners') or as information held to the end of the
+  mission plus the value of the budget left at the horizon (``integral``, the II's own
+  accounting); returns are discounted by ``γ`` in rollouts and in the tree backup.
+* **Backup** (``backup``): a node's value is the mean return of the simulations through it
+  (``mean``, classic UCT) or the best return found through it (``max``). The look-ahead is
+  deterministic (continuous: the variance update does not depend on the measured values;
+  discrete: expected observations), so every simulated return is the exact value of a path
+  that can be flown, and the best one found is the right statistic; ``mean`` averages in
+  the poor siblings that exploration visits.
 * **Discrete maps** (``discrete_observations``): by default observations are taken in
   *expectation*: a look-ahead view counts how often each cell has been observed along the
   path and reports the exact expected uncertainty after those observations, while
   ``p_I`` stays the current belief's (its expectation). With ``"sampled"``, one outcome per
   tree edge is drawn from the predictive distribution with the planner's stream when the
   child is created, so deeper nodes see sampled posteriors (noisier value estimates; on 6
-  static missions it scored lower II than expected mode). Continuous maps need neither:
-  the Gaussian variance update does not depend on the measured values.
-* **Decision**: the most visited root child (the "robust child"; ties: higher mean), or
-  with ``final_action="mean"`` the highest mean return, which can pick a child whose few
-  visits were lucky.
+  static missions it scored lower II than expected mode; ``backup="max"`` is then an
+  optimistic statistic).
+* **Decision**: the root child with the highest value (``final_action="value"``), or the
+  most visited one (``"visits"``, the "robust child"; ties: higher value).
+
+**Defaults, and why they differ from the reference (100 simulations, depth 5, c = 2,
+γ = 0.95, mean backup).** Measured on 20 paired continuous and 20 discrete static missions
+(root seed 0; the README's quality grid uses other seeds): with depth 5 and 100 simulations
+each root action gets about 8 simulations spread over a 12⁴-leaf subtree, so its value is
+dominated by the random tail and MCTS scores no better than greedy whatever the rollout
+policy, backup or objective. An exhaustive depth-2 search (144 paths) does beat greedy,
+and depth 2 with 100 simulations and max backup finds the same actions at a tenth of the
+depth-5 cost; depth 3 with 300 simulations is no better. The ``integral`` objective with
+``opportunity = 0.5`` was the best single setting across both feature types (0.25 is
+better on continuous and much worse on discrete, 1.0 the reverse), and ``γ = 1`` because
+the integral objective already weighs later information less. The reference behaviour is
+``depth=5 gamma=0.95 objective=rate backup=mean final_action=visits``.
 
 ``time_limit_s`` turns the fixed simulation count into an anytime budget (stop when either
 is reached); wall-clock limits make results machine-dependent, so it is off by default.
@@ -57,6 +77,7 @@ class Node:
     valid: np.ndarray  # valid action indices here
     n: int = 0
     w: float = 0.0
+    best: float = -math.inf  # highest return of any simulation through this node
     children: dict[int, Node] = field(default_factory=dict)
     reward: float = 0.0  # reward of the edge into this node
     scores: dict[int, tuple[object, float]] | None = None  # action -> (view, reward) cache
@@ -64,6 +85,10 @@ class Node:
     @property
     def q(self) -> float:
         return self.w / self.n if self.n else 0.0
+
+    def value(self, backup: str) -> float:
+        """Mean return (``backup="mean"``) or best return found (``"max"``)."""
+        return self.best if backup == "max" and self.n else self.q
 
 
 class MCTSPlanner(Planner):
@@ -75,23 +100,25 @@ class MCTSPlanner(Planner):
 
     @dataclass
     class Params:
-        """MCTS hyperparameters (reference values: 100 simulations, depth 5, c = 2, γ = 0.95)."""
+        """MCTS hyperparameters (the module docstring says why they are not the reference's
+        100 simulations, depth 5, c = 2, γ = 0.95)."""
 
         n_simulations: int = 100  # simulations per replanning step
-        depth: int = 5  # horizon in actions
+        depth: int = 2  # horizon in actions
         c: float = 2.0  # UCT exploration constant (on normalised Q)
-        gamma: float = 0.95  # discount
+        gamma: float = 1.0  # discount
         pw_k: float = 4.0  # progressive widening: children <= ceil(k N^alpha)
         pw_alpha: float = 0.75
         epsilon_expand: float = 0.2  # random (not best one-step) expansion probability
         epsilon_rollout: float = 1.0  # random (not best one-step) rollout-action probability
         per_cost: bool = True  # objective "rate": rewards per second of flight time
-        objective: str = "rate"  # rate | integral (see the module docstring)
-        opportunity: float = 1.0  # integral: value of the time left after the horizon, in
-        # units of the root's best one-step reward rate
+        objective: str = "integral"  # rate | integral (planners.objectives)
+        opportunity: float = 0.5  # integral: information rate of the time left after the
+        # horizon, in units of the root's best one-step reward rate
         time_limit_s: float | None = None  # optional anytime wall-clock limit per step
         discrete_observations: str = "expected"  # expected | sampled (see module docstring)
-        final_action: str = "visits"  # visits (robust child) | mean (highest mean return)
+        final_action: str = "value"  # value (highest node value) | visits (robust child)
+        backup: str = "max"  # max (best return found through the node) | mean (classic UCT)
 
     def validate_params(self) -> None:
         p = self.params
@@ -108,8 +135,10 @@ class MCTSPlanner(Planner):
         check_range("planner.params.epsilon_rollout", p.epsilon_rollout, 0.0, 1.0)
         if p.time_limit_s is not None:
             check_positive("planner.params.time_limit_s", p.time_limit_s)
-        if p.final_action not in ("visits", "mean"):
-            raise IppbenchError("planner.params.final_action must be 'visits' or 'mean', "
+        if p.backup not in ("mean", "max"):
+            raise IppbenchError(f"planner.params.backup must be 'mean' or 'max', got {p.backup!r}")
+        if p.final_action not in ("value", "visits"):
+            raise IppbenchError("planner.params.final_action must be 'value' or 'visits', "
                                 f"got {p.final_action!r}")
         check_objective(p.objective, p.opportunity)
         if p.discrete_observations not in ("sampled", "expected"):
@@ -177,7 +206,7 @@ class MCTSPlanner(Planner):
 
     def _select(self, node: Node) -> Node:
         kids = list(node.children.values())
-        q = np.array([k.q for k in kids])
+        q = np.array([k.value(self.params.backup) for k in kids])
         span = q.max() - q.min()
         qn = (q - q.min()) / span if span > 0 else np.zeros_like(q)
         n = np.array([k.n for k in kids], float)
@@ -236,6 +265,7 @@ class MCTSPlanner(Planner):
             ret = nd.reward + p.gamma * ret
             nd.n += 1
             nd.w += ret
+            nd.best = max(nd.best, ret)
 
     def plan(self, ctx: PlanningContext) -> int:
         root = self._node(ctx.belief, np.asarray(ctx.position), ctx.budget_left_s)
@@ -253,8 +283,9 @@ class MCTSPlanner(Planner):
             if deadline is not None and time.perf_counter() > deadline:
                 break
         kids = sorted(root.children.items())
+        b = self.params.backup
         if self.params.final_action == "visits":
-            best = max(kids, key=lambda kv: (kv[1].n, kv[1].q))
+            best = max(kids, key=lambda kv: (kv[1].n, kv[1].value(b)))
         else:
-            best = max(kids, key=lambda kv: (kv[1].q, kv[1].n))
+            best = max(kids, key=lambda kv: (kv[1].value(b), kv[1].n))
         return int(best[0])

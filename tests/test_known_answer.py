@@ -93,22 +93,24 @@ def trap_instances(feature: str, n_wanted: int = 2, max_tries: int = 40,
     return found
 
 
-def check_mcts_finds(instances, objective: str = "rate") -> None:
+def check_mcts_finds(instances, objective: str = "rate", backup: str = "max") -> None:
     for ctx, formulation, opt, g in instances:
         mcts = registry.make("mcts", n_simulations=3000, depth=DEPTH, gamma=1.0, c=0.3,
                              pw_k=100.0, epsilon_expand=0.0, epsilon_rollout=0.0,
                              discrete_observations="expected", objective=objective,
-                             opportunity=0.25)
+                             opportunity=0.25, backup=backup)
         mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
         assert mcts.plan(ctx) == opt, f"MCTS missed the optimum {opt} (greedy took {g})"
 
 
-def test_mcts_finds_lookahead_optimum_where_greedy_fails():
-    """Continuous KF missions: greedy's myopic choice is a trap, MCTS escapes it."""
+@pytest.mark.parametrize("backup", ["max", "mean"])
+def test_mcts_finds_lookahead_optimum_where_greedy_fails(backup):
+    """Continuous KF missions: greedy's myopic choice is a trap, MCTS escapes it (with
+    either backup, given a generous simulation budget)."""
     instances = trap_instances("continuous")
     assert instances, "no trap instance among the tiny continuous missions"
     assert all(g != opt for _, _, opt, g in instances)
-    check_mcts_finds(instances)
+    check_mcts_finds(instances, backup=backup)
 
 
 def test_mcts_integral_objective_finds_its_lookahead_optimum():

@@ -65,7 +65,7 @@ def test_mcts_depth_one_is_greedy_under_the_same_objective():
         form = make_formulation("ours", mission.spec)
         greedy = registry.make("greedy", objective="integral", opportunity=0.25)
         mcts = registry.make("mcts", objective="integral", opportunity=0.25, depth=1,
-                             gamma=1.0, final_action="mean")
+                             gamma=1.0, final_action="value")
         for p in (greedy, mcts):
             p.reset(mission.spec, form, np.random.default_rng(0))
         assert mcts.plan(ctx) == greedy.plan(ctx)
