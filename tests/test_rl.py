@@ -134,6 +134,24 @@ def test_resume_continues_step_count(trained, tmp_path):
     assert len(rows) == 4  # header + 3 evaluations
 
 
+def test_keep_best_exports_the_evaluation_best_policy(tmp_path, monkeypatch):
+    """Evaluations score 0.3, 0.5, 0.2: the policy of the second one (step 256) ships."""
+    from omegaconf import OmegaConf
+
+    import planners.ppo.train as train_module
+
+    scores = iter([0.3, 0.5, 0.2])
+    monkeypatch.setattr(train_module, "evaluate", lambda ckpt, cfg: {"ii": next(scores)})
+    path = train(tiny_config(tmp_path, "rl_base_d", total_timesteps=384, keep_best=True))
+    data = load_checkpoint(path)
+    assert data["training"]["num_timesteps"] == 256
+    assert data["tensor_sha256"] == load_checkpoint(tmp_path / "best" / path.name)["tensor_sha256"]
+    record = OmegaConf.to_container(OmegaConf.load(path.with_suffix(".yaml")))["training"]
+    assert record["selected"] == {"num_timesteps": 256, "ii": 0.5,
+                                  "rule": "highest held-out eval II"}
+    assert [e["num_timesteps"] for e in record["eval"]] == [128, 256, 384]  # ran to the end
+
+
 def test_training_is_deterministic(tmp_path):
     kw = {"total_timesteps": 128, "eval_every_steps": 128, "n_eval_missions": 0}
     a = load_checkpoint(train(tiny_config(tmp_path / "a", "rl_base_d", **kw)))
