@@ -3,7 +3,7 @@ seed: 0
 checkpoint: rl_ours.pt
 train_config:
   planner: rl_ours
-  total_timesteps: 450000
+  total_timesteps: 800000
   n_envs: 8
   n_steps: 128
   batch_size: 256
@@ -30,110 +30,105 @@ train_config:
   beta: 1.0
   undecided_margin: 0.05
   seed: 0
-  out_dir: results/train/rl_ours-seed0
-  export_dir: planners/checkpoints
-  eval_every_steps: 25000
-  n_eval_missions: 10
+  out_dir: /tmp/trainlogs/rl_ours
+  export_dir: null
+  eval_every_steps: 50000
+  n_eval_missions: 24
+  keep_best: true
   resume: false
-  progress: true
+  progress: false
   torch_threads: 1
 training:
-  num_timesteps: 450560
-  wall_time_s: 1577.3711398670002
+  num_timesteps: 800768
+  wall_time_s: 3224.78
   eval:
-  - num_timesteps: 25600
-    wall_time_s: 82.784
-    ii: 0.0919334864760433
-    ii_continuous: 0.07740254535177468
-    ii_discrete: 0.10646442760031191
   - num_timesteps: 50176
-    wall_time_s: 167.047
-    ii: 0.11846077892420523
-    ii_continuous: 0.10237525244622048
-    ii_discrete: 0.13454630540218998
-  - num_timesteps: 75776
-    wall_time_s: 266.409
-    ii: 0.12868309114327578
-    ii_continuous: 0.18068689613159772
-    ii_discrete: 0.07667928615495387
+    wall_time_s: 169.534
+    ii: 0.10622826218238944
+    ii_continuous: 0.11394054436759181
+    ii_discrete: 0.09851597999718707
   - num_timesteps: 100352
-    wall_time_s: 351.191
-    ii: 0.15790723114287658
-    ii_continuous: 0.17226422919049594
-    ii_discrete: 0.14355023309525727
-  - num_timesteps: 125952
-    wall_time_s: 433.37
-    ii: 0.1566597579511856
-    ii_continuous: 0.1729038352222317
-    ii_discrete: 0.14041568068013952
+    wall_time_s: 323.604
+    ii: 0.1513755643009834
+    ii_continuous: 0.1734649768904697
+    ii_discrete: 0.12928615171149704
   - num_timesteps: 150528
-    wall_time_s: 519.972
-    ii: 0.17079591601984628
-    ii_continuous: 0.21319717968300966
-    ii_discrete: 0.12839465235668285
-  - num_timesteps: 175104
-    wall_time_s: 610.851
-    ii: 0.18219925718716284
-    ii_continuous: 0.2104455576652314
-    ii_discrete: 0.1539529567090943
+    wall_time_s: 505.813
+    ii: 0.1554053859243423
+    ii_continuous: 0.18520638335668962
+    ii_discrete: 0.125604388491995
   - num_timesteps: 200704
-    wall_time_s: 696.907
-    ii: 0.18264361210996977
-    ii_continuous: 0.2267824175900155
-    ii_discrete: 0.138504806629924
-  - num_timesteps: 225280
-    wall_time_s: 786.38
-    ii: 0.19076197396720063
-    ii_continuous: 0.189045733825326
-    ii_discrete: 0.19247821410907534
+    wall_time_s: 676.426
+    ii: 0.1759478595431502
+    ii_continuous: 0.20696628568070455
+    ii_discrete: 0.14492943340559586
   - num_timesteps: 250880
-    wall_time_s: 882.284
-    ii: 0.17745304708718246
-    ii_continuous: 0.21008417389605843
-    ii_discrete: 0.14482192027830643
-  - num_timesteps: 275456
-    wall_time_s: 969.695
-    ii: 0.19648130356099025
-    ii_continuous: 0.24031994600907258
-    ii_discrete: 0.15264266111290792
+    wall_time_s: 859.359
+    ii: 0.16400534267116534
+    ii_continuous: 0.18514649018215398
+    ii_discrete: 0.1428641951601767
   - num_timesteps: 300032
-    wall_time_s: 1063.862
-    ii: 0.19436643234520773
-    ii_continuous: 0.20231990570237784
-    ii_discrete: 0.1864129589880376
-  - num_timesteps: 325632
-    wall_time_s: 1150.084
-    ii: 0.18705163339471914
-    ii_continuous: 0.200456275122334
-    ii_discrete: 0.1736469916671043
+    wall_time_s: 1036.291
+    ii: 0.18010301821471372
+    ii_continuous: 0.2061528612745193
+    ii_discrete: 0.1540531751549081
   - num_timesteps: 350208
-    wall_time_s: 1231.528
-    ii: 0.1743641316538816
-    ii_continuous: 0.2158794485504325
-    ii_discrete: 0.13284881475733065
-  - num_timesteps: 375808
-    wall_time_s: 1323.335
-    ii: 0.1712085853139431
-    ii_continuous: 0.19357092494049916
-    ii_discrete: 0.14884624568738708
+    wall_time_s: 1226.92
+    ii: 0.17875872024894957
+    ii_continuous: 0.20589972794950076
+    ii_discrete: 0.15161771254839834
   - num_timesteps: 400384
-    wall_time_s: 1405.588
-    ii: 0.2015064714100241
-    ii_continuous: 0.22668235946457377
-    ii_discrete: 0.17633058335547447
-  - num_timesteps: 425984
-    wall_time_s: 1492.718
-    ii: 0.17922563611985373
-    ii_continuous: 0.22122396795038593
-    ii_discrete: 0.13722730428932153
+    wall_time_s: 1453.285
+    ii: 0.1840894471573735
+    ii_continuous: 0.2076362858181471
+    ii_discrete: 0.16054260849659988
   - num_timesteps: 450560
-    wall_time_s: 1577.371
-    ii: 0.19906024778312154
-    ii_continuous: 0.22239265590931628
-    ii_discrete: 0.17572783965692676
-  steps_per_s: 285.6
+    wall_time_s: 1663.319
+    ii: 0.19424481147668818
+    ii_continuous: 0.20687932665011743
+    ii_discrete: 0.18161029630325895
+  - num_timesteps: 500736
+    wall_time_s: 1878.712
+    ii: 0.17431700563072697
+    ii_continuous: 0.1983684871943535
+    ii_discrete: 0.15026552406710048
+  - num_timesteps: 550912
+    wall_time_s: 2112.809
+    ii: 0.19363678285725797
+    ii_continuous: 0.2040622723058815
+    ii_discrete: 0.18321129340863443
+  - num_timesteps: 600064
+    wall_time_s: 2333.612
+    ii: 0.19120790655491118
+    ii_continuous: 0.20419321421071676
+    ii_discrete: 0.17822259889910566
+  - num_timesteps: 650240
+    wall_time_s: 2556.725
+    ii: 0.19096300392355933
+    ii_continuous: 0.20662869856122457
+    ii_discrete: 0.17529730928589415
+  - num_timesteps: 700416
+    wall_time_s: 2794.024
+    ii: 0.19220339563490874
+    ii_continuous: 0.21385523906754722
+    ii_discrete: 0.17055155220227025
+  - num_timesteps: 750592
+    wall_time_s: 3011.08
+    ii: 0.18824706896094964
+    ii_continuous: 0.20317751087963346
+    ii_discrete: 0.17331662704226583
+  - num_timesteps: 800768
+    wall_time_s: 3224.78
+    ii: 0.18862112970030143
+    ii_continuous: 0.20935459010888036
+    ii_discrete: 0.16788766929172247
+  selected:
+    num_timesteps: 450560
+    ii: 0.19424481147668818
+    rule: highest held-out eval II
+  steps_per_s: 248.3
 code_version:
   ippbench: 0.1.0
   git:
-    commit: f4aadc681a6c0f8c93941e5833553b81f1e788d5
-    dirty: true
+    commit: 16fd1f62bc0e94ba4d3b5cf0a140d7222429977b
+    dirty: false
