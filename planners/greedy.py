@@ -5,7 +5,8 @@ look-ahead (expected observations for discrete maps), score it with the formulat
 reward, divide by the action's flight time (``per_cost``; moves differ in cost), and take
 the best. Deterministic: ties go to the lowest action index. ``objective="integral"`` ranks
 moves by the information-integral objective of :mod:`planners.objectives` instead (the
-one-step form of MCTS's objective, so the two can be compared at equal objective).
+one-step form of MCTS's objective; with the same ``opportunity`` the two can be compared at
+equal objective).
 """
 
 from __future__ import annotations
@@ -54,7 +55,7 @@ class GreedyPlanner(Planner):
 
         per_cost: bool = True  # objective "rate": rank by reward per second of flight time
         objective: str = "rate"  # rate | integral (planners.objectives)
-        opportunity: float = 0.25  # integral: rate of the time left, x the best one-step rate
+        opportunity: float = 0.5  # integral: rate of the time left, x the best one-step rate
 
     def validate_params(self) -> None:
         check_objective(self.params.objective, self.params.opportunity)

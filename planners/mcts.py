@@ -80,7 +80,8 @@ class Node:
     best: float = -math.inf  # highest return of any simulation through this node
     children: dict[int, Node] = field(default_factory=dict)
     reward: float = 0.0  # reward of the edge into this node
-    scores: dict[int, tuple[object, float]] | None = None  # action -> (view, reward) cache
+    # action -> (view, objective value, reward rate), computed once per node
+    scores: dict[int, tuple[object, float, float]] | None = None
 
     @property
     def q(self) -> float:
@@ -95,7 +96,7 @@ class MCTSPlanner(Planner):
     """Rollout MCTS over the action set (see the module docstring)."""
 
     name = "mcts"
-    version = 1
+    version = 2  # v2: objectives, max backup, new defaults (v1 = the reference settings)
     stochastic = True
 
     @dataclass
@@ -168,12 +169,24 @@ class MCTSPlanner(Planner):
         r = self.formulation.reward(node.view, view)
         return view, float(self._value(r, a, node.budget_left_s))
 
-    def _terminal(self, budget_left_s: float) -> float:
-        """Value of the budget left at the horizon (zero for objective ``rate``)."""
+    def _terminal(self, position: np.ndarray, budget_left_s: float) -> float:
+        """Value of the budget left at the horizon: zero for objective ``rate`` and when no
+        move fits any more (the mission would end there, as on a path that runs out early)."""
+        if self.params.objective == "rate" or not self.spec.valid_mask(position,
+                                                                       budget_left_s).any():
+            return 0.0
         return float(terminal_value(self.params.objective, self._rho, budget_left_s, self._b0))
 
-    def _scores(self, ctx: PlanningContext, node: Node) -> dict[int, tuple[object, float]]:
-        """Look-ahead and reward of every valid action at ``node`` (computed once, batched)."""
+    def _greedy_key(self, scores: dict[int, tuple[object, float, float]]):
+        """Ranking of moves for expansion and greedy rollout steps: the reward rate under
+        ``integral`` (its step values favour long moves), the step value itself under
+        ``rate`` (so ``per_cost=false`` ranks by raw reward, as before)."""
+        i = 1 if self.params.objective == "rate" else 2
+        return lambda a: scores[a][i]
+
+    def _scores(self, ctx: PlanningContext, node: Node) -> dict[int, tuple[object, float, float]]:
+        """Look-ahead view, objective value and reward rate of every valid action at
+        ``node`` (computed once, batched)."""
         if node.scores is None:
             sites = [ctx.sites(int(a), node.position) for a in node.valid]
             if self._sample:
@@ -200,7 +213,7 @@ class MCTSPlanner(Planner):
         if self.rng.random() < self.params.epsilon_expand:
             a = untried[int(self.rng.integers(len(untried)))]
         else:
-            a = max(untried, key=lambda u: scores[u][2])  # best reward rate
+            a = max(untried, key=self._greedy_key(scores))
         view, r, _ = scores[a]
         return self._child(node, a, view, r)
 
@@ -218,9 +231,10 @@ class MCTSPlanner(Planner):
         (greedy steps take the best one-step reward rate), plus the terminal value if the
         rollout reaches the horizon.
 
-        The default ``epsilon_rollout = 1`` (uniformly random rollouts) scored the same II as
-        the reference's 0.5 on 6 paired continuous missions at 2.4x less replanning time,
-        because a greedy rollout step costs a look-ahead of every valid action.
+        With the reference depth 5, ``epsilon_rollout = 1`` (uniformly random rollouts) scored
+        the same II as the reference's 0.5 on 6 paired continuous missions at 2.4x less
+        replanning time, because a greedy rollout step costs a look-ahead of every valid
+        action. At the default depth 2 a rollout is at most one move.
         """
         view, pos, budget = node.view, node.position, node.budget_left_s
         total, disc = 0.0, 1.0
@@ -234,14 +248,14 @@ class MCTSPlanner(Planner):
                 view, r = self._edge(ctx, probe, a)
             else:
                 scores = self._scores(ctx, probe)
-                a = max(scores, key=lambda u: scores[u][2])
+                a = max(scores, key=self._greedy_key(scores))
                 view, r, _ = scores[a]
             total += disc * r
             disc *= self.params.gamma
             pos = self.spec.destination(pos, a)
             budget -= float(self.spec.action_costs_s[a])
         else:
-            total += disc * self._terminal(budget)
+            total += disc * self._terminal(pos, budget)
         return total
 
     def _simulate(self, ctx: PlanningContext, root: Node) -> None:
@@ -259,7 +273,7 @@ class MCTSPlanner(Planner):
             node = self._select(node)
             path.append(node)
         else:  # the tree path itself reached the horizon
-            tail = self._terminal(node.budget_left_s)
+            tail = self._terminal(node.position, node.budget_left_s)
         ret = tail
         for nd in reversed(path):  # a node's value includes the reward of the edge into it
             ret = nd.reward + p.gamma * ret

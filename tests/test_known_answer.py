@@ -1,8 +1,9 @@
 """Known-answer missions: tiny missions whose optimum brute force can find.
 
-The objective is the one MCTS maximises: ``Σ_t γ^t r_t / cost_t`` over ``depth`` actions,
-with ``r_t`` the formulation reward of the look-ahead step. Brute force enumerates every
-action sequence; greedy maximises only the first term. On a mission where the best first
+The objective is one MCTS maximises: ``rate``, ``Σ_t r_t / cost_t`` over ``depth`` actions
+(γ = 1), or ``integral``, written out in :func:`brute_force`, with ``r_t`` the formulation
+reward of the look-ahead step. Brute force enumerates every action sequence; greedy under the
+same objective maximises only the first move's term. On a mission where the best first
 action needs look-ahead (greedy's choice is not the optimum's first action), MCTS with a
 generous simulation budget must find the optimum's first action.
 """
@@ -59,8 +60,8 @@ def brute_force(ctx, formulation, depth: int, objective: str = "rate",
             view, budget = nxt, budget - c
             pos = spec.destination(pos, a)
         if ok:
-            if objective == "integral":
-                total += rho * budget ** 2 / (2 * b0)
+            if objective == "integral" and spec.valid_mask(pos, budget).any():
+                total += rho * budget ** 2 / (2 * b0)  # budget left that can still be flown
             best[seq[0]] = max(best.get(seq[0], -np.inf), total)
     return best
 
@@ -80,7 +81,7 @@ def trap_instances(feature: str, n_wanted: int = 2, max_tries: int = 40,
                 mission.step(a)
                 ctx = mission.context()
         best = brute_force(ctx, formulation, DEPTH, objective)
-        greedy = registry.make("greedy", objective=objective)
+        greedy = registry.make("greedy", objective=objective, opportunity=0.25)
         greedy.reset(mission.spec, formulation, np.random.default_rng(0))
         g = greedy.plan(ctx)
         opt = max(best, key=best.get)
@@ -109,7 +110,6 @@ def test_mcts_finds_lookahead_optimum_where_greedy_fails(backup):
     either backup, given a generous simulation budget)."""
     instances = trap_instances("continuous")
     assert instances, "no trap instance among the tiny continuous missions"
-    assert all(g != opt for _, _, opt, g in instances)
     check_mcts_finds(instances, backup=backup)
 
 
@@ -117,7 +117,6 @@ def test_mcts_integral_objective_finds_its_lookahead_optimum():
     """The same under the information-integral objective (hand-written in brute_force)."""
     instances = trap_instances("continuous", objective="integral")
     assert instances, "no integral-objective trap instance among the tiny continuous missions"
-    assert all(g != opt for _, _, opt, g in instances)
     check_mcts_finds(instances, objective="integral")
 
 

@@ -59,8 +59,8 @@ def test_greedy_integral_ranks_by_hand_formula(feature):
 
 
 def test_mcts_depth_one_is_greedy_under_the_same_objective():
-    """At depth 1 (exact continuous look-ahead, best-mean decision) MCTS's integral objective
-    is exactly greedy's: same action."""
+    """At depth 1 (exact continuous look-ahead, highest-value decision) MCTS's integral
+    objective is exactly greedy's: same action."""
     for mission, ctx in contexts("continuous", n=4):
         form = make_formulation("ours", mission.spec)
         greedy = registry.make("greedy", objective="integral", opportunity=0.25)

@@ -152,6 +152,24 @@ def test_keep_best_exports_the_evaluation_best_policy(tmp_path, monkeypatch):
     assert [e["num_timesteps"] for e in record["eval"]] == [128, 256, 384]  # ran to the end
 
 
+def test_keep_best_skips_failed_evaluations_and_survives_resume(tmp_path, monkeypatch):
+    """A NaN evaluation is never selected; resuming keeps the best-so-far policy."""
+    import planners.ppo.train as train_module
+
+    scores = iter([float("nan"), 0.4, 0.1, 0.3])
+    monkeypatch.setattr(train_module, "evaluate", lambda ckpt, cfg: {"ii": next(scores)})
+    cfg = tiny_config(tmp_path, "rl_base_d", total_timesteps=384, keep_best=True)
+    assert load_checkpoint(train(cfg))["training"]["num_timesteps"] == 256
+    resumed = train(tiny_config(tmp_path, "rl_base_d", total_timesteps=512, keep_best=True,
+                                resume=True))  # its one new evaluation (0.3) is worse
+    assert load_checkpoint(resumed)["training"]["num_timesteps"] == 256
+
+
+def test_keep_best_needs_evaluations(tmp_path):
+    with pytest.raises(IppbenchError, match="keep_best needs evaluations"):
+        train(tiny_config(tmp_path, keep_best=True, n_eval_missions=0))
+
+
 def test_training_is_deterministic(tmp_path):
     kw = {"total_timesteps": 128, "eval_every_steps": 128, "n_eval_missions": 0}
     a = load_checkpoint(train(tiny_config(tmp_path / "a", "rl_base_d", **kw)))

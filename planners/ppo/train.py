@@ -39,7 +39,9 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import math
 import random
+import shutil
 import sys
 import time
 from contextlib import contextmanager
@@ -114,6 +116,9 @@ def check_config(cfg: TrainConfig) -> None:
             raise IppbenchError(f"train.{name} must be an integer >= 1, got {v!r}")
     if cfg.n_eval_missions < 0:
         raise IppbenchError(f"train.n_eval_missions must be >= 0, got {cfg.n_eval_missions!r}")
+    if cfg.keep_best and cfg.n_eval_missions == 0:
+        raise IppbenchError("train.keep_best needs evaluations to select by: set "
+                            "train.n_eval_missions >= 1 (got 0)")
     if cfg.batch_size > cfg.n_envs * cfg.n_steps:
         raise IppbenchError(f"train.batch_size ({cfg.batch_size}) must be <= n_envs * n_steps "
                             f"({cfg.n_envs * cfg.n_steps})")
@@ -263,11 +268,11 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
         export_policy(model, cfg, ckpt, training)  # again, now with this evaluation
         model.save(out_dir / "resume.zip")
         write_eval_row(out_dir / "eval.csv", row)
-        best = out_dir / "best" / ckpt.name
-        if cfg.keep_best and res and (state.get("best") is None
-                                      or res["ii"] > state["best"]["ii"]):
+        ii = res.get("ii", float("nan"))
+        if cfg.keep_best and math.isfinite(ii) and (state.get("best") is None
+                                                    or ii > state["best"]["ii"]):
             state["best"] = row
-            copy_checkpoint(ckpt, best)
+            copy_checkpoint(ckpt, out_dir / "best" / ckpt.name)
         write_run_yaml(ckpt, cfg, training)
         if logger is not None:
             for k, v in res.items():
@@ -299,9 +304,7 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
 
 
 def copy_checkpoint(src: Path, dst: Path) -> None:
-    """Copy a checkpoint and its ``.sha256`` sidecar (atomically, sidecar last)."""
-    import shutil
-
+    """Copy a checkpoint and its ``.sha256`` sidecar (each file atomically, sidecar last)."""
     dst.parent.mkdir(parents=True, exist_ok=True)
     for a, b in ((src, dst), (src.with_name(src.name + ".sha256"),
                               dst.with_name(dst.name + ".sha256"))):
@@ -369,10 +372,10 @@ def train(cfg: TrainConfig) -> Path:
                 prev = read_run_record(ckpt)
                 state["evals"] = prev.get("eval", [])
                 state["wall_s_before"] = float(prev.get("wall_time_s", 0.0))
-                if (out_dir / "best" / ckpt.name).is_file() and state["evals"]:
-                    state["best"] = max(state["evals"], key=lambda r: r.get("ii", -1e9))
+                state["best"] = best_so_far(out_dir / "best" / ckpt.name)
                 log_dir = out_dir / f"resumed-{model.num_timesteps}"
             else:
+                shutil.rmtree(out_dir / "best", ignore_errors=True)  # never a stale best
                 model = MaskablePPO(
                     MaskableActorCriticPolicy, vec, learning_rate=cfg.learning_rate,
                     n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
@@ -413,13 +416,23 @@ def train(cfg: TrainConfig) -> Path:
     return ckpt
 
 
+def best_so_far(best: Path) -> dict[str, Any] | None:
+    """The evaluation row of the policy saved in ``best`` (None if there is none): the last
+    row of the training record it was exported with."""
+    if not best.is_file():
+        return None
+    from planners.ppo.checkpoint import load_checkpoint
+
+    evals = (load_checkpoint(best).get("training") or {}).get("eval") or []
+    return evals[-1] if evals and math.isfinite(evals[-1].get("ii", float("nan"))) else None
+
+
 def select_best(ckpt: Path, out_dir: Path, cfg: TrainConfig, state: dict[str, Any]) -> None:
-    """Replace the exported policy by the evaluation-best one and record which it is."""
-    best = out_dir / "best" / ckpt.name
-    evals = state["evals"]
-    if not best.is_file() or not evals:
+    """Replace the exported policy by the evaluation-best one and record which it is
+    (``training.num_timesteps`` stays the length of the run, ``selected`` names the policy)."""
+    best, chosen, evals = out_dir / "best" / ckpt.name, state.get("best"), state["evals"]
+    if chosen is None or not best.is_file() or not evals:
         return
-    chosen = max(evals, key=lambda r: r.get("ii", float("-inf")))
     copy_checkpoint(best, ckpt)
     last = evals[-1]
     write_run_yaml(ckpt, cfg, {"num_timesteps": last["num_timesteps"],
