@@ -17,7 +17,13 @@ import numpy as np
 
 from ippbench.mission import PlanningContext
 from ippbench.planner import Planner
-from planners.objectives import check_objective, opportunity_rate, step_values, terminal_value
+from planners.objectives import (
+    check_objective,
+    opportunity_rate,
+    resolve_opportunity,
+    step_values,
+    terminal_value,
+)
 
 
 def one_step_scores(ctx: PlanningContext, formulation, actions: np.ndarray,
@@ -55,7 +61,8 @@ class GreedyPlanner(Planner):
 
         per_cost: bool = True  # objective "rate": rank by reward per second of flight time
         objective: str = "rate"  # rate | integral (planners.objectives)
-        opportunity: float = 0.5  # integral: rate of the time left, x the best one-step rate
+        opportunity: float | None = None  # integral: rate of the time left, x the best
+        # one-step rate; None: per feature type (planners.objectives.DEFAULT_OPPORTUNITY)
 
     def validate_params(self) -> None:
         check_objective(self.params.objective, self.params.opportunity)
@@ -67,6 +74,7 @@ class GreedyPlanner(Planner):
         costs, b = ctx.action_costs_s[valid], float(ctx.budget_left_s)
         scores = step_values(p.objective, rewards, costs, b, b, p.per_cost)
         if p.objective == "integral":
-            rho = opportunity_rate(p.opportunity, rewards, costs)
+            rho = opportunity_rate(resolve_opportunity(p.opportunity, self.spec.feature),
+                                   rewards, costs)
             scores = scores + terminal_value(p.objective, rho, b - costs, b)
         return int(valid[int(np.argmax(scores))])

@@ -43,10 +43,10 @@ each root action gets about 8 simulations spread over a 12⁴-leaf subtree, so i
 dominated by the random tail and MCTS scores no better than greedy whatever the rollout
 policy, backup or objective. An exhaustive depth-2 search (144 paths) does beat greedy,
 and depth 2 with 100 simulations and max backup finds the same actions at a tenth of the
-depth-5 cost; depth 3 with 300 simulations is no better. The ``integral`` objective with
-``opportunity = 0.5`` was the best single setting across both feature types (0.25 is
-better on continuous and much worse on discrete, 1.0 the reverse), and ``γ = 1`` because
-the integral objective already weighs later information less. The reference behaviour is
+depth-5 cost; depth 3 with 300 simulations is no better. The ``integral`` objective uses a
+per-feature ``opportunity`` (continuous 0.5, discrete 1.0; the measurements are in
+:data:`planners.objectives.DEFAULT_OPPORTUNITY`), and ``γ = 1`` because the integral
+objective already weighs later information less. The reference behaviour is
 ``depth=5 gamma=0.95 objective=rate backup=mean final_action=visits``.
 
 ``time_limit_s`` turns the fixed simulation count into an anytime budget (stop when either
@@ -64,7 +64,13 @@ import numpy as np
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import MissionSpec, PlanningContext
 from ippbench.planner import Planner
-from planners.objectives import check_objective, opportunity_rate, step_values, terminal_value
+from planners.objectives import (
+    check_objective,
+    opportunity_rate,
+    resolve_opportunity,
+    step_values,
+    terminal_value,
+)
 
 
 @dataclass(eq=False)
@@ -114,8 +120,9 @@ class MCTSPlanner(Planner):
         epsilon_rollout: float = 1.0  # random (not best one-step) rollout-action probability
         per_cost: bool = True  # objective "rate": rewards per second of flight time
         objective: str = "integral"  # rate | integral (planners.objectives)
-        opportunity: float = 0.5  # integral: information rate of the time left after the
-        # horizon, in units of the root's best one-step reward rate
+        opportunity: float | None = None  # integral: information rate of the time left after
+        # the horizon, x the root's best one-step reward rate; None: per feature type
+        # (planners.objectives.DEFAULT_OPPORTUNITY: continuous 0.5, discrete 1.0)
         time_limit_s: float | None = None  # optional anytime wall-clock limit per step
         discrete_observations: str = "expected"  # expected | sampled (see module docstring)
         final_action: str = "value"  # value (highest node value) | visits (robust child)
@@ -289,7 +296,8 @@ class MCTSPlanner(Planner):
         self._b0, self._rho = float(ctx.budget_left_s), 0.0
         if self.params.objective == "integral":
             rates = [x[2] for x in self._scores(ctx, root).values()]
-            self._rho = opportunity_rate(self.params.opportunity, rates, 1.0)
+            opportunity = resolve_opportunity(self.params.opportunity, self.spec.feature)
+            self._rho = opportunity_rate(opportunity, rates, 1.0)
         deadline = None if self.params.time_limit_s is None \
             else time.perf_counter() + self.params.time_limit_s
         for _ in range(int(self.params.n_simulations)):

@@ -27,13 +27,28 @@ from ippbench.errors import IppbenchError, check_positive
 
 OBJECTIVES = ("rate", "integral")
 
+#: ``opportunity`` when a planner leaves it unset (``None``), per feature type. The
+#: information rate falls fast on continuous maps (σ_n = 0.1 against σ_f² = 1: one pass
+#: nearly pins a neighbourhood down) and slowly on discrete ones (a 27 % label-flip camera
+#: needs repeated looks), so the time left is worth more on discrete missions. Measured with
+#: depth-2 MCTS (planners/mcts.py): discrete 1.0 beat 0.5 by +0.5 to +0.7 II on each of four
+#: independent 20–30-mission sets (root seed 0 and seeds 6–8, static and varying);
+#: continuous 0.5 vs 1.0: +0.3 (seed 0).
+DEFAULT_OPPORTUNITY = {"continuous": 0.5, "discrete": 1.0}
 
-def check_objective(objective: str, opportunity: float) -> None:
+
+def check_objective(objective: str, opportunity: float | None) -> None:
     """Raise :class:`IppbenchError` for an unknown objective or a negative opportunity."""
     if objective not in OBJECTIVES:
         raise IppbenchError(f"planner.params.objective must be one of {', '.join(OBJECTIVES)}, "
                             f"got {objective!r}")
-    check_positive("planner.params.opportunity", opportunity, allow_zero=True)
+    if opportunity is not None:
+        check_positive("planner.params.opportunity", opportunity, allow_zero=True)
+
+
+def resolve_opportunity(opportunity: float | None, feature: str) -> float:
+    """``opportunity``, or the feature type's default from :data:`DEFAULT_OPPORTUNITY`."""
+    return DEFAULT_OPPORTUNITY[feature] if opportunity is None else float(opportunity)
 
 
 def step_values(objective: str, rewards, costs_s, budget_before_s, budget0_s: float,
@@ -70,4 +85,12 @@ def opportunity_rate(opportunity: float, rewards, costs_s) -> float:
     return float(opportunity) * max(float(rates.max(initial=0.0)), 0.0)
 
 
-__all__ = ["OBJECTIVES", "check_objective", "opportunity_rate", "step_values", "terminal_value"]
+__all__ = [
+    "DEFAULT_OPPORTUNITY",
+    "OBJECTIVES",
+    "check_objective",
+    "opportunity_rate",
+    "resolve_opportunity",
+    "step_values",
+    "terminal_value",
+]

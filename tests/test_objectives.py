@@ -43,17 +43,20 @@ def contexts(feature: str, n: int = 3):
         yield mission, ctx
 
 
-@pytest.mark.parametrize("feature", ["continuous", "discrete"])
-def test_greedy_integral_ranks_by_hand_formula(feature):
+@pytest.mark.parametrize(("feature", "opportunity", "expected"),
+                         [("continuous", 0.25, 0.25), ("discrete", 0.25, 0.25),
+                          ("continuous", None, 0.5), ("discrete", None, 1.0)])
+def test_greedy_integral_ranks_by_hand_formula(feature, opportunity, expected):
+    """``opportunity=None`` is the per-feature default: 0.5 continuous, 1.0 discrete."""
     for mission, ctx in contexts(feature):
         form = make_formulation("ours", mission.spec)
         valid = np.flatnonzero(ctx.valid_mask)
         b, c = ctx.budget_left_s, mission.spec.action_costs_s[valid]
         r = np.array([form.reward(ctx.belief, ctx.belief.simulate(ctx.sites(int(a))))
                       for a in valid])
-        rho = 0.25 * max((r / c).max(), 0.0)
+        rho = expected * max((r / c).max(), 0.0)
         by_hand = r * (b - c / 2) / b + rho * (b - c) ** 2 / (2 * b)
-        greedy = registry.make("greedy", objective="integral", opportunity=0.25)
+        greedy = registry.make("greedy", objective="integral", opportunity=opportunity)
         greedy.reset(mission.spec, form, np.random.default_rng(0))
         assert greedy.plan(ctx) == valid[int(np.argmax(by_hand))]
 
@@ -77,3 +80,11 @@ def test_bad_objective_is_a_clear_error(name):
         registry.make(name, objective="ii")
     with pytest.raises(IppbenchError, match="opportunity"):
         registry.make(name, opportunity=-1.0)
+
+
+def test_opportunity_defaults_per_feature():
+    from planners.objectives import resolve_opportunity
+
+    assert resolve_opportunity(None, "continuous") == 0.5
+    assert resolve_opportunity(None, "discrete") == 1.0
+    assert resolve_opportunity(0.3, "discrete") == 0.3
