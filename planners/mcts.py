@@ -38,8 +38,9 @@ Every replanning step builds a fresh tree over action sequences from the current
 
 **Defaults, and why they differ from the reference (100 simulations, depth 5, c = 2,
 γ = 0.95, mean backup).** Measured on 20 paired continuous and 20 discrete static missions
-(root seed 0; the README's quality grid uses other seeds): with depth 5 and 100 simulations
-each root action gets about 8 simulations spread over a 12⁴-leaf subtree, so its value is
+(root seed 0; the reference run in paper_tables/generated uses seeds 3–5): with depth 5
+and 100 simulations each root action gets about 8 simulations spread over a 12⁴-leaf
+subtree, so its value is
 dominated by the random tail and MCTS scores no better than greedy whatever the rollout
 policy, backup or objective. An exhaustive depth-2 search (144 paths) does beat greedy,
 and depth 2 with 100 simulations and max backup finds the same actions at a tenth of the
