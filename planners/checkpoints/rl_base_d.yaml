@@ -3,7 +3,7 @@ seed: 0
 checkpoint: rl_base_d.pt
 train_config:
   planner: rl_base_d
-  total_timesteps: 300000
+  total_timesteps: 700000
   n_envs: 8
   n_steps: 128
   batch_size: 256
@@ -30,68 +30,81 @@ train_config:
   beta: 1.0
   undecided_margin: 0.05
   seed: 0
-  out_dir: results/train/rl_base_d-seed0
-  export_dir: planners/checkpoints
-  eval_every_steps: 25000
-  n_eval_missions: 10
+  out_dir: /tmp/trainlogs/rl_base_d
+  export_dir: null
+  eval_every_steps: 50000
+  n_eval_missions: 24
+  keep_best: true
   resume: false
-  progress: true
+  progress: false
   torch_threads: 1
 training:
-  num_timesteps: 300032
-  wall_time_s: 943.3371208940002
+  num_timesteps: 700416
+  wall_time_s: 1586.003
   eval:
-  - num_timesteps: 25600
-    wall_time_s: 58.405
-    ii: 0.11333168627176797
-    ii_discrete: 0.11333168627176797
   - num_timesteps: 50176
-    wall_time_s: 133.752
-    ii: 0.11835392219923872
-    ii_discrete: 0.11835392219923872
-  - num_timesteps: 75776
-    wall_time_s: 218.203
-    ii: 0.12154286767452568
-    ii_discrete: 0.12154286767452568
+    wall_time_s: 136.956
+    ii: 0.11337657285955223
+    ii_discrete: 0.11337657285955223
   - num_timesteps: 100352
-    wall_time_s: 318.531
-    ii: 0.11950012060393486
-    ii_discrete: 0.11950012060393486
-  - num_timesteps: 125952
-    wall_time_s: 436.372
-    ii: 0.122826394824779
-    ii_discrete: 0.122826394824779
+    wall_time_s: 249.418
+    ii: 0.14637821083585767
+    ii_discrete: 0.14637821083585767
   - num_timesteps: 150528
-    wall_time_s: 504.577
-    ii: 0.1324753761263458
-    ii_discrete: 0.1324753761263458
-  - num_timesteps: 175104
-    wall_time_s: 575.628
-    ii: 0.13152824039918415
-    ii_discrete: 0.13152824039918415
+    wall_time_s: 366.276
+    ii: 0.14535312427310568
+    ii_discrete: 0.14535312427310568
   - num_timesteps: 200704
-    wall_time_s: 647.369
-    ii: 0.13187618119762035
-    ii_discrete: 0.13187618119762035
-  - num_timesteps: 225280
-    wall_time_s: 712.167
-    ii: 0.14073482952334668
-    ii_discrete: 0.14073482952334668
+    wall_time_s: 497.323
+    ii: 0.15091067661550747
+    ii_discrete: 0.15091067661550747
   - num_timesteps: 250880
-    wall_time_s: 786.053
-    ii: 0.1427756347989158
-    ii_discrete: 0.1427756347989158
-  - num_timesteps: 275456
-    wall_time_s: 867.613
-    ii: 0.15865306847412425
-    ii_discrete: 0.15865306847412425
+    wall_time_s: 615.278
+    ii: 0.15385755082498218
+    ii_discrete: 0.15385755082498218
   - num_timesteps: 300032
-    wall_time_s: 943.337
-    ii: 0.15290288856181428
-    ii_discrete: 0.15290288856181428
-  steps_per_s: 318.1
+    wall_time_s: 714.205
+    ii: 0.15423950976469686
+    ii_discrete: 0.15423950976469686
+  - num_timesteps: 350208
+    wall_time_s: 813.639
+    ii: 0.1460274865835652
+    ii_discrete: 0.1460274865835652
+  - num_timesteps: 400384
+    wall_time_s: 915.826
+    ii: 0.16357971174094474
+    ii_discrete: 0.16357971174094474
+  - num_timesteps: 450560
+    wall_time_s: 1014.62
+    ii: 0.15089847009000798
+    ii_discrete: 0.15089847009000798
+  - num_timesteps: 500736
+    wall_time_s: 1139.794
+    ii: 0.16894106570894743
+    ii_discrete: 0.16894106570894743
+  - num_timesteps: 550912
+    wall_time_s: 1259.254
+    ii: 0.16856156636575115
+    ii_discrete: 0.16856156636575115
+  - num_timesteps: 600064
+    wall_time_s: 1363.754
+    ii: 0.166867557998951
+    ii_discrete: 0.166867557998951
+  - num_timesteps: 650240
+    wall_time_s: 1479.06
+    ii: 0.1740185288256162
+    ii_discrete: 0.1740185288256162
+  - num_timesteps: 700416
+    wall_time_s: 1586.003
+    ii: 0.16684637228553537
+    ii_discrete: 0.16684637228553537
+  selected:
+    num_timesteps: 650240
+    ii: 0.1740185288256162
+    rule: highest held-out eval II
+  steps_per_s: 441.6
 code_version:
   ippbench: 0.1.0
   git:
-    commit: 3f2baec9be4077cd49065f32fc70681979d5414d
+    commit: 16fd1f62bc0e94ba4d3b5cf0a140d7222429977b
     dirty: false
