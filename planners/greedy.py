@@ -75,6 +75,6 @@ class GreedyPlanner(Planner):
         scores = step_values(p.objective, rewards, costs, b, b, p.per_cost)
         if p.objective == "integral":
             rho = opportunity_rate(resolve_opportunity(p.opportunity, self.spec.feature),
-                                   rewards, costs)
+                                   rewards / costs)
             scores = scores + terminal_value(p.objective, rho, b - costs, b)
         return int(valid[int(np.argmax(scores))])

@@ -298,7 +298,7 @@ class MCTSPlanner(Planner):
         if self.params.objective == "integral":
             rates = [x[2] for x in self._scores(ctx, root).values()]
             opportunity = resolve_opportunity(self.params.opportunity, self.spec.feature)
-            self._rho = opportunity_rate(opportunity, rates, 1.0)
+            self._rho = opportunity_rate(opportunity, rates)
         deadline = None if self.params.time_limit_s is None \
             else time.perf_counter() + self.params.time_limit_s
         for _ in range(int(self.params.n_simulations)):

@@ -79,10 +79,10 @@ def terminal_value(objective: str, rho: float, budget_left_s, budget0_s: float):
     return rho * np.square(budget_left_s) / (2.0 * budget0_s)
 
 
-def opportunity_rate(opportunity: float, rewards, costs_s) -> float:
-    """``ρ``: ``opportunity`` times the best reward per second among the root's moves."""
-    rates = np.asarray(rewards, float) / np.asarray(costs_s, float)
-    return float(opportunity) * max(float(rates.max(initial=0.0)), 0.0)
+def opportunity_rate(opportunity: float, rates) -> float:
+    """``ρ``: ``opportunity`` times the best of the root moves' reward ``rates`` (reward per
+    second of flight), never negative."""
+    return float(opportunity) * max(float(np.max(rates, initial=0.0)), 0.0)
 
 
 __all__ = [

@@ -28,8 +28,8 @@ def test_terminal_and_opportunity_by_hand():
     np.testing.assert_allclose(terminal_value("integral", 0.1, np.array([10.0, 20.0]), 50.0),
                                [0.1, 0.4])  # 0.1 * b^2 / 100
     np.testing.assert_allclose(terminal_value("rate", 0.1, np.array([10.0, 20.0]), 50.0), 0.0)
-    assert opportunity_rate(0.5, [2.0, 3.0], [4.0, 5.0]) == pytest.approx(0.3)  # 0.5 * 0.6
-    assert opportunity_rate(0.5, [-1.0], [4.0]) == 0.0  # never a negative rate
+    assert opportunity_rate(0.5, [2.0 / 4.0, 3.0 / 5.0]) == pytest.approx(0.3)  # 0.5 * 0.6
+    assert opportunity_rate(0.5, [-1.0 / 4.0]) == 0.0  # never a negative rate
 
 
 def contexts(feature: str, n: int = 3):

@@ -305,9 +305,10 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
 
 def copy_checkpoint(src: Path, dst: Path) -> None:
     """Copy a checkpoint and its ``.sha256`` sidecar (each file atomically, sidecar last)."""
+    from planners.ppo.checkpoint import sidecar
+
     dst.parent.mkdir(parents=True, exist_ok=True)
-    for a, b in ((src, dst), (src.with_name(src.name + ".sha256"),
-                              dst.with_name(dst.name + ".sha256"))):
+    for a, b in ((src, dst), (sidecar(src), sidecar(dst))):
         tmp = b.with_name(b.name + ".tmp")
         shutil.copyfile(a, tmp)
         tmp.replace(b)
