@@ -23,6 +23,7 @@ max_grad_norm: 0.5
 obs_size: 16
 pose_channel: true
 reward_scale: null      # null: 10 / n_cells
+discrete_reward_weight: null  # null: 8 for rl_ours (mixed feature types), else 1
 cnn_channels: [16, 32, 32]
 cnn_features: 256
 vector_features: 64

@@ -419,7 +419,9 @@ def default_reward_scale(n_cells: int) -> float:
     ``10/n`` (0.0098 at ``G = 32``), so the scale does not depend on the grid resolution.
     Measured under a random policy at ``G = 32`` (``benchmarks/bench_rl.py``), episode
     returns are about 7 (continuous, ``ours``) and 1 (discrete), steps at most ~3: O(1)
-    values for PPO's value head without running reward normalisation.
+    values for PPO's value head without running reward normalisation. On 12 Varying
+    missions each (``ours``), random / greedy returns are 7.5 / 12.0 (continuous) and
+    0.87 / 1.67 (discrete): ~8x apart, hence :class:`IPPEnv`'s ``feature_weights``.
     """
     return 10.0 / float(n_cells)
 
@@ -436,6 +438,11 @@ class IPPEnv(gym.Env):
         pose_channel: Append a one-hot UAV-position channel to the grid.
         reward_scale: Multiplier of the formulation reward (default:
             :func:`default_reward_scale` of the probe mission's grid).
+        feature_weights: Extra reward multiplier per feature type (``{"discrete": 8.0}``;
+            missing types: 1). For mixed training distributions: the eq.-6 reward of a
+            discrete mission is about 8x smaller than a continuous one's (see
+            :func:`default_reward_scale`), so without it the continuous missions dominate
+            PPO's batch-normalised advantages and the value loss.
         formulation_params: Extra formulation arguments (``beta``, ``undecided_margin``).
         fast_kf: Replace ``kf`` beliefs by the equivalent :class:`LowRankKalmanBelief`.
         probe_seed: Seed of the probe mission that fixes the spaces.
@@ -451,6 +458,7 @@ class IPPEnv(gym.Env):
     def __init__(self, sampler: Callable[[np.random.Generator | int], Mission] | None = None,
                  formulation: str = "ours", obs_size: int = 16, pose_channel: bool = True,
                  reward_scale: float | None = None,
+                 feature_weights: dict[str, float] | None = None,
                  formulation_params: dict[str, Any] | None = None, fast_kf: bool = True,
                  probe_seed: int = 0) -> None:
         if formulation not in ("ours", "prev"):
@@ -471,6 +479,11 @@ class IPPEnv(gym.Env):
                                                self.pose_channel)
         self.reward_scale = float(reward_scale) if reward_scale is not None \
             else default_reward_scale(probe.spec.grid.n_cells)
+        self.feature_weights = {str(k): float(v) for k, v in (feature_weights or {}).items()}
+        for k, v in self.feature_weights.items():
+            if k not in ("continuous", "discrete") or not (math.isfinite(v) and v > 0):
+                raise IppbenchError(f"feature_weights must map 'continuous'/'discrete' to a "
+                                    f"finite weight > 0, got {k!r}: {v!r}")
         self.observation_space = observation_space(self.signature, probe.spec)
         self.action_space = spaces.Discrete(probe.spec.n_actions)
         self.mission: Mission | None = None
@@ -536,7 +549,8 @@ class IPPEnv(gym.Env):
             raw = float(self.formulation.reward(before, m.belief))
             obs = self._observe()
         terminated = m.done
-        return obs, raw * self.reward_scale, bool(terminated), False, self._info(raw)
+        scale = self.reward_scale * self.feature_weights.get(m.spec.feature, 1.0)
+        return obs, raw * scale, bool(terminated), False, self._info(raw)
 
     def action_masks(self) -> np.ndarray:
         """Valid actions now, shape ``(n_actions,)``, bool (all False once terminated)."""

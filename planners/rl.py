@@ -71,6 +71,7 @@ class RLPlanner(Planner):
 
         checkpoint: str | None = None  # policy file; None: planners/checkpoints/<name>.pt
         deterministic: bool = True  # arg-max action; False: sample with the planner stream
+        symmetrize: bool = False  # average the policy over the 8 symmetries of the square
 
     #: The loaded network and checkpoint metadata (per instance; never pickled).
     _policy: Any = None
@@ -112,12 +113,20 @@ class RLPlanner(Planner):
 
         torch.set_num_threads(1)  # batch-1 inference: threads only add overhead
         self._policy, self._meta = net, meta
+        if self.params.symmetrize:
+            from planners.ppo.symmetry import SQUARE_SYMMETRIES
 
-    def action_logits(self, ctx: PlanningContext) -> np.ndarray:
-        """Unmasked policy logits for ``ctx``, shape ``(n_actions,)``."""
+            self._perms = np.stack([g.action_permutation(spec.actions.moves)
+                                    for g in SQUARE_SYMMETRIES])
+
+    def action_log_probs(self, ctx: PlanningContext) -> np.ndarray:
+        """Masked policy log-probabilities for ``ctx``, shape ``(n_actions,)``; ``-inf`` at
+        invalid actions. With ``symmetrize`` the policy is averaged over the eight
+        symmetries of the square (:mod:`planners.ppo.symmetry`)."""
         import torch
 
         from ippbench.gym_env import build_observation
+        from planners.ppo.symmetry import average_log_probs, symmetric_batch
 
         if self._policy is None:
             if getattr(self, "spec", None) is None:
@@ -126,18 +135,24 @@ class RLPlanner(Planner):
         sig = self._meta["observation_signature"]
         obs = build_observation(self.formulation, ctx.belief, ctx.position, ctx.budget_left_s,
                                 sig["obs_size"], sig["pose_channel"])
+        mask = np.asarray(ctx.valid_mask, bool)
+        if self.params.symmetrize:
+            grids, vectors = symmetric_batch(obs["grid"], obs["vector"])
+        else:
+            grids, vectors = obs["grid"][None], obs["vector"][None]
         with torch.inference_mode():
-            logits = self._policy(torch.from_numpy(obs["grid"])[None],
-                                  torch.from_numpy(obs["vector"])[None])
-        return logits[0].numpy().astype(float)
+            logits = self._policy(torch.from_numpy(grids), torch.from_numpy(vectors))
+        logits = logits.numpy().astype(float)
+        if self.params.symmetrize:
+            return average_log_probs(logits, self._perms, mask)
+        z = np.where(mask, logits[0], -np.inf)
+        return z - z.max() - np.log(np.exp(z - z.max()).sum())
 
     def plan(self, ctx: PlanningContext) -> int:
-        logits = self.action_logits(ctx)
-        mask = np.asarray(ctx.valid_mask, bool)
-        logits = np.where(mask, logits, -np.inf)
+        logp = self.action_log_probs(ctx)
         if self.params.deterministic:
-            return int(np.argmax(logits))
-        p = np.exp(logits - logits.max())
+            return int(np.argmax(logp))
+        p = np.exp(logp - logp.max())
         return int(self.rng.choice(len(p), p=p / p.sum()))
 
     def __getstate__(self) -> dict[str, Any]:

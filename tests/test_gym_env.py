@@ -245,6 +245,28 @@ def test_bad_arguments():
         IPPEnv(sampler("continuous"), "ours").step(0)
 
 
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_feature_weights_scale_only_their_feature(feature):
+    plain = IPPEnv(sampler(feature), "ours")
+    weighted = IPPEnv(sampler(feature), "ours", feature_weights={"discrete": 8.0})
+    factor = 8.0 if feature == "discrete" else 1.0
+    for env in (plain, weighted):
+        env.reset(seed=4)
+    for _ in range(3):
+        a = int(np.flatnonzero(plain.action_masks())[0])
+        _, r_plain, _, _, info = plain.step(a)
+        _, r_weighted, _, _, info_w = weighted.step(a)
+        assert info_w["raw_reward"] == info["raw_reward"]  # same mission, same noise
+        assert r_weighted == pytest.approx(factor * r_plain)
+
+
+@pytest.mark.parametrize("weights", [{"discrete": 0.0}, {"discrete": float("nan")},
+                                     {"discret": 2.0}])
+def test_bad_feature_weights(weights):
+    with pytest.raises(IppbenchError, match="feature_weights"):
+        IPPEnv(sampler("discrete"), "ours", feature_weights=weights)
+
+
 def test_gymnasium_make():
     env = gymnasium.make(ENV_ID, sampler=sampler("discrete"), formulation="prev")
     obs, _ = env.reset(seed=0)

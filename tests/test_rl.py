@@ -194,6 +194,19 @@ def test_bad_training_config(tmp_path):
         train(TrainConfig(planner="rl_bsae_c", out_dir=str(tmp_path)))
     with pytest.raises(IppbenchError, match="batch_size"):
         train(TrainConfig(batch_size=4096, n_envs=2, n_steps=64, out_dir=str(tmp_path)))
+    with pytest.raises(IppbenchError, match="discrete_reward_weight"):
+        train(TrainConfig(discrete_reward_weight=-1.0, out_dir=str(tmp_path)))
+
+
+def test_discrete_reward_weight_balances_mixed_training_only():
+    from planners.ppo.train import MIXED_DISCRETE_WEIGHT, discrete_reward_weight, make_env
+
+    assert discrete_reward_weight(TrainConfig(planner="rl_ours")) == MIXED_DISCRETE_WEIGHT
+    assert discrete_reward_weight(TrainConfig(planner="rl_base_d")) == 1.0
+    assert discrete_reward_weight(TrainConfig(planner="rl_ours",
+                                              discrete_reward_weight=2.5)) == 2.5
+    env = make_env(TrainConfig(planner="rl_ours", discrete_reward_weight=3.0))
+    assert env.feature_weights == {"discrete": 3.0}
 
 
 def test_train_cli_rejects_bad_values(tmp_path, capsys):
@@ -311,13 +324,20 @@ class _RLConformance(PlannerConformance):
 
     @pytest.fixture(autouse=True)
     def _checkpoint(self, rl_checkpoints):
-        self.planner_params = {"checkpoint": str(rl_checkpoints[self.planner_name])}
+        self.planner_params = {**type(self).planner_params,
+                               "checkpoint": str(rl_checkpoints[self.planner_name])}
 
 
 class TestRLOurs(_RLConformance):
     planner_name = "rl_ours"
     formulations: ClassVar[tuple[str, ...]] = ("ours",)
     planner_params: ClassVar[dict[str, Any]] = {}
+
+
+class TestRLOursSymmetrized(_RLConformance):
+    planner_name = "rl_ours"
+    formulations: ClassVar[tuple[str, ...]] = ("ours",)
+    planner_params: ClassVar[dict[str, Any]] = {"symmetrize": True}
 
 
 class TestRLBaseC(_RLConformance):

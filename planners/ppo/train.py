@@ -85,6 +85,10 @@ class TrainConfig:
     obs_size: int = 16  # observation grid side (the 32×32 map is average-pooled to it)
     pose_channel: bool = True  # add a one-hot UAV-position channel to the grid
     reward_scale: float | None = None  # None: 10 / n_cells (ippbench.gym_env)
+    discrete_reward_weight: float | None = None  # extra factor on discrete missions' rewards;
+    # None: 8 (the measured continuous/discrete return ratio) where the training missions mix
+    # both feature types (rl_ours), else 1 (a constant factor on one feature type only
+    # rescales the value head)
     cnn_channels: list[int] = field(default_factory=lambda: [16, 32, 32])  # IMPALA stacks
     cnn_features: int = 256  # linear layer after the CNN
     vector_features: int = 64  # linear layer over the state vector
@@ -126,6 +130,10 @@ def check_config(cfg: TrainConfig) -> None:
         v = getattr(cfg, name)
         if not lo < v <= hi:
             raise IppbenchError(f"train.{name} must be in ({lo}, {hi}], got {v!r}")
+    w = cfg.discrete_reward_weight
+    if w is not None and not (math.isfinite(w) and w > 0):
+        raise IppbenchError(f"train.discrete_reward_weight must be a finite number > 0 or "
+                            f"null, got {w!r}")
     if cfg.learning_rate <= 0:
         raise IppbenchError(f"train.learning_rate must be > 0, got {cfg.learning_rate!r}")
     if not cfg.cnn_channels or any(int(c) < 1 for c in cfg.cnn_channels):
@@ -144,6 +152,17 @@ def formulation_params(cfg: TrainConfig) -> dict[str, Any]:
     return {} if form == "ours" else {"beta": cfg.beta, "undecided_margin": cfg.undecided_margin}
 
 
+#: Default discrete reward weight of mixed-feature training (see TrainConfig).
+MIXED_DISCRETE_WEIGHT = 8.0
+
+
+def discrete_reward_weight(cfg: TrainConfig) -> float:
+    """The reward factor of discrete missions for ``cfg`` (resolves ``None``)."""
+    if cfg.discrete_reward_weight is not None:
+        return float(cfg.discrete_reward_weight)
+    return MIXED_DISCRETE_WEIGHT if len(TRAINING_DISTRIBUTIONS[cfg.planner][2]) > 1 else 1.0
+
+
 def training_sampler(planner: str, root_seed: int) -> MissionSampler:
     """The paper's training (or, with another root seed, evaluation) missions of ``planner``."""
     if planner not in TRAINING_DISTRIBUTIONS:
@@ -156,7 +175,9 @@ def make_env(cfg: TrainConfig, sampler: MissionSampler | None = None) -> IPPEnv:
     form = TRAINING_DISTRIBUTIONS[cfg.planner][0]
     return IPPEnv(sampler or training_sampler(cfg.planner, cfg.seed), form,
                   obs_size=cfg.obs_size, pose_channel=cfg.pose_channel,
-                  reward_scale=cfg.reward_scale, formulation_params=formulation_params(cfg))
+                  reward_scale=cfg.reward_scale,
+                  feature_weights={"discrete": discrete_reward_weight(cfg)},
+                  formulation_params=formulation_params(cfg))
 
 
 def make_vec_env(cfg: TrainConfig, n_envs: int | None = None):
