@@ -22,6 +22,7 @@ vf_coef: 0.5
 max_grad_norm: 0.5
 obs_size: 16
 pose_channel: true
+egocentric: false       # true: UAV-centred (2S-1)x(2S-1) grid, no pose channel
 reward_scale: null      # null: 10 / n_cells
 discrete_reward_weight: null  # null: 8 for rl_ours (mixed feature types), else 1
 cnn_channels: [16, 32, 32]

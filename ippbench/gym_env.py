@@ -82,7 +82,7 @@ MEAN_BOUND = 5.0
 MAX_LENGTHSCALE = 5.0
 
 __all__ = ["ENV_ID", "BeliefSnapshot", "IPPEnv", "LowRankKalmanBelief", "MissionSampler",
-           "build_observation", "default_reward_scale", "load_mission_config",
+           "build_observation", "default_reward_scale", "grid_side", "load_mission_config",
            "load_protocol_config", "observation_signature", "observation_space"]
 
 
@@ -190,13 +190,18 @@ def _vector_layout(formulation: str) -> list[str]:
 
 
 def observation_signature(spec: MissionSpec, formulation: str, obs_size: int,
-                          pose_channel: bool) -> dict[str, Any]:
+                          pose_channel: bool, egocentric: bool = False) -> dict[str, Any]:
     """Everything a policy's input and output layers depend on, as plain data.
 
-    Two missions with equal signatures can be served by the same policy.
+    Two missions with equal signatures can be served by the same policy. An egocentric
+    signature (see :func:`build_observation`) has no pose channel but an ``inside`` channel,
+    and says ``"egocentric": True``; map-frame signatures omit the key (as those of policies
+    trained before the option existed do).
     """
     names, _, _ = _channel_layout(spec, formulation)
-    if pose_channel:
+    if egocentric:
+        names, pose_channel = [*names, "inside"], False
+    elif pose_channel:
         names = [*names, "pose"]
     variant = formulation if formulation == "ours" else \
         ("prev-C" if spec.feature == "continuous" else "prev-D")
@@ -204,15 +209,21 @@ def observation_signature(spec: MissionSpec, formulation: str, obs_size: int,
     return {"format": OBS_FORMAT, "formulation": formulation, "variant": variant,
             "channels": names, "obs_size": int(obs_size), "vector": vec,
             "vector_dim": len(vec), "n_actions": int(spec.n_actions),
-            "pose_channel": bool(pose_channel)}
+            "pose_channel": bool(pose_channel), **({"egocentric": True} if egocentric else {})}
+
+
+def grid_side(signature: dict[str, Any]) -> int:
+    """Side of the observation grid of ``signature``: ``S``, or ``2S − 1`` egocentric."""
+    s = int(signature["obs_size"])
+    return 2 * s - 1 if signature.get("egocentric") else s
 
 
 def observation_space(signature: dict[str, Any], spec: MissionSpec) -> spaces.Dict:
     """The Gymnasium observation space of ``signature`` (bounds per channel)."""
     _, _, bounds = _channel_layout(spec, signature["formulation"])
-    if signature["pose_channel"]:
+    if signature["pose_channel"] or signature.get("egocentric"):
         bounds = [*bounds, (0.0, 1.0)]
-    s = signature["obs_size"]
+    s = grid_side(signature)
     lo = np.stack([np.full((s, s), b[0], np.float32) for b in bounds])
     hi = np.stack([np.full((s, s), b[1], np.float32) for b in bounds])
     d = signature["vector_dim"]
@@ -239,8 +250,8 @@ def _resample_matrix(g: int, s: int) -> np.ndarray:
 
 
 def build_observation(formulation: Formulation, belief, position: tuple[int, int],
-                      budget_left_s: float, obs_size: int, pose_channel: bool
-                      ) -> dict[str, np.ndarray]:
+                      budget_left_s: float, obs_size: int, pose_channel: bool,
+                      egocentric: bool = False) -> dict[str, np.ndarray]:
     """The observation of a policy at the current belief, lattice pose and budget.
 
     Args:
@@ -249,10 +260,16 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
         position: Lattice index ``(row, col)`` of the UAV.
         budget_left_s: Remaining flight-time budget in seconds.
         obs_size: Side ``S`` of the observation grid.
-        pose_channel: Append a one-hot channel marking the UAV's cell.
+        pose_channel: Append a one-hot channel marking the UAV's cell (map frame only).
+        egocentric: Centre the grid on the UAV: the ``S×S`` map is placed in a
+            ``(2S−1)×(2S−1)`` window whose centre cell is the UAV's, so the whole map is in
+            view from any pose; cells outside the terrain are 0 in every map channel, and a
+            last ``inside`` channel is 1 on the terrain, 0 outside. A convolutional policy
+            then sees "what lies in which direction" the same way at every pose.
 
     Returns:
-        ``{"grid": (C, S, S) float32, "vector": (d,) float32}``, fresh arrays.
+        ``{"grid": (C, W, W) float32, "vector": (d,) float32}`` with ``W = S`` (map frame)
+        or ``2S − 1`` (egocentric), fresh arrays.
     """
     spec = formulation.spec
     pos_m = spec.lattice.position_m(position)
@@ -263,10 +280,18 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
     lo = np.array([b[0] for b in bounds])[:, None, None]
     hi = np.array([b[1] for b in bounds])[:, None, None]
     grid = np.clip(grid, lo, hi)
-    if pose_channel:
+    xy = np.clip(np.asarray(pos_m) / spec.grid.side_m, 0.0, 1.0 - 1e-9)
+    row, col = int(xy[1] * obs_size), int(xy[0] * obs_size)  # the UAV's cell: row = y, col = x
+    if egocentric:
+        s = int(obs_size)
+        window = np.zeros((len(grid) + 1, 2 * s - 1, 2 * s - 1))
+        r0, c0 = s - 1 - row, s - 1 - col  # window index of map cell (0, 0)
+        window[:-1, r0:r0 + s, c0:c0 + s] = grid
+        window[-1, r0:r0 + s, c0:c0 + s] = 1.0
+        grid = window
+    elif pose_channel:
         pose = np.zeros((1, obs_size, obs_size))
-        xy = np.clip(np.asarray(pos_m) / spec.grid.side_m, 0.0, 1.0 - 1e-9)
-        pose[0, int(xy[1] * obs_size), int(xy[0] * obs_size)] = 1.0  # row = y, col = x
+        pose[0, row, col] = 1.0
         grid = np.concatenate([grid, pose])
     vec = np.clip(np.asarray(st.vector, float), 0.0, None)
     vec[:3] = np.minimum(vec[:3], 1.0)
@@ -436,6 +461,7 @@ class IPPEnv(gym.Env):
         formulation: ``"ours"`` or ``"prev"``.
         obs_size: Side ``S`` of the observation grid.
         pose_channel: Append a one-hot UAV-position channel to the grid.
+        egocentric: UAV-centred observation grid (see :func:`build_observation`).
         reward_scale: Multiplier of the formulation reward (default:
             :func:`default_reward_scale` of the probe mission's grid).
         feature_weights: Extra reward multiplier per feature type (``{"discrete": 8.0}``;
@@ -457,6 +483,7 @@ class IPPEnv(gym.Env):
 
     def __init__(self, sampler: Callable[[np.random.Generator | int], Mission] | None = None,
                  formulation: str = "ours", obs_size: int = 16, pose_channel: bool = True,
+                 egocentric: bool = False,
                  reward_scale: float | None = None,
                  feature_weights: dict[str, float] | None = None,
                  formulation_params: dict[str, Any] | None = None, fast_kf: bool = True,
@@ -473,10 +500,11 @@ class IPPEnv(gym.Env):
             self.formulation_params = {}
         self.obs_size = int(obs_size)
         self.pose_channel = bool(pose_channel)
+        self.egocentric = bool(egocentric)
         self.fast_kf = bool(fast_kf)
         probe = self.sampler(np.random.default_rng(probe_seed))
         self.signature = observation_signature(probe.spec, formulation, self.obs_size,
-                                               self.pose_channel)
+                                               self.pose_channel, self.egocentric)
         self.reward_scale = float(reward_scale) if reward_scale is not None \
             else default_reward_scale(probe.spec.grid.n_cells)
         self.feature_weights = {str(k): float(v) for k, v in (feature_weights or {}).items()}
@@ -506,7 +534,7 @@ class IPPEnv(gym.Env):
             else:
                 mission = self.sampler(self.np_random)
             sig = observation_signature(mission.spec, self.formulation_name, self.obs_size,
-                                        self.pose_channel)
+                                        self.pose_channel, self.egocentric)
             if sig != self.signature:
                 raise IppbenchError(
                     f"mission {mission.spec.feature}/{mission.spec.protocol}#"
@@ -562,7 +590,7 @@ class IPPEnv(gym.Env):
     def _observe(self) -> dict[str, np.ndarray]:
         m = self.mission
         obs = build_observation(self.formulation, m.belief, m.position, m.budget_left_s,
-                                self.obs_size, self.pose_channel)
+                                self.obs_size, self.pose_channel, self.egocentric)
         self._before = BeliefSnapshot(m.belief)
         return obs
 

@@ -107,7 +107,7 @@ class RLPlanner(Planner):
         meta, net = load_policy(path)
         sig = meta["observation_signature"]
         expected = observation_signature(spec, formulation.name, sig["obs_size"],
-                                         sig["pose_channel"])
+                                         sig["pose_channel"], sig.get("egocentric", False))
         check_signature(meta, expected, spec.feature, self.name, path)
         import torch
 
@@ -134,7 +134,8 @@ class RLPlanner(Planner):
             self._load(self.spec, self.formulation)  # unpickled mid-mission
         sig = self._meta["observation_signature"]
         obs = build_observation(self.formulation, ctx.belief, ctx.position, ctx.budget_left_s,
-                                sig["obs_size"], sig["pose_channel"])
+                                sig["obs_size"], sig["pose_channel"],
+                                sig.get("egocentric", False))
         mask = np.asarray(ctx.valid_mask, bool)
         if self.params.symmetrize:
             grids, vectors = symmetric_batch(obs["grid"], obs["vector"])

@@ -246,6 +246,30 @@ def test_bad_arguments():
 
 
 @pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_egocentric_observation_is_the_map_shifted_to_the_uav(feature):
+    mission = small_mission(feature, 2)
+    mission.reset(3)
+    mission.step(int(np.flatnonzero(mission.valid_mask())[0]))
+    form = make_formulation("ours", mission.spec)
+    args = (form, mission.belief, mission.position, mission.budget_left_s, 8)
+    plain = build_observation(*args, pose_channel=True)
+    ego = build_observation(*args, pose_channel=True, egocentric=True)
+    assert ego["grid"].shape == (3, 15, 15)
+    np.testing.assert_array_equal(ego["vector"], plain["vector"])
+    row, col = np.argwhere(plain["grid"][-1] == 1.0)[0]  # the UAV's cell in the map frame
+    inside = ego["grid"][-1]
+    assert inside.sum() == 64  # the whole 8x8 map is in view
+    r0, c0 = 7 - row, 7 - col  # the UAV's cell lands on the window centre (7, 7)
+    np.testing.assert_array_equal(ego["grid"][:2, r0:r0 + 8, c0:c0 + 8], plain["grid"][:2])
+    assert np.all(inside[r0:r0 + 8, c0:c0 + 8] == 1.0)
+    assert np.all(ego["grid"][:, inside == 0] == 0.0)
+    env = IPPEnv(CentredStart(sampler(feature)), "ours", egocentric=True)
+    assert env.signature["channels"][-1] == "inside" and env.signature["egocentric"]
+    assert env.observation_space["grid"].shape == (3, 31, 31)
+    check_env(env, skip_render_check=True)
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
 def test_feature_weights_scale_only_their_feature(feature):
     plain = IPPEnv(sampler(feature), "ours")
     weighted = IPPEnv(sampler(feature), "ours", feature_weights={"discrete": 8.0})

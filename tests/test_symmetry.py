@@ -78,20 +78,22 @@ def test_action_set_must_be_closed():
         Symmetry(True, False, False).action_permutation(np.array([[0, 1], [0, -1]]))
 
 
+@pytest.mark.parametrize("egocentric", [False, True], ids=["map", "egocentric"])
 @pytest.mark.parametrize("g", SQUARE_SYMMETRIES, ids=str)
-def test_transformed_observation_is_the_observation_of_the_transformed_world(g):
+def test_transformed_observation_is_the_observation_of_the_transformed_world(g, egocentric):
     mission = _flown_discrete_mission()
     spec = mission.spec
     form = make_formulation("ours", spec)
     size = spec.grid.size
     obs = build_observation(form, mission.belief, mission.position, mission.budget_left_s,
-                            8, pose_channel=True)
+                            8, pose_channel=True, egocentric=egocentric)
 
     cells = np.arange(size * size).reshape(size, size)
     moved = g.grid(cells[None])[0].ravel()  # moved[new cell] = old cell
     world = _FixedCategorical(np.asarray(mission.belief.probs)[moved], mission.belief)
     ij = _transformed_lattice_index(g, spec, mission.position)
-    obs_g = build_observation(form, world, ij, mission.budget_left_s, 8, pose_channel=True)
+    obs_g = build_observation(form, world, ij, mission.budget_left_s, 8, pose_channel=True,
+                              egocentric=egocentric)
 
     grids, vectors = symmetric_batch(obs["grid"], obs["vector"])
     k = SQUARE_SYMMETRIES.index(g)

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from ippbench.errors import IppbenchError, unknown_name_error
-from ippbench.gym_env import IPPEnv, MissionSampler
+from ippbench.gym_env import IPPEnv, MissionSampler, grid_side
 
 #: planner -> (formulation, [(mission config, protocol config)], feature types)
 TRAINING_DISTRIBUTIONS: dict[str, tuple[str, list[tuple[str, str]], list[str]]] = {
@@ -84,6 +84,7 @@ class TrainConfig:
     max_grad_norm: float = 0.5  # gradient clipping
     obs_size: int = 16  # observation grid side (the 32×32 map is average-pooled to it)
     pose_channel: bool = True  # add a one-hot UAV-position channel to the grid
+    egocentric: bool = False  # UAV-centred (2S-1)^2 grid instead (ippbench.gym_env)
     reward_scale: float | None = None  # None: 10 / n_cells (ippbench.gym_env)
     discrete_reward_weight: float | None = None  # extra factor on discrete missions' rewards;
     # None: 8 (the measured continuous/discrete return ratio) where the training missions mix
@@ -175,6 +176,7 @@ def make_env(cfg: TrainConfig, sampler: MissionSampler | None = None) -> IPPEnv:
     form = TRAINING_DISTRIBUTIONS[cfg.planner][0]
     return IPPEnv(sampler or training_sampler(cfg.planner, cfg.seed), form,
                   obs_size=cfg.obs_size, pose_channel=cfg.pose_channel,
+                  egocentric=cfg.egocentric,
                   reward_scale=cfg.reward_scale,
                   feature_weights={"discrete": discrete_reward_weight(cfg)},
                   formulation_params=formulation_params(cfg))
@@ -211,7 +213,7 @@ def export_policy(model, cfg: TrainConfig, path: Path, training: dict[str, Any])
     from planners.ppo.network import actor_state_dict, network_config
 
     sig = model.get_env().get_attr("signature", indices=[0])[0]
-    net = network_config(len(sig["channels"]), sig["obs_size"], sig["vector_dim"],
+    net = network_config(len(sig["channels"]), grid_side(sig), sig["vector_dim"],
                          sig["n_actions"], cfg.cnn_channels, cfg.cnn_features,
                          cfg.vector_features, cfg.head_units, cfg.activation)
     return save_checkpoint(path, planner=cfg.planner,
