@@ -24,6 +24,7 @@ obs_size: 16
 pose_channel: true
 egocentric: false       # true: UAV-centred (2S-1)x(2S-1) grid, no pose channel
 reward_scale: null      # null: 10 / n_cells
+reward_objective: step    # step (eq. 6) | integral (x share of the mission the information is held)
 discrete_reward_weight: null  # null: 8 for rl_ours (mixed feature types), else 1
 cnn_channels: [16, 32, 32]
 cnn_features: 256

@@ -76,6 +76,8 @@ CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 ENV_ID = "ippbench/IPP-v0"
 #: Version of the observation encoding; bump when :func:`build_observation` changes meaning.
 OBS_FORMAT = "ippbench-obs-v1"
+#: Training rewards :class:`IPPEnv` can pay (see its ``reward_objective``).
+REWARD_OBJECTIVES = ("step", "integral")
 #: Clip bound of the prev-C mean channel (fields live in [0, 1]).
 MEAN_BOUND = 5.0
 #: Clip bound of the ``l_GP`` entry (normalised units; the Varying range is [0.15, 0.55]).
@@ -469,6 +471,12 @@ class IPPEnv(gym.Env):
             discrete mission is about 8x smaller than a continuous one's (see
             :func:`default_reward_scale`), so without it the continuous missions dominate
             PPO's batch-normalised advantages and the value loss.
+        reward_objective: ``"step"`` (the formulation's reward per step, eq. 6) or
+            ``"integral"``: each step's reward times ``(b − c/2)/B``, the share of the
+            mission the new information is held for (budget ``b`` left before a move of
+            ``c`` seconds, mission budget ``B``; :mod:`planners.objectives`' integral
+            objective). The II integrates uncertainty over the budget, so it pays for
+            information early; a plain sum of step rewards pays only for the final map.
         formulation_params: Extra formulation arguments (``beta``, ``undecided_margin``).
         fast_kf: Replace ``kf`` beliefs by the equivalent :class:`LowRankKalmanBelief`.
         probe_seed: Seed of the probe mission that fixes the spaces.
@@ -486,6 +494,7 @@ class IPPEnv(gym.Env):
                  egocentric: bool = False,
                  reward_scale: float | None = None,
                  feature_weights: dict[str, float] | None = None,
+                 reward_objective: str = "step",
                  formulation_params: dict[str, Any] | None = None, fast_kf: bool = True,
                  probe_seed: int = 0) -> None:
         if formulation not in ("ours", "prev"):
@@ -512,6 +521,10 @@ class IPPEnv(gym.Env):
             if k not in ("continuous", "discrete") or not (math.isfinite(v) and v > 0):
                 raise IppbenchError(f"feature_weights must map 'continuous'/'discrete' to a "
                                     f"finite weight > 0, got {k!r}: {v!r}")
+        if reward_objective not in REWARD_OBJECTIVES:
+            raise IppbenchError(f"reward_objective must be one of {list(REWARD_OBJECTIVES)}, "
+                                f"got {reward_objective!r}")
+        self.reward_objective = reward_objective
         self.observation_space = observation_space(self.signature, probe.spec)
         self.action_space = spaces.Discrete(probe.spec.n_actions)
         self.mission: Mission | None = None
@@ -573,11 +586,14 @@ class IPPEnv(gym.Env):
                 f"{np.flatnonzero(mask).tolist()} (use action_masks())")
         with _blas_one_thread():
             before = self._before
+            budget_before = m.budget_left_s
             m.step(a)
             raw = float(self.formulation.reward(before, m.belief))
             obs = self._observe()
         terminated = m.done
         scale = self.reward_scale * self.feature_weights.get(m.spec.feature, 1.0)
+        if self.reward_objective == "integral":  # (b − c/2)/B = mean of budget before/after
+            scale *= 0.5 * (budget_before + m.budget_left_s) / m.spec.budget_s
         return obs, raw * scale, bool(terminated), False, self._info(raw)
 
     def action_masks(self) -> np.ndarray:

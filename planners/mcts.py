@@ -50,6 +50,17 @@ per-feature ``opportunity`` (continuous 0.5, discrete 1.0; the measurements are 
 objective already weighs later information less. The reference behaviour is
 ``depth=5 gamma=0.95 objective=rate backup=mean final_action=visits``.
 
+**Discrete missions: little for look-ahead to find.** On discrete missions MCTS scores
+about greedy's II whatever the search budget (root seeds 6–8, 30 paired missions per
+protocol, vs greedy: defaults +0.40 / +0.37 static / varying, depth 3 with 300 simulations
++0.04 / +0.42, sampled observations −1.86 / −0.77). ``benchmarks/headroom_oracle.py``
+shows why: given an *oracle* reward that knows the true ROI, depth-3 MCTS beats greedy by
++1.04 [+0.47, +1.68] II (20 static missions, root seed 6), so the search can exploit
+structure when the reward has it; the occupancy map's cells are independent, so before a
+cell is observed its ``p_I`` is the prior and a look-ahead over the belief has no
+spatial structure to plan towards (footprints of one 12 m camera image per 5 m move also
+overlap heavily, which the one-step rate already handles).
+
 ``time_limit_s`` turns the fixed simulation count into an anytime budget (stop when either
 is reached); wall-clock limits make results machine-dependent, so it is off by default.
 """

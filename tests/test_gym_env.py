@@ -284,6 +284,23 @@ def test_feature_weights_scale_only_their_feature(feature):
         assert r_weighted == pytest.approx(factor * r_plain)
 
 
+def test_integral_reward_weighs_by_the_budget_share_held():
+    step = IPPEnv(sampler("discrete"), "ours")
+    integral = IPPEnv(sampler("discrete"), "ours", reward_objective="integral")
+    for env in (step, integral):
+        env.reset(seed=5)
+    budget = step.mission.spec.budget_s
+    for _ in range(3):
+        a = int(np.flatnonzero(step.action_masks())[0])
+        b_before = step.mission.budget_left_s
+        _, r_step, _, _, _ = step.step(a)
+        _, r_int, _, _, _ = integral.step(a)
+        cost = b_before - step.mission.budget_left_s
+        assert r_int == pytest.approx(r_step * (b_before - cost / 2) / budget)
+    with pytest.raises(IppbenchError, match="reward_objective"):
+        IPPEnv(sampler("discrete"), "ours", reward_objective="rate")
+
+
 @pytest.mark.parametrize("weights", [{"discrete": 0.0}, {"discrete": float("nan")},
                                      {"discret": 2.0}])
 def test_bad_feature_weights(weights):

@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from ippbench.errors import IppbenchError, unknown_name_error
-from ippbench.gym_env import IPPEnv, MissionSampler, grid_side
+from ippbench.gym_env import REWARD_OBJECTIVES, IPPEnv, MissionSampler, grid_side
 
 #: planner -> (formulation, [(mission config, protocol config)], feature types)
 TRAINING_DISTRIBUTIONS: dict[str, tuple[str, list[tuple[str, str]], list[str]]] = {
@@ -86,6 +86,8 @@ class TrainConfig:
     pose_channel: bool = True  # add a one-hot UAV-position channel to the grid
     egocentric: bool = False  # UAV-centred (2S-1)^2 grid instead (ippbench.gym_env)
     reward_scale: float | None = None  # None: 10 / n_cells (ippbench.gym_env)
+    reward_objective: str = "step"  # step (eq. 6 per step) | integral (x share of the mission
+    # the information is held for; ippbench.gym_env.IPPEnv)
     discrete_reward_weight: float | None = None  # extra factor on discrete missions' rewards;
     # None: 8 (the measured continuous/discrete return ratio) where the training missions mix
     # both feature types (rl_ours), else 1 (a constant factor on one feature type only
@@ -131,6 +133,9 @@ def check_config(cfg: TrainConfig) -> None:
         v = getattr(cfg, name)
         if not lo < v <= hi:
             raise IppbenchError(f"train.{name} must be in ({lo}, {hi}], got {v!r}")
+    if cfg.reward_objective not in REWARD_OBJECTIVES:
+        raise IppbenchError(f"train.reward_objective must be one of {list(REWARD_OBJECTIVES)}, "
+                            f"got {cfg.reward_objective!r}")
     w = cfg.discrete_reward_weight
     if w is not None and not (math.isfinite(w) and w > 0):
         raise IppbenchError(f"train.discrete_reward_weight must be a finite number > 0 or "
@@ -179,6 +184,7 @@ def make_env(cfg: TrainConfig, sampler: MissionSampler | None = None) -> IPPEnv:
                   egocentric=cfg.egocentric,
                   reward_scale=cfg.reward_scale,
                   feature_weights={"discrete": discrete_reward_weight(cfg)},
+                  reward_objective=cfg.reward_objective,
                   formulation_params=formulation_params(cfg))
 
 
