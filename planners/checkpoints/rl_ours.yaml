@@ -3,7 +3,7 @@ seed: 0
 checkpoint: rl_ours.pt
 train_config:
   planner: rl_ours
-  total_timesteps: 800000
+  total_timesteps: 700000
   n_envs: 8
   n_steps: 128
   batch_size: 256
@@ -18,6 +18,7 @@ train_config:
   obs_size: 16
   pose_channel: true
   reward_scale: null
+  discrete_reward_weight: null
   cnn_channels:
   - 16
   - 32
@@ -30,7 +31,7 @@ train_config:
   beta: 1.0
   undecided_margin: 0.05
   seed: 0
-  out_dir: /tmp/trainlogs/rl_ours
+  out_dir: /tmp/tr8/rl_ours
   export_dir: null
   eval_every_steps: 50000
   n_eval_missions: 24
@@ -39,96 +40,86 @@ train_config:
   progress: false
   torch_threads: 1
 training:
-  num_timesteps: 800768
-  wall_time_s: 3224.78
+  num_timesteps: 700416
+  wall_time_s: 1831.415
   eval:
   - num_timesteps: 50176
-    wall_time_s: 169.534
-    ii: 0.10622826218238944
-    ii_continuous: 0.11394054436759181
-    ii_discrete: 0.09851597999718707
+    wall_time_s: 122.288
+    ii: 0.12701015928783274
+    ii_continuous: 0.17336758636802962
+    ii_discrete: 0.08065273220763587
   - num_timesteps: 100352
-    wall_time_s: 323.604
-    ii: 0.1513755643009834
-    ii_continuous: 0.1734649768904697
-    ii_discrete: 0.12928615171149704
+    wall_time_s: 248.644
+    ii: 0.15865475141492513
+    ii_continuous: 0.17749096347439322
+    ii_discrete: 0.13981853935545704
   - num_timesteps: 150528
-    wall_time_s: 505.813
-    ii: 0.1554053859243423
-    ii_continuous: 0.18520638335668962
-    ii_discrete: 0.125604388491995
+    wall_time_s: 378.403
+    ii: 0.1688262993352777
+    ii_continuous: 0.19783888359871535
+    ii_discrete: 0.13981371507184004
   - num_timesteps: 200704
-    wall_time_s: 676.426
-    ii: 0.1759478595431502
-    ii_continuous: 0.20696628568070455
-    ii_discrete: 0.14492943340559586
+    wall_time_s: 520.584
+    ii: 0.1801043435550258
+    ii_continuous: 0.2048436435191389
+    ii_discrete: 0.15536504359091274
   - num_timesteps: 250880
-    wall_time_s: 859.359
-    ii: 0.16400534267116534
-    ii_continuous: 0.18514649018215398
-    ii_discrete: 0.1428641951601767
+    wall_time_s: 649.132
+    ii: 0.17615102770957047
+    ii_continuous: 0.20590733195398672
+    ii_discrete: 0.14639472346515423
   - num_timesteps: 300032
-    wall_time_s: 1036.291
-    ii: 0.18010301821471372
-    ii_continuous: 0.2061528612745193
-    ii_discrete: 0.1540531751549081
+    wall_time_s: 779.926
+    ii: 0.1682522232670697
+    ii_continuous: 0.1954538222957125
+    ii_discrete: 0.14105062423842687
   - num_timesteps: 350208
-    wall_time_s: 1226.92
-    ii: 0.17875872024894957
-    ii_continuous: 0.20589972794950076
-    ii_discrete: 0.15161771254839834
+    wall_time_s: 910.953
+    ii: 0.1847985892672954
+    ii_continuous: 0.21270017906316738
+    ii_discrete: 0.15689699947142347
   - num_timesteps: 400384
-    wall_time_s: 1453.285
-    ii: 0.1840894471573735
-    ii_continuous: 0.2076362858181471
-    ii_discrete: 0.16054260849659988
+    wall_time_s: 1036.536
+    ii: 0.17775859781455047
+    ii_continuous: 0.19734606488586134
+    ii_discrete: 0.1581711307432396
   - num_timesteps: 450560
-    wall_time_s: 1663.319
-    ii: 0.19424481147668818
-    ii_continuous: 0.20687932665011743
-    ii_discrete: 0.18161029630325895
+    wall_time_s: 1159.698
+    ii: 0.18535689894991914
+    ii_continuous: 0.20342123184022756
+    ii_discrete: 0.16729256605961065
   - num_timesteps: 500736
-    wall_time_s: 1878.712
-    ii: 0.17431700563072697
-    ii_continuous: 0.1983684871943535
-    ii_discrete: 0.15026552406710048
+    wall_time_s: 1291.143
+    ii: 0.1933262127112492
+    ii_continuous: 0.20905840341293977
+    ii_discrete: 0.17759402200955862
   - num_timesteps: 550912
-    wall_time_s: 2112.809
-    ii: 0.19363678285725797
-    ii_continuous: 0.2040622723058815
-    ii_discrete: 0.18321129340863443
+    wall_time_s: 1419.178
+    ii: 0.19046779897408458
+    ii_continuous: 0.20336088929226773
+    ii_discrete: 0.1775747086559014
   - num_timesteps: 600064
-    wall_time_s: 2333.612
-    ii: 0.19120790655491118
-    ii_continuous: 0.20419321421071676
-    ii_discrete: 0.17822259889910566
+    wall_time_s: 1545.937
+    ii: 0.19410693153322156
+    ii_continuous: 0.21209807247471046
+    ii_discrete: 0.17611579059173268
   - num_timesteps: 650240
-    wall_time_s: 2556.725
-    ii: 0.19096300392355933
-    ii_continuous: 0.20662869856122457
-    ii_discrete: 0.17529730928589415
+    wall_time_s: 1685.385
+    ii: 0.18676116097393095
+    ii_continuous: 0.20494219801577754
+    ii_discrete: 0.16858012393208432
   - num_timesteps: 700416
-    wall_time_s: 2794.024
-    ii: 0.19220339563490874
-    ii_continuous: 0.21385523906754722
-    ii_discrete: 0.17055155220227025
-  - num_timesteps: 750592
-    wall_time_s: 3011.08
-    ii: 0.18824706896094964
-    ii_continuous: 0.20317751087963346
-    ii_discrete: 0.17331662704226583
-  - num_timesteps: 800768
-    wall_time_s: 3224.78
-    ii: 0.18862112970030143
-    ii_continuous: 0.20935459010888036
-    ii_discrete: 0.16788766929172247
+    wall_time_s: 1831.415
+    ii: 0.1909906015313897
+    ii_continuous: 0.21253304153097755
+    ii_discrete: 0.16944816153180184
   selected:
-    num_timesteps: 450560
-    ii: 0.19424481147668818
+    num_timesteps: 600064
+    ii: 0.19410693153322156
     rule: highest held-out eval II
-  steps_per_s: 248.3
+  steps_per_s: 382.4
 code_version:
   ippbench: 0.1.0
   git:
-    commit: 16fd1f62bc0e94ba4d3b5cf0a140d7222429977b
+    commit: 9a7c98622b3385909ca821cd90a734d22062b1ca
     dirty: false
