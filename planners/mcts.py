@@ -55,7 +55,8 @@ about greedy's II whatever the search budget (root seeds 6–8, 30 paired missio
 protocol, vs greedy: defaults +0.40 / +0.37 static / varying, depth 3 with 300 simulations
 +0.04 / +0.42, sampled observations −1.86 / −0.77). ``benchmarks/headroom_oracle.py``
 shows why: given an *oracle* reward that knows the true ROI, depth-3 MCTS beats greedy by
-+1.04 [+0.47, +1.68] II (20 static missions, root seed 6), so the search can exploit
++1.04 [+0.47, +1.71] II (20 static missions, root seed 6; depth-3 MCTS under the
+``ours`` reward: −0.02 [−1.20, +1.00]), so the search can exploit
 structure when the reward has it; the occupancy map's cells are independent, so before a
 cell is observed its ``p_I`` is the prior and a look-ahead over the belief has no
 spatial structure to plan towards (footprints of one 12 m camera image per 5 m move also
