@@ -11,10 +11,13 @@ the arg-max (``deterministic=True``) or samples from the masked softmax with the
 own stream. With ``symmetrize=True`` the policy is averaged over the eight rotations and
 mirror images of the square terrain (:mod:`planners.ppo.symmetry`): eight observations in
 one batch, log-probabilities averaged, so the decision no longer depends on which way the
-map happens to be drawn. Measured on root seeds 6–8 (30 paired missions per cell) with the
-policies shipped before 2026-12-13 it helped ``rl_ours`` on discrete missions (+0.6 / +1.3
-II static / varying) and hurt the map-specific baselines on their own missions (−0.8
-``rl_base_d``, −0.5 ``rl_base_c`` static), so it is off by default. The checkpoint (default: the shipped ``planners/checkpoints/<name>.pt``) is
+map happens to be drawn. It is off by default because it did not pay (root seeds 6–8, 30
+paired missions per cell, II ×100): the current ``rl_ours`` changes by −0.25 / +0.37 on
+discrete static / varying missions and loses 2.0 / 1.8 on continuous ones; the baselines
+lose 0.8 (``rl_base_d``) and 0.5 (``rl_base_c``) on their own static missions (only the
+``rl_ours`` shipped before commit 5404f6b gained, +0.6 / +1.3 on discrete).
+
+The checkpoint (default: the shipped ``planners/checkpoints/<name>.pt``) is
 loaded lazily at the first ``reset``, cached per process, and checked against every mission
 it serves (observation/action signature, feature type); a missing file is reported when
 the planner is built. ``reset`` pins torch to one intra-op thread for the process (batch-1

@@ -87,7 +87,9 @@ class TrainConfig:
     egocentric: bool = False  # UAV-centred (2S-1)^2 grid instead (ippbench.gym_env)
     reward_scale: float | None = None  # None: 10 / n_cells (ippbench.gym_env)
     reward_objective: str = "step"  # step (eq. 6 per step) | integral (x share of the mission
-    # the information is held for; ippbench.gym_env.IPPEnv)
+    # the information is held for; ippbench.gym_env.IPPEnv). Measured for rl_ours (700k
+    # steps, root seeds 6-8, 30 paired missions per cell): integral - step = -1.26 / -0.54 II
+    # continuous static / varying, +0.21 / 0.00 discrete, so step stays the default
     discrete_reward_weight: float | None = None  # extra factor on discrete missions' rewards;
     # None: 8 (the measured continuous/discrete return ratio) where the training missions mix
     # both feature types (rl_ours), else 1 (a constant factor on one feature type only
