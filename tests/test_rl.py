@@ -209,6 +209,24 @@ def test_discrete_reward_weight_balances_mixed_training_only():
     assert env.feature_weights == {"discrete": 3.0}
 
 
+def test_shipped_policies_record_a_config_that_rebuilds():
+    """Each shipped yaml's train_config is a valid TrainConfig of its own planner (so the
+    README's `ippbench train` recipe reproduces it), with the reward weight it resolves to."""
+    import yaml
+
+    from planners.ppo.train import MIXED_DISCRETE_WEIGHT, check_config, discrete_reward_weight
+
+    for name in TRAINING_DISTRIBUTIONS:
+        meta = shipped_checkpoint(name).with_suffix(".yaml")
+        if not meta.is_file():
+            continue
+        cfg = TrainConfig(**yaml.safe_load(meta.read_text())["train_config"])
+        check_config(cfg)
+        assert cfg.planner == name
+        want = MIXED_DISCRETE_WEIGHT if name == "rl_ours" else 1.0
+        assert discrete_reward_weight(cfg) == want
+
+
 def test_train_cli_rejects_bad_values(tmp_path, capsys):
     from planners.ppo.cli import train_app
 
