@@ -19,6 +19,7 @@ import argparse
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from ippbench.aggregate import bootstrap_mean_ci
 from ippbench.episode import run_episode
 from ippbench.formulations import Formulation, make_formulation
 from ippbench.gym_env import load_mission_config, load_protocol_config
@@ -76,11 +77,9 @@ def run(feature: str, protocol: str, n_missions: int, root_seed: int
     return {k: np.asarray(v) for k, v in out.items()}
 
 
-def paired(a: np.ndarray, b: np.ndarray, seed: int = 0) -> str:
+def paired(a: np.ndarray, b: np.ndarray) -> str:
     d = 100 * (a - b)
-    rng = np.random.default_rng(seed)
-    boot = rng.choice(d, (4000, len(d))).mean(axis=1)
-    lo, hi = np.percentile(boot, [2.5, 97.5])
+    lo, hi = bootstrap_mean_ci(d, n_boot=4000)
     return f"{d.mean():+.2f} [{lo:+.2f}, {hi:+.2f}]"
 
 

@@ -71,10 +71,16 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
     d = (m[f"{metric}_a"] - m[f"{metric}_b"]).to_numpy()
     if len(d) == 0:
         return {"mean": float("nan"), "lo": float("nan"), "hi": float("nan"), "n": 0}
+    lo, hi = bootstrap_mean_ci(d, n_boot, seed)
+    return {"mean": float(d.mean()), "lo": float(lo), "hi": float(hi), "n": len(d)}
+
+
+def bootstrap_mean_ci(d: np.ndarray, n_boot: int = 2000, seed: int = 0) -> tuple[float, float]:
+    """95 % percentile-bootstrap interval of the mean of ``d`` (shape ``(n,)``, n >= 1)."""
     rng = np.random.default_rng(seed)
     boots = rng.choice(d, size=(n_boot, len(d)), replace=True).mean(axis=1)
     lo, hi = np.quantile(boots, [0.025, 0.975])
-    return {"mean": float(d.mean()), "lo": float(lo), "hi": float(hi), "n": len(d)}
+    return float(lo), float(hi)
 
 
 def format_summary(agg: pd.DataFrame) -> str:

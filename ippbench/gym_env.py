@@ -70,7 +70,7 @@ from ippbench.maps.gaussian import (
     matern32,
     solve_triangular,
 )
-from ippbench.mission import Mission, MissionSpec
+from ippbench.mission import FEATURES, Mission, MissionSpec
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 ENV_ID = "ippbench/IPP-v0"
@@ -518,8 +518,8 @@ class IPPEnv(gym.Env):
             else default_reward_scale(probe.spec.grid.n_cells)
         self.feature_weights = {str(k): float(v) for k, v in (feature_weights or {}).items()}
         for k, v in self.feature_weights.items():
-            if k not in ("continuous", "discrete") or not (math.isfinite(v) and v > 0):
-                raise IppbenchError(f"feature_weights must map 'continuous'/'discrete' to a "
+            if k not in FEATURES or not (math.isfinite(v) and v > 0):
+                raise IppbenchError(f"feature_weights must map {' / '.join(FEATURES)} to a "
                                     f"finite weight > 0, got {k!r}: {v!r}")
         if reward_objective not in REWARD_OBJECTIVES:
             raise IppbenchError(f"reward_objective must be one of {list(REWARD_OBJECTIVES)}, "

@@ -135,7 +135,7 @@ class RLPlanner(Planner):
         import torch
 
         from ippbench.gym_env import build_observation
-        from planners.ppo.symmetry import average_log_probs, symmetric_batch
+        from planners.ppo.symmetry import average_log_probs, masked_log_softmax, symmetric_batch
 
         if self._policy is None:
             if getattr(self, "spec", None) is None:
@@ -155,8 +155,7 @@ class RLPlanner(Planner):
         logits = logits.numpy().astype(float)
         if self.params.symmetrize:
             return average_log_probs(logits, self._perms, mask)
-        z = np.where(mask, logits[0], -np.inf)
-        return z - z.max() - np.log(np.exp(z - z.max()).sum())
+        return masked_log_softmax(logits[0], mask)
 
     def plan(self, ctx: PlanningContext) -> int:
         logp = self.action_log_probs(ctx)

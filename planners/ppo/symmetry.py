@@ -121,8 +121,12 @@ def average_log_probs(logits: np.ndarray, perms: np.ndarray, mask: np.ndarray) -
         Averaged log-probabilities over the original actions, shape ``(A,)``; ``-inf``
         where ``mask`` is False.
     """
-    mask = np.asarray(mask, bool)
-    z = np.where(mask, np.take_along_axis(logits, perms, axis=1), -np.inf)
-    z = z - z.max(axis=1, keepdims=True)
-    logp = z - np.log(np.exp(z).sum(axis=1, keepdims=True))
-    return logp.mean(axis=0)
+    return masked_log_softmax(np.take_along_axis(logits, perms, axis=1), mask).mean(axis=0)
+
+
+def masked_log_softmax(logits: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Log-softmax of ``logits`` (shape ``(..., A)``) over the actions where ``mask``
+    (``(A,)``, bool) is True; ``-inf`` elsewhere."""
+    z = np.where(np.asarray(mask, bool), logits, -np.inf)
+    z = z - z.max(axis=-1, keepdims=True)
+    return z - np.log(np.exp(z).sum(axis=-1, keepdims=True))
