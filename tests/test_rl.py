@@ -230,10 +230,19 @@ def test_shipped_policies_record_a_config_that_rebuilds():
 def test_train_cli_rejects_bad_values(tmp_path, capsys):
     from planners.ppo.cli import train_app
 
+    out = tmp_path / "runs" / "new"
     with pytest.raises(SystemExit) as exc:
-        train_app(["planner=rl_bse_d", f"out_dir={tmp_path}"])
+        train_app(["planner=rl_bse_d", f"out_dir={out}"])
     assert exc.value.code == 2
     assert "unknown trainable planner 'rl_bse_d'" in capsys.readouterr().err
+    assert not out.exists()  # no empty run folder left behind
+    # an existing run folder with results in it is left exactly as it was
+    keep = tmp_path / "kept"
+    keep.mkdir()
+    (keep / "eval.csv").write_text("step,ii\n")
+    with pytest.raises(SystemExit):
+        train_app(["planner=rl_bse_d", f"out_dir={keep}"])
+    assert (keep / "eval.csv").read_text() == "step,ii\n"
 
 
 # --- checkpoint loading errors -------------------------------------------------------------
@@ -298,6 +307,19 @@ def test_wrong_signature(tmp_path):
                     network=data["network"], state_dict=data["state_dict"])
     with pytest.raises(IppbenchError, match="channels: checkpoint"):
         reset_planner("rl_base_c", fake)
+
+
+def test_network_grid_side_must_match_its_signature(tmp_path):
+    """A network built for a 12-cell grid cannot serve an 8-cell observation signature."""
+    form, _, features = TRAINING_DISTRIBUTIONS["rl_ours"]
+    sig = observation_signature(small_mission(features[0]).spec, form, 8, True)
+    net = network_config(len(sig["channels"]), 12, sig["vector_dim"], sig["n_actions"],
+                         [4, 8], 16, 8, [16])
+    path = save_checkpoint(tmp_path / "p.pt", planner="rl_ours", feature_types=features,
+                           observation_signature=sig, network=net,
+                           state_dict=PolicyNet(net).state_dict())
+    with pytest.raises(IppbenchError, match="inconsistent: its network"):
+        reset_planner("rl_ours", path)
 
 
 def test_base_c_refuses_discrete_and_ours_refuses_prev(rl_checkpoints):

@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from ippbench.errors import IppbenchError
+from ippbench.gym_env import grid_side
 
 FORMAT = "ippbench-policy-v1"
 REQUIRED_KEYS = ("format", "planner", "feature_types", "observation_signature", "network",
@@ -181,7 +182,8 @@ def check_signature(data: dict[str, Any], expected: dict[str, Any], feature: str
                             f"observation/action signature ({detail})")
     net = data["network"]
     if net.get("in_channels") != len(got["channels"]) or net.get("n_actions") != \
-            got["n_actions"] or net.get("vector_dim") != got["vector_dim"]:
+            got["n_actions"] or net.get("vector_dim") != got["vector_dim"] or \
+            net.get("obs_size") != grid_side(got):
         raise IppbenchError(f"policy checkpoint {str(path)!r} is inconsistent: its network "
                             f"{net} does not fit its own observation signature")
 

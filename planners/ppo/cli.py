@@ -23,14 +23,22 @@ CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
 
 
 def _task(cfg) -> None:
+    from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
+    from ippbench.cli import remove_empty_dirs
     from planners.ppo.train import train
 
+    # Hydra has already created its run dir (``out_dir``); note whether it was new, so a
+    # rejected config leaves no empty folder behind.
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    created = run_dir.is_dir() and not any(run_dir.iterdir())
     try:
         obj = OmegaConf.to_object(cfg)
         path = train(obj)
     except IppbenchError as exc:
+        if created:
+            remove_empty_dirs(run_dir, Path.cwd())
         print(f"ippbench: error: {exc}", file=sys.stderr)
         sys.exit(2)
     print(f"policy written to {path} (config and seed in {path.with_suffix('.yaml')})")
