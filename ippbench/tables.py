@@ -60,6 +60,39 @@ def _rows(agg: pd.DataFrame, feature: str) -> list[tuple[str, str]]:
     return sorted(pairs, key=lambda pf: (rank.get(pf[0], 99), pf[0], pf[1]))
 
 
+def formulation_blind(episodes: pd.DataFrame, feature: str, planner: str,
+                      formulations: list[str]) -> bool:
+    """True when ``planner`` scored exactly the same on the same missions under every one of
+    ``formulations`` (a planner that ignores the belief, such as ``coverage``): its rows would
+    repeat one result, and marking both copies would count it twice."""
+    if len(formulations) < 2:
+        return False
+    key = ["protocol", "seed", "mission_index"]
+    cols = list(FEATURE_METRICS[feature])
+    sel = episodes[(episodes["feature"] == feature) & (episodes["planner"] == planner)]
+    frames = [sel[sel["formulation"] == f].set_index(key)[cols].sort_index()
+              for f in formulations]
+    first = frames[0]
+    return all(fr.index.equals(first.index) and
+               np.array_equal(fr.to_numpy(), first.to_numpy(), equal_nan=True)
+               for fr in frames[1:])
+
+
+def _table1_rows(episodes: pd.DataFrame, agg: pd.DataFrame, feature: str
+                 ) -> list[tuple[str, str, str]]:
+    """``(planner, formulation, label)`` rows of Table I; a formulation-blind planner once."""
+    rows = _rows(agg, feature)
+    out: list[tuple[str, str, str]] = []
+    for p in dict.fromkeys(p for p, _ in rows):
+        forms = [f for q, f in rows if q == p]
+        name = PLANNER_TEX.get(p, p)
+        if formulation_blind(episodes, feature, p, forms):
+            out.append((p, forms[0], f"{name} (any)"))
+        else:
+            out += [(p, f, f"{name} ({f})") for f in forms]
+    return out
+
+
 def _agg(episodes: pd.DataFrame) -> pd.DataFrame:
     return aggregate(episodes, ["feature", "protocol", "planner", "formulation"])
 
@@ -78,28 +111,28 @@ def render_table1(episodes: pd.DataFrame) -> str:
              r" & & \multicolumn{4}{c}{Static $\mathcal{H}$} & \multicolumn{4}{c}{Varying "
              r"$\mathcal{H}$} & Replanning \\"]
     for feature in ("continuous", "discrete"):
-        rows = _rows(agg, feature)
+        rows = _table1_rows(episodes, agg, feature)
         if not rows:
             continue
         metrics = FEATURE_METRICS[feature]
         head = " & ".join(METRIC_TEX[m] for m in metrics)
         lines += [r"\midrule", rf"{feature.capitalize()} & Approach & {head} & {head} & "
                   r"time [s]$\downarrow$ \\", r"\midrule"]
-        body = {r: [] for r in rows}
+        body: dict[tuple[str, str], list[str]] = {(p, f): [] for p, f, _ in rows}
         for protocol in ("static", "varying"):
             for m in metrics:
                 stats = [_lookup(agg, feature=feature, protocol=protocol, planner=p,
-                                 formulation=f) for p, f in rows]
+                                 formulation=f) for p, f, _ in rows]
                 means = [s[f"{m}_mean"] * 100 if s is not None else np.nan for s in stats]
                 stds = [s[f"{m}_std"] * 100 if s is not None else np.nan for s in stats]
-                for r, mean, std, mk in zip(rows, means, stds, marks(means, stds, DIRECTION[m]),
-                                            strict=True):
-                    body[r].append(cell(mean, std, mk, 2 if m == "rmse" else 1))
-        for p, f in rows:
+                for (p, f, _), mean, std, mk in zip(rows, means, stds,
+                                                     marks(means, stds, DIRECTION[m]),
+                                                     strict=True):
+                    body[(p, f)].append(cell(mean, std, mk, 2 if m == "rmse" else 1))
+        for p, f, label in rows:
             sel = episodes[(episodes["feature"] == feature) & (episodes["planner"] == p)
                            & (episodes["formulation"] == f)]
             t = float(sel["replan_time_median_s"].mean())
-            label = f"{PLANNER_TEX.get(p, p)} ({f})"
             lines.append(f" & {label} & " + " & ".join(body[(p, f)]) +
                          f" & {t:.3f} \\\\" if p != "coverage" else
                          f" & {label} & " + " & ".join(body[(p, f)]) + r" & - \\")

@@ -69,3 +69,20 @@ def test_marks_rule():
     assert marks([3.0, 2.0], [0.2, 0.2], 1) == ["best", ""]
     # lower is better; NaN entries are ignored
     assert marks([0.5, np.nan, 0.4], [0.1, 0.0, 0.1], -1) == ["second", "", "best"]
+
+
+def test_formulation_blind_planner_gets_one_row():
+    """Coverage ignores the belief: identical ours/prev results render as one row, so the
+    marking does not count one result twice; a planner whose results differ keeps both."""
+    eps = synthetic_episodes()
+    cov = eps[eps["planner"] == "coverage"].assign(formulation="prev")
+    both = pd.concat([eps, cov], ignore_index=True)
+    tex = render_table1(both)
+    assert tex.count("Coverage (any)") == 1 and "Coverage (ours)" not in tex
+    assert "Coverage (prev)" not in tex
+    changed = cov.assign(ii=cov["ii"] + np.where(cov["mission_index"] == 1, 1e-9, 0.0))
+    tex = render_table1(pd.concat([eps, changed], ignore_index=True))
+    assert "Coverage (ours)" in tex and "Coverage (prev)" in tex and "(any)" not in tex
+    # a missing mission under one formulation is not "the same result" either
+    tex = render_table1(pd.concat([eps, cov.iloc[1:]], ignore_index=True))
+    assert "Coverage (ours)" in tex and "Coverage (prev)" in tex
