@@ -31,6 +31,9 @@ cnn_features: 256
 vector_features: 64
 head_units: [64]
 activation: tanh
+warmstart_steps: 0      # >0: clone this many env steps of the teacher before PPO (0: off)
+warmstart_teacher: greedy
+warmstart_epochs: 10
 beta: 1.0               # prev-C confidence factor (rl_base_c)
 undecided_margin: 0.05  # prev-D undecided band (rl_base_d)
 seed: 0

@@ -99,6 +99,10 @@ class TrainConfig:
     vector_features: int = 64  # linear layer over the state vector
     head_units: list[int] = field(default_factory=lambda: [64])  # policy / value MLP heads
     activation: str = "tanh"  # head activation: tanh | relu
+    warmstart_steps: int = 0  # env steps of teacher demonstrations cloned into the policy
+    # before PPO starts (planners.ppo.warmstart); 0: PPO from a random policy, as the paper
+    warmstart_teacher: str = "greedy"  # registered planner that flies the demonstrations
+    warmstart_epochs: int = 10  # passes of behaviour cloning over the demonstrations
     beta: float = 1.0  # prev-C confidence factor (formulation prev only)
     undecided_margin: float = 0.05  # prev-D undecided band (formulation prev only)
     seed: int = 0  # training root seed (missions, env streams, torch); eval uses 10_000 + seed
@@ -149,6 +153,31 @@ def check_config(cfg: TrainConfig) -> None:
                             f"got {cfg.cnn_channels!r}")
     if int(cfg.seed) < 0:
         raise IppbenchError(f"train.seed must be >= 0, got {cfg.seed!r}")
+    for name in ("warmstart_steps", "warmstart_epochs"):
+        v = getattr(cfg, name)
+        if int(v) != v or v < 0:
+            raise IppbenchError(f"train.{name} must be an integer >= 0, got {v!r}")
+    if cfg.warmstart_steps:
+        check_teacher(cfg)
+
+
+def check_teacher(cfg: TrainConfig) -> None:
+    """Raise unless ``cfg.warmstart_teacher`` is a registered, non-learned planner that flies
+    every feature type of ``cfg.planner``'s training missions."""
+    from ippbench.registry import registry
+
+    name = cfg.warmstart_teacher
+    if name not in registry.names():
+        raise unknown_name_error("train.warmstart_teacher planner", name, registry.names())
+    cls = registry.get(name)
+    if getattr(cls, "needs_checkpoint", False):
+        raise IppbenchError(f"train.warmstart_teacher must be a search planner, not the "
+                            f"learned planner {name!r}")
+    missing = set(TRAINING_DISTRIBUTIONS[cfg.planner][2]) - set(cls.feature_types)
+    if missing:
+        raise IppbenchError(f"train.warmstart_teacher {name!r} cannot fly "
+                            f"{'/'.join(sorted(missing))} missions, which {cfg.planner} "
+                            f"trains on")
 
 
 def config_dict(cfg: TrainConfig) -> dict[str, Any]:
@@ -290,6 +319,8 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
         n = int(model.num_timesteps)
         elapsed = state["wall_s_before"] + time.perf_counter() - state["t0"]
         training = {"num_timesteps": n, "wall_time_s": elapsed, "eval": state["evals"]}
+        if state.get("warmstart"):
+            training["warmstart"] = state["warmstart"]
         export_policy(model, cfg, ckpt, training)
         res = evaluate(ckpt, cfg) if cfg.n_eval_missions else {}
         torch.set_num_threads(cfg.torch_threads)  # the planner pinned one thread
@@ -398,12 +429,14 @@ def train(cfg: TrainConfig) -> Path:
         try:
             vec = make_vec_env(cfg)
             state: dict[str, Any] = {"evals": [], "wall_s_before": 0.0}
+            cloned = False
             if cfg.resume and resume_file.is_file():
                 model = MaskablePPO.load(resume_file, env=vec, device="cpu")
                 model.set_random_seed(int(cfg.seed) + int(model.num_timesteps))
                 prev = read_run_record(ckpt)
                 state["evals"] = prev.get("eval", [])
                 state["wall_s_before"] = float(prev.get("wall_time_s", 0.0))
+                state["warmstart"] = prev.get("warmstart")
                 state["best"] = best_so_far(out_dir / "best" / ckpt.name)
                 log_dir = out_dir / f"resumed-{model.num_timesteps}"
             else:
@@ -423,6 +456,9 @@ def train(cfg: TrainConfig) -> Path:
                                                 "vf": list(cfg.head_units)},
                                    "activation_fn": ACTIVATIONS[cfg.activation]})
                 log_dir = out_dir
+                if cfg.warmstart_steps:
+                    state["warmstart"] = warm_start(model, cfg)
+                    cloned = True
             formats = ["csv"]
             import importlib.util
 
@@ -432,6 +468,8 @@ def train(cfg: TrainConfig) -> Path:
             callbacks, checkpoint_now = _callbacks(cfg, out_dir, ckpt, state)
             remaining = int(cfg.total_timesteps) - int(model.num_timesteps)
             state["t0"] = time.perf_counter()
+            if cloned and cfg.n_eval_missions:
+                checkpoint_now(model)  # step 0: the cloned policy joins model selection
             if remaining > 0:
                 model.learn(total_timesteps=remaining, callback=callbacks,
                             reset_num_timesteps=not (cfg.resume and resume_file.is_file()
@@ -446,6 +484,24 @@ def train(cfg: TrainConfig) -> Path:
             torch.set_num_threads(threads)
             torch.use_deterministic_algorithms(deterministic)
     return ckpt
+
+
+def warm_start(model, cfg: TrainConfig) -> dict[str, Any]:
+    """Clone ``cfg.warmstart_teacher`` into ``model``'s policy (planners.ppo.warmstart) and
+    return what was done (recorded in the run's training record)."""
+    from planners.ppo.warmstart import behaviour_clone, collect_demonstrations
+
+    t0 = time.perf_counter()
+    demos = collect_demonstrations(cfg, int(cfg.warmstart_steps), cfg.warmstart_teacher)
+    t1 = time.perf_counter()
+    stats = behaviour_clone(model.policy, demos, int(cfg.warmstart_epochs), int(cfg.batch_size),
+                            float(cfg.vf_coef), int(cfg.seed))
+    stats.update(teacher=cfg.warmstart_teacher, collect_s=round(t1 - t0, 1),
+                 clone_s=round(time.perf_counter() - t1, 1))
+    if cfg.progress:
+        print(f"[{cfg.planner}] warm start from {cfg.warmstart_teacher}: {stats}",
+              file=sys.stderr, flush=True)
+    return stats
 
 
 def best_so_far(best: Path) -> dict[str, Any] | None:
@@ -471,7 +527,9 @@ def select_best(ckpt: Path, out_dir: Path, cfg: TrainConfig, state: dict[str, An
                                "wall_time_s": last["wall_time_s"], "eval": evals,
                                "selected": {"num_timesteps": chosen["num_timesteps"],
                                             "ii": chosen["ii"],
-                                            "rule": "highest held-out eval II"}})
+                                            "rule": "highest held-out eval II"},
+                               **({"warmstart": state["warmstart"]}
+                                  if state.get("warmstart") else {})})
 
 
 def read_run_record(ckpt: Path) -> dict[str, Any]:
