@@ -30,7 +30,7 @@ cnn_channels: [16, 32, 32]
 cnn_features: 256
 vector_features: 64
 head_units: [64]
-activation: tanh
+activation: relu        # relu | tanh (tanh heads saturate on the IMPALA features; see TrainConfig)
 warmstart_steps: 0      # >0: clone this many env steps of the teacher before PPO (0: off)
 warmstart_teacher: greedy
 warmstart_epochs: 10

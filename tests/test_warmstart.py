@@ -23,7 +23,7 @@ from planners.ppo.warmstart import (  # noqa: E402
 
 TINY = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "cnn_channels": [4, 8],
         "cnn_features": 32, "vector_features": 16, "head_units": [16], "progress": False,
-        "obs_size": 8, "activation": "relu"}  # tanh heads saturate (planners.ppo.warmstart)
+        "obs_size": 8, "activation": "relu"}  # TrainConfig.activation: tanh heads saturate
 
 
 def test_discounted_returns_by_hand():

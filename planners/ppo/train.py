@@ -98,7 +98,11 @@ class TrainConfig:
     cnn_features: int = 256  # linear layer after the CNN
     vector_features: int = 64  # linear layer over the state vector
     head_units: list[int] = field(default_factory=lambda: [64])  # policy / value MLP heads
-    activation: str = "tanh"  # head activation: tanh | relu
+    activation: str = "relu"  # head activation: relu | tanh. The IMPALA features are
+    # non-negative with a large common offset, so tanh heads start saturated (|pre-activation|
+    # ~2, state-to-state spread ~0.4): behaviour cloning cannot fit even 83 greedy decisions
+    # with them (accuracy stays at the majority action's share), and PPO on rl_base_d reached
+    # held-out II 0.176 at 250k steps with relu vs 0.154 with tanh (its best: 0.174 at 650k)
     warmstart_steps: int = 0  # env steps of teacher demonstrations cloned into the policy
     # before PPO starts (planners.ppo.warmstart); 0: PPO from a random policy, as the paper
     warmstart_teacher: str = "greedy"  # registered planner that flies the demonstrations
