@@ -55,9 +55,12 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
     """Paired comparison of two configurations on the same (seed, mission) pairs.
 
     ``a`` and ``b`` select rows by column values (e.g. ``{"planner": "greedy"}``). Returns
-    the mean difference ``a − b``, a 95 % bootstrap confidence interval over missions and the
-    number of pairs. Missions are paired by ``(mission, protocol, seed, mission_index)``,
-    which identify the same terrain, start and noise (common random numbers).
+    the mean difference ``a − b``, a 95 % bootstrap confidence interval over missions
+    (``lo``, ``hi``), the number of pairs ``n``, the number of root seeds ``n_seeds`` and
+    ``seed_std``, the standard deviation over seeds (ddof 1; NaN below two seeds) of each
+    seed's mean difference — the paired counterpart of the paper's "std over three seeds".
+    Missions are paired by ``(mission, protocol, seed, mission_index)``, which identify the
+    same terrain, start and noise (common random numbers).
     """
     keys = ["mission", "protocol", "seed", "mission_index"]
 
@@ -70,9 +73,13 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
     m = select(a).merge(select(b), on=keys, suffixes=("_a", "_b"))
     d = (m[f"{metric}_a"] - m[f"{metric}_b"]).to_numpy()
     if len(d) == 0:
-        return {"mean": float("nan"), "lo": float("nan"), "hi": float("nan"), "n": 0}
+        return {"mean": float("nan"), "lo": float("nan"), "hi": float("nan"), "n": 0,
+                "n_seeds": 0, "seed_std": float("nan")}
     lo, hi = bootstrap_mean_ci(d, n_boot, seed)
-    return {"mean": float(d.mean()), "lo": float(lo), "hi": float(hi), "n": len(d)}
+    per_seed = pd.Series(d).groupby(m["seed"].to_numpy()).mean()
+    seed_std = float(per_seed.std(ddof=1)) if len(per_seed) > 1 else float("nan")
+    return {"mean": float(d.mean()), "lo": float(lo), "hi": float(hi), "n": len(d),
+            "n_seeds": len(per_seed), "seed_std": seed_std}
 
 
 def bootstrap_mean_ci(d: np.ndarray, n_boot: int = 2000, seed: int = 0) -> tuple[float, float]:

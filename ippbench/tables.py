@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ippbench.aggregate import aggregate
+from ippbench.aggregate import aggregate, paired_difference
 
 #: +1: higher is better, −1: lower is better.
 DIRECTION = {"ii": 1, "unc": -1, "rmse": -1, "mll": -1, "miou": 1, "f1": 1,
@@ -195,13 +195,55 @@ def comparison_markdown(episodes: pd.DataFrame, reference: Path = REFERENCE_CSV)
     return "\n".join(out) + "\n"
 
 
+#: The paired comparisons ``(A, B)`` behind the paper's claims, as ``(planner, formulation)``;
+#: :func:`paired_markdown` reports each wherever both sides ran on the same missions.
+PAIRED_COMPARISONS = (
+    (("mcts", "ours"), ("greedy", "ours")), (("mcts", "prev"), ("greedy", "prev")),
+    (("greedy", "ours"), ("coverage", "ours")), (("greedy", "prev"), ("coverage", "prev")),
+    (("rl_ours", "ours"), ("greedy", "ours")), (("rl_ours", "ours"), ("rl_base_c", "prev")),
+    (("rl_ours", "ours"), ("rl_base_d", "prev")),
+    (("greedy", "ours"), ("greedy", "prev")), (("mcts", "ours"), ("mcts", "prev")),
+    (("cmaes", "ours"), ("cmaes", "prev")),
+)
+
+
+def paired_markdown(episodes: pd.DataFrame, metric: str = "ii") -> str:
+    """Markdown table of :data:`PAIRED_COMPARISONS` per feature type and protocol: mean of
+    ``A − B`` over paired missions with its 95 % bootstrap interval and the std over seeds of
+    the per-seed mean difference (×100), beside each side's mean (std over seeds)."""
+    agg = _agg(episodes)
+    out = [f"| A − B ({metric} ×100) | feature | protocol | pairs | seeds | A mean (std) | "
+           "B mean (std) | A − B [95 % CI] | seed std of A − B |",
+           "|---|---|---|---|---|---|---|---|---|"]
+    for (pa, fa), (pb, fb) in PAIRED_COMPARISONS:
+        for feature in ("continuous", "discrete"):
+            for protocol in ("static", "varying"):
+                cell_ = {"feature": feature, "protocol": protocol}
+                res = paired_difference(episodes, metric, {**cell_, "planner": pa,
+                                                           "formulation": fa},
+                                        {**cell_, "planner": pb, "formulation": fb})
+                if res["n"] == 0:
+                    continue
+                sa = _lookup(agg, **cell_, planner=pa, formulation=fa)
+                sb = _lookup(agg, **cell_, planner=pb, formulation=fb)
+                side = [f"{s[f'{metric}_mean'] * 100:.2f} ({s[f'{metric}_std'] * 100:.2f})"
+                        for s in (sa, sb)]
+                out.append(f"| {pa} ({fa}) − {pb} ({fb}) | {feature} | {protocol} | "
+                           f"{res['n']} | {res['n_seeds']} | {side[0]} | {side[1]} | "
+                           f"{res['mean'] * 100:+.2f} [{res['lo'] * 100:+.2f}, "
+                           f"{res['hi'] * 100:+.2f}] | {res['seed_std'] * 100:.2f} |")
+    return "\n".join(out) + "\n"
+
+
 def write_tables(episodes: pd.DataFrame, out_dir: Path) -> list[Path]:
-    """Write ``table1.tex``, ``table3.tex`` and ``comparison.md`` into ``out_dir``."""
+    """Write ``table1.tex``, ``table3.tex``, ``comparison.md`` and ``paired.md`` into
+    ``out_dir``."""
     from ippbench.results import atomic_write_bytes
 
     out_dir = Path(out_dir)
     files = {"table1.tex": render_table1(episodes), "table3.tex": render_table3(episodes),
-             "comparison.md": comparison_markdown(episodes)}
+             "comparison.md": comparison_markdown(episodes),
+             "paired.md": paired_markdown(episodes)}
     paths = []
     for name, text in files.items():
         p = out_dir / name

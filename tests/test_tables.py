@@ -86,3 +86,28 @@ def test_formulation_blind_planner_gets_one_row():
     # a missing mission under one formulation is not "the same result" either
     tex = render_table1(pd.concat([eps, cov.iloc[1:]], ignore_index=True))
     assert "Coverage (ours)" in tex and "Coverage (prev)" in tex
+
+
+def test_paired_markdown_by_hand():
+    """mcts − greedy (continuous, ours) is 0.02 on every synthetic pair; adding 0.01·seed to
+    mcts makes the per-seed differences 2.0 and 3.0 (×100): mean 2.5, seed std 1/√2."""
+    from ippbench.aggregate import paired_difference
+    from ippbench.tables import paired_markdown
+
+    eps = synthetic_episodes()
+    md = paired_markdown(eps)
+    assert ("| mcts (ours) − greedy (ours) | continuous | static | 4 | 2 | 23.60 (0.71) | "
+            "21.60 (0.71) | +2.00 [+2.00, +2.00] | 0.00 |") in md
+    assert "rl_ours" not in md  # no such runs: no row
+    bumped = eps.copy()
+    sel = bumped["planner"] == "mcts"
+    bumped.loc[sel, "ii"] += 0.01 * bumped.loc[sel, "seed"]
+    res = paired_difference(bumped, "ii", {"planner": "mcts", "protocol": "static"},
+                            {"planner": "greedy", "formulation": "ours", "protocol": "static",
+                             "feature": "continuous"})
+    assert res["n"] == 4 and res["n_seeds"] == 2
+    assert res["mean"] == pytest.approx(0.025) and res["seed_std"] == pytest.approx(0.01 / 2**0.5)
+    one_seed = paired_difference(eps[eps["seed"] == 0], "ii", {"planner": "mcts"},
+                                 {"planner": "greedy", "formulation": "ours",
+                                  "feature": "continuous"})
+    assert one_seed["n_seeds"] == 1 and np.isnan(one_seed["seed_std"])

@@ -16,6 +16,15 @@ PPO then starts from that policy. The demonstrations come from root seed
 (``10_000 + seed``) missions; the teacher gets the usual per-mission planner stream. With
 ``keep_best`` an evaluation right after cloning (step 0) takes part in the model selection,
 so a run never exports a policy that held-out missions rate below its warm start.
+
+Measured on ``rl_base_d`` (relu heads, 50 000 greedy steps = 1 819 episodes collected in
+233 s, 10 epochs): the clone agrees with greedy on 75 % of the demonstration states and
+scores held-out II 0.180 against greedy's 0.181 on the same 24 missions, where PPO from
+scratch needed 250k steps to reach 0.176. PPO fine-tuning then *lowered* it (0.168 after
+1 024 steps at PPO's defaults; with learning rate 1e-4, entropy 0.001 and clip 0.1 the
+clone itself came out at 0.170, then 0.162 / 0.161 at 25k / 50k steps), so the shipped
+policies are trained from scratch and this stays off by default. Note that the cloning
+uses the PPO optimiser, i.e. ``learning_rate``.
 """
 
 from __future__ import annotations
