@@ -3,7 +3,7 @@ seed: 0
 checkpoint: rl_base_d.pt
 train_config:
   planner: rl_base_d
-  total_timesteps: 700000
+  total_timesteps: 450000
   n_envs: 8
   n_steps: 128
   batch_size: 256
@@ -17,7 +17,10 @@ train_config:
   max_grad_norm: 0.5
   obs_size: 16
   pose_channel: true
+  egocentric: false
   reward_scale: null
+  reward_objective: step
+  discrete_reward_weight: null
   cnn_channels:
   - 16
   - 32
@@ -26,85 +29,68 @@ train_config:
   vector_features: 64
   head_units:
   - 64
-  activation: tanh
+  activation: relu
+  warmstart_steps: 0
+  warmstart_teacher: greedy
+  warmstart_epochs: 10
   beta: 1.0
   undecided_margin: 0.05
   seed: 0
-  out_dir: /tmp/trainlogs/rl_base_d
+  out_dir: /tmp/e1_relu
   export_dir: null
   eval_every_steps: 50000
   n_eval_missions: 24
   keep_best: true
-  resume: false
+  resume: true
   progress: false
   torch_threads: 1
 training:
-  num_timesteps: 700416
-  wall_time_s: 1586.003
+  num_timesteps: 450560
+  wall_time_s: 2401.204
   eval:
   - num_timesteps: 50176
-    wall_time_s: 136.956
-    ii: 0.11337657285955223
-    ii_discrete: 0.11337657285955223
+    wall_time_s: 258.116
+    ii: 0.13188888050216477
+    ii_discrete: 0.13188888050216477
   - num_timesteps: 100352
-    wall_time_s: 249.418
-    ii: 0.14637821083585767
-    ii_discrete: 0.14637821083585767
+    wall_time_s: 454.953
+    ii: 0.1392328233881036
+    ii_discrete: 0.1392328233881036
   - num_timesteps: 150528
-    wall_time_s: 366.276
-    ii: 0.14535312427310568
-    ii_discrete: 0.14535312427310568
+    wall_time_s: 687.656
+    ii: 0.16388061890216418
+    ii_discrete: 0.16388061890216418
   - num_timesteps: 200704
-    wall_time_s: 497.323
-    ii: 0.15091067661550747
-    ii_discrete: 0.15091067661550747
+    wall_time_s: 938.124
+    ii: 0.1677950749675922
+    ii_discrete: 0.1677950749675922
   - num_timesteps: 250880
-    wall_time_s: 615.278
-    ii: 0.15385755082498218
-    ii_discrete: 0.15385755082498218
+    wall_time_s: 1173.158
+    ii: 0.17564232993572337
+    ii_discrete: 0.17564232993572337
   - num_timesteps: 300032
-    wall_time_s: 714.205
-    ii: 0.15423950976469686
-    ii_discrete: 0.15423950976469686
+    wall_time_s: 1369.982
+    ii: 0.17515549104306527
+    ii_discrete: 0.17515549104306527
   - num_timesteps: 350208
-    wall_time_s: 813.639
-    ii: 0.1460274865835652
-    ii_discrete: 0.1460274865835652
+    wall_time_s: 1688.734
+    ii: 0.17726409704385748
+    ii_discrete: 0.17726409704385748
   - num_timesteps: 400384
-    wall_time_s: 915.826
-    ii: 0.16357971174094474
-    ii_discrete: 0.16357971174094474
+    wall_time_s: 2023.341
+    ii: 0.17303038299539733
+    ii_discrete: 0.17303038299539733
   - num_timesteps: 450560
-    wall_time_s: 1014.62
-    ii: 0.15089847009000798
-    ii_discrete: 0.15089847009000798
-  - num_timesteps: 500736
-    wall_time_s: 1139.794
-    ii: 0.16894106570894743
-    ii_discrete: 0.16894106570894743
-  - num_timesteps: 550912
-    wall_time_s: 1259.254
-    ii: 0.16856156636575115
-    ii_discrete: 0.16856156636575115
-  - num_timesteps: 600064
-    wall_time_s: 1363.754
-    ii: 0.166867557998951
-    ii_discrete: 0.166867557998951
-  - num_timesteps: 650240
-    wall_time_s: 1479.06
-    ii: 0.1740185288256162
-    ii_discrete: 0.1740185288256162
-  - num_timesteps: 700416
-    wall_time_s: 1586.003
-    ii: 0.16684637228553537
-    ii_discrete: 0.16684637228553537
+    wall_time_s: 2401.204
+    ii: 0.1718008769415289
+    ii_discrete: 0.1718008769415289
   selected:
-    num_timesteps: 650240
-    ii: 0.1740185288256162
+    num_timesteps: 350208
+    ii: 0.17726409704385748
     rule: highest held-out eval II
-  steps_per_s: 441.6
+  steps_per_s: 187.6
 code_version:
   ippbench: 0.1.0
   git:
-    commit: 16fd1f62bc0e94ba4d3b5cf0a140d7222429977b
-    dirty: false
+    commit: 258cbddf99f54967243d2fe7cc9ea2a7b790fea0
+    dirty: true
