@@ -12,10 +12,11 @@ own stream. With ``symmetrize=True`` the policy is averaged over the eight rotat
 mirror images of the square terrain (:mod:`planners.ppo.symmetry`): eight observations in
 one batch, log-probabilities averaged, so the decision no longer depends on which way the
 map happens to be drawn. It is off by default because it did not pay (root seeds 6–8, 30
-paired missions per cell, II ×100): the current ``rl_ours`` changes by −0.25 / +0.37 on
-discrete static / varying missions and loses 2.0 / 1.8 on continuous ones; the baselines
-lose 0.8 (``rl_base_d``) and 0.5 (``rl_base_c``) on their own static missions (only the
-``rl_ours`` shipped before commit 5404f6b gained, +0.6 / +1.3 on discrete).
+paired missions per cell, II ×100; measured on the tanh-head policies shipped between
+commits 5404f6b and 9ebc21b): ``rl_ours`` changed by −0.25 / +0.37 on discrete static /
+varying missions and lost 2.0 / 1.8 on continuous ones; the baselines lost 0.8
+(``rl_base_d``) and 0.5 (``rl_base_c``) on their own static missions (only the ``rl_ours``
+shipped before commit 5404f6b gained, +0.6 / +1.3 on discrete).
 
 The checkpoint (default: the shipped ``planners/checkpoints/<name>.pt``) is
 loaded lazily at the first ``reset``, cached per process, and checked against every mission
