@@ -17,9 +17,7 @@ train_config:
   max_grad_norm: 0.5
   obs_size: 16
   pose_channel: true
-  egocentric: false
   reward_scale: null
-  reward_objective: step
   discrete_reward_weight: null
   cnn_channels:
   - 16
@@ -29,14 +27,11 @@ train_config:
   vector_features: 64
   head_units:
   - 64
-  activation: relu
-  warmstart_steps: 0
-  warmstart_teacher: greedy
-  warmstart_epochs: 10
+  activation: tanh
   beta: 1.0
   undecided_margin: 0.05
   seed: 0
-  out_dir: /tmp/relu_rl_ours
+  out_dir: /tmp/tr8/rl_ours
   export_dir: null
   eval_every_steps: 50000
   n_eval_missions: 24
@@ -46,85 +41,85 @@ train_config:
   torch_threads: 1
 training:
   num_timesteps: 700416
-  wall_time_s: 3680.372
+  wall_time_s: 1831.415
   eval:
   - num_timesteps: 50176
-    wall_time_s: 361.493
-    ii: 0.14578064622538944
-    ii_continuous: 0.14290068994098
-    ii_discrete: 0.14866060250979884
+    wall_time_s: 122.288
+    ii: 0.12701015928783274
+    ii_continuous: 0.17336758636802962
+    ii_discrete: 0.08065273220763587
   - num_timesteps: 100352
-    wall_time_s: 780.656
-    ii: 0.16775688032408068
-    ii_continuous: 0.18825944106697837
-    ii_discrete: 0.14725431958118299
+    wall_time_s: 248.644
+    ii: 0.15865475141492513
+    ii_continuous: 0.17749096347439322
+    ii_discrete: 0.13981853935545704
   - num_timesteps: 150528
-    wall_time_s: 1213.017
-    ii: 0.17385706375126242
-    ii_continuous: 0.2022719489097273
-    ii_discrete: 0.1454421785927976
+    wall_time_s: 378.403
+    ii: 0.1688262993352777
+    ii_continuous: 0.19783888359871535
+    ii_discrete: 0.13981371507184004
   - num_timesteps: 200704
-    wall_time_s: 1583.829
-    ii: 0.18292517060610702
-    ii_continuous: 0.20273954048976459
-    ii_discrete: 0.16311080072244943
+    wall_time_s: 520.584
+    ii: 0.1801043435550258
+    ii_continuous: 0.2048436435191389
+    ii_discrete: 0.15536504359091274
   - num_timesteps: 250880
-    wall_time_s: 1813.91
-    ii: 0.18603657093699288
-    ii_continuous: 0.20347551979848402
-    ii_discrete: 0.16859762207550175
+    wall_time_s: 649.132
+    ii: 0.17615102770957047
+    ii_continuous: 0.20590733195398672
+    ii_discrete: 0.14639472346515423
   - num_timesteps: 300032
-    wall_time_s: 2023.884
-    ii: 0.18430265351296363
-    ii_continuous: 0.204849479471747
-    ii_discrete: 0.16375582755418025
+    wall_time_s: 779.926
+    ii: 0.1682522232670697
+    ii_continuous: 0.1954538222957125
+    ii_discrete: 0.14105062423842687
   - num_timesteps: 350208
-    wall_time_s: 2202.232
-    ii: 0.18953269747380883
-    ii_continuous: 0.21379967155080457
-    ii_discrete: 0.16526572339681309
+    wall_time_s: 910.953
+    ii: 0.1847985892672954
+    ii_continuous: 0.21270017906316738
+    ii_discrete: 0.15689699947142347
   - num_timesteps: 400384
-    wall_time_s: 2431.449
-    ii: 0.1962981302520789
-    ii_continuous: 0.21504070732741473
-    ii_discrete: 0.17755555317674318
+    wall_time_s: 1036.536
+    ii: 0.17775859781455047
+    ii_continuous: 0.19734606488586134
+    ii_discrete: 0.1581711307432396
   - num_timesteps: 450560
-    wall_time_s: 2625.218
-    ii: 0.1927038893337
-    ii_continuous: 0.21022730704776993
-    ii_discrete: 0.1751804716196301
+    wall_time_s: 1159.698
+    ii: 0.18535689894991914
+    ii_continuous: 0.20342123184022756
+    ii_discrete: 0.16729256605961065
   - num_timesteps: 500736
-    wall_time_s: 2834.901
-    ii: 0.19357552754257687
-    ii_continuous: 0.2138222213571658
-    ii_discrete: 0.17332883372798794
+    wall_time_s: 1291.143
+    ii: 0.1933262127112492
+    ii_continuous: 0.20905840341293977
+    ii_discrete: 0.17759402200955862
   - num_timesteps: 550912
-    wall_time_s: 3039.393
-    ii: 0.19233453646431556
-    ii_continuous: 0.21111929358056888
-    ii_discrete: 0.17354977934806226
+    wall_time_s: 1419.178
+    ii: 0.19046779897408458
+    ii_continuous: 0.20336088929226773
+    ii_discrete: 0.1775747086559014
   - num_timesteps: 600064
-    wall_time_s: 3292.009
-    ii: 0.1896771148761945
-    ii_continuous: 0.2061472180056276
-    ii_discrete: 0.17320701174676137
+    wall_time_s: 1545.937
+    ii: 0.19410693153322156
+    ii_continuous: 0.21209807247471046
+    ii_discrete: 0.17611579059173268
   - num_timesteps: 650240
-    wall_time_s: 3518.129
-    ii: 0.191218389205189
-    ii_continuous: 0.20549043979119397
-    ii_discrete: 0.17694633861918407
+    wall_time_s: 1685.385
+    ii: 0.18676116097393095
+    ii_continuous: 0.20494219801577754
+    ii_discrete: 0.16858012393208432
   - num_timesteps: 700416
-    wall_time_s: 3680.372
-    ii: 0.19030873912981514
-    ii_continuous: 0.20661087670410416
-    ii_discrete: 0.17400660155552608
+    wall_time_s: 1831.415
+    ii: 0.1909906015313897
+    ii_continuous: 0.21253304153097755
+    ii_discrete: 0.16944816153180184
   selected:
-    num_timesteps: 400384
-    ii: 0.1962981302520789
+    num_timesteps: 600064
+    ii: 0.19410693153322156
     rule: highest held-out eval II
-  steps_per_s: 190.3
+  steps_per_s: 382.4
 code_version:
   ippbench: 0.1.0
   git:
-    commit: 8ff59f28cbcfb00f1763043c187b8aa2d5091771
+    commit: 9a7c98622b3385909ca821cd90a734d22062b1ca
     dirty: false

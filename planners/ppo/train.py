@@ -102,7 +102,9 @@ class TrainConfig:
     # non-negative with a large common offset, so tanh heads start saturated (|pre-activation|
     # ~2, state-to-state spread ~0.4): behaviour cloning cannot fit even 83 greedy decisions
     # with them (accuracy stays at the majority action's share), and PPO on rl_base_d reached
-    # held-out II 0.176 at 250k steps with relu vs 0.154 with tanh (its best: 0.174 at 650k)
+    # held-out II 0.176 at 250k steps with relu vs 0.154 with tanh (its best: 0.174 at 650k).
+    # rl_ours is the exception: its relu run (700k steps, selected 400k) scored 0.185 on 160
+    # held-out missions against 0.191 for the tanh run, so rl_ours ships with activation=tanh
     warmstart_steps: int = 0  # env steps of teacher demonstrations cloned into the policy
     # before PPO starts (planners.ppo.warmstart); 0: PPO from a random policy, as the paper
     warmstart_teacher: str = "greedy"  # registered planner that flies the demonstrations
