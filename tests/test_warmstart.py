@@ -14,8 +14,15 @@ pytestmark = pytest.mark.unit
 torch = pytest.importorskip("torch")
 
 from planners.ppo.checkpoint import load_checkpoint  # noqa: E402 - after the torch check
-from planners.ppo.train import TrainConfig, check_config, make_env, train  # noqa: E402
+from planners.ppo.train import (  # noqa: E402
+    TrainConfig,
+    check_config,
+    make_env,
+    train,
+    training_sampler,
+)
 from planners.ppo.warmstart import (  # noqa: E402
+    DEMO_SEED_OFFSET,
     behaviour_clone,
     collect_demonstrations,
     discounted_returns,
@@ -44,9 +51,9 @@ def test_demonstrations_are_the_teachers_own_episodes():
     np.testing.assert_array_equal(again.actions, demos.actions)  # reproducible
     np.testing.assert_array_equal(again.grid, demos.grid)
     # the first episode by hand: a fresh env under the same seed, greedy on its context
-    env = make_env(cfg, __import__("planners.ppo.train", fromlist=["x"]).training_sampler(
-        "rl_base_d", 20_000 + cfg.seed))
-    obs, _ = env.reset(seed=20_000 + cfg.seed)
+    root = DEMO_SEED_OFFSET + cfg.seed
+    env = make_env(cfg, training_sampler("rl_base_d", root))
+    obs, _ = env.reset(seed=root)
     greedy = registry.make("greedy")
     greedy.reset(env.mission.spec, make_formulation("prev", env.mission.spec,
                                                     beta=cfg.beta,
@@ -109,7 +116,7 @@ def test_training_with_warm_start_records_it_and_evaluates_the_clone(tmp_path):
     data = load_checkpoint(train(cfg))
     ws = data["training"]["warmstart"]
     assert ws["teacher"] == "greedy" and ws["demo_steps"] >= 30 and ws["epochs"] == 2
-    assert [e["num_timesteps"] for e in data["training"]["eval"]][0] == 0  # the clone
+    assert data["training"]["eval"][0]["num_timesteps"] == 0  # the clone, at step 0
     assert "warmstart" in (tmp_path / "rl_base_d.yaml").read_text()
 
 

@@ -23,6 +23,9 @@ from ``resume.zip`` in ``out_dir`` with the step count it had; the env streams a
 re-seeded with ``seed + num_timesteps``, so a resumed run is reproducible but not identical
 to an uninterrupted one.
 
+With ``warmstart_steps > 0`` the fresh policy is first fitted to a search planner's
+decisions (:mod:`planners.ppo.warmstart`) and evaluated at step 0.
+
 Outputs in ``out_dir``: ``progress.csv`` (SB3 logger; TensorBoard events as well when
 ``tensorboard`` is installed), ``eval.csv``, ``resume.zip``, and unless ``export_dir`` says
 otherwise the policy ``<planner>.pt`` + ``.sha256`` + ``<planner>.yaml`` (resolved config,
