@@ -101,6 +101,12 @@ def precheck_overrides(args: list[str]) -> None:
                 registry.get(choice)  # surfaces "cannot be loaded" errors of plugins
 
 
+def is_empty_dir(path: Path) -> bool:
+    """True if ``path`` is an existing directory with nothing in it (a run dir Hydra has just
+    created), so that a rejected config may remove it again with :func:`remove_empty_dirs`."""
+    return path.is_dir() and not any(path.iterdir())
+
+
 def remove_empty_dirs(leaf: Path, stop: Path) -> None:
     """Remove ``leaf`` and its ancestors while they are empty, never ``stop`` or above it."""
     leaf, stop = leaf.resolve(), stop.resolve()
@@ -119,7 +125,7 @@ def _run_task(cfg) -> None:
     from ippbench.runner import execute_run
 
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    created = not any(run_dir.iterdir()) if run_dir.is_dir() else False
+    created = is_empty_dir(run_dir)
     try:
         obj = OmegaConf.to_object(cfg)
         data = {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()

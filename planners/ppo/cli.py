@@ -26,13 +26,13 @@ def _task(cfg) -> None:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
-    from ippbench.cli import remove_empty_dirs
+    from ippbench.cli import is_empty_dir, remove_empty_dirs
     from planners.ppo.train import train
 
     # Hydra has already created its run dir (``out_dir``); note whether it was new, so a
     # rejected config leaves no empty folder behind.
     run_dir = Path(HydraConfig.get().runtime.output_dir)
-    created = run_dir.is_dir() and not any(run_dir.iterdir())
+    created = is_empty_dir(run_dir)
     try:
         obj = OmegaConf.to_object(cfg)
         path = train(obj)

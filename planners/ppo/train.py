@@ -179,7 +179,7 @@ def check_teacher(cfg: TrainConfig) -> None:
     if name not in registry.names():
         raise unknown_name_error("train.warmstart_teacher planner", name, registry.names())
     cls = registry.get(name)
-    if getattr(cls, "needs_checkpoint", False):
+    if cls.needs_checkpoint:
         raise IppbenchError(f"train.warmstart_teacher must be a search planner, not the "
                             f"learned planner {name!r}")
     missing = set(TRAINING_DISTRIBUTIONS[cfg.planner][2]) - set(cls.feature_types)
