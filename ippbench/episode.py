@@ -28,14 +28,16 @@ class PlannerError(RuntimeError):
 class MetricRecorder:
     """Computes the per-step metrics of a mission against its ground truth."""
 
-    def __init__(self, spec: MissionSpec, truth: np.ndarray, prior) -> None:
+    def __init__(self, spec: MissionSpec, truth: np.ndarray, prior,
+                 valid: np.ndarray | None = None) -> None:
         self.spec = spec
         self.truth = truth
+        valid = np.ones(truth.shape, bool) if valid is None else np.asarray(valid, bool)
         if spec.feature == "continuous":
-            self.roi = metrics.roi_continuous(truth, spec.f_th)
+            self.roi = metrics.roi_continuous(truth, spec.f_th) & valid
             self.h0 = np.array(prior.variance, copy=True)
         else:
-            self.roi = metrics.roi_discrete(truth, np.array(spec.interesting_classes))
+            self.roi = metrics.roi_discrete(truth, np.array(spec.interesting_classes)) & valid
             self.h0 = np.array(prior.uncertainty("entropy"), copy=True)
 
     def record(self, belief) -> dict[str, float]:
@@ -84,7 +86,7 @@ def run_episode(mission: Mission, planner, formulation,
     """
     ctx = mission.reset(seed=sensor_seed)
     planner.reset(mission.spec, formulation, np.random.default_rng(planner_seed))
-    recorder = MetricRecorder(mission.spec, mission.truth, mission.belief)
+    recorder = MetricRecorder(mission.spec, mission.truth, mission.belief, mission.valid)
     rows = [{"step": 0, "budget_used_s": 0.0, **recorder.record(mission.belief),
              "replan_time_s": float("nan"), "action": -1,
              "row": ctx.position[0], "col": ctx.position[1]}]
@@ -112,6 +114,7 @@ def run_episode(mission: Mission, planner, formulation,
         "replan_time_median_s": float(np.median(times)) if len(times) else float("nan"),
         "replan_time_mean_s": float(np.mean(times)) if len(times) else float("nan"),
         "n_steps": len(rows) - 1,
+        "roi_cells": int(recorder.roi.sum()),
         "budget_used_s": float(final["budget_used_s"]),
     }
     return EpisodeResult(summary, rows)

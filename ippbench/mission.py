@@ -203,16 +203,27 @@ class Mission:
     Args:
         spec: The mission spec.
         truth: Ground-truth field on the map grid, flat shape ``(G*G,)``: values in
-            ``[0, 1]`` (continuous) or class ids ``0..K-1`` (discrete).
+            ``[0, 1]`` (continuous) or class ids ``0..K-1`` (discrete). Values of invalid
+            cells are arbitrary (never read by the metrics).
+        valid: Cells whose ground truth is known, flat bool ``(G*G,)``; ``None`` means all.
+            No-data cells of a raster are invalid: never scored, never in the true ROI,
+            never in an Unc. trace (a sensor reading one returns the arbitrary fill value,
+            as a real sensor returns *something* there; the map is never scored on it).
     """
 
-    def __init__(self, spec: MissionSpec, truth: np.ndarray) -> None:
+    def __init__(self, spec: MissionSpec, truth: np.ndarray,
+                 valid: np.ndarray | None = None) -> None:
         truth = np.asarray(truth)
         if truth.shape != (spec.grid.n_cells,):
             raise IppbenchError(f"ground truth must have shape ({spec.grid.n_cells},), "
                                 f"got {truth.shape}")
+        valid = np.ones(truth.shape, bool) if valid is None else np.asarray(valid, bool).ravel()
+        if valid.shape != truth.shape:
+            raise IppbenchError(f"validity mask must have shape {truth.shape}, got {valid.shape}")
+        valid.flags.writeable = False
         self.spec = spec
         self.truth = truth
+        self.valid = valid
         self.sensor = spec.make_sensor()
         self._rng: np.random.Generator | None = None
 
