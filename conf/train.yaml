@@ -36,6 +36,7 @@ warmstart_teacher: greedy
 warmstart_epochs: 10
 beta: 1.0               # prev-C confidence factor (rl_base_c)
 undecided_margin: 0.05  # prev-D undecided band (rl_base_d)
+normalise: step         # ours: eq. 6 as printed (step) | prior-normalised (prior); rl_ours
 seed: 0
 out_dir: results/train/${planner}-seed${seed}   # git-ignored
 export_dir: null        # null: the policy goes to out_dir

@@ -16,8 +16,8 @@ class SensorConfig:
     """Sensor model; see :mod:`ippbench.sensors`."""
 
     kind: str = "point"  # point | camera
-    spacing_m: float = 1.5  # point: sample spacing along the flown segment
-    noise_std: float = 0.1  # Gaussian measurement noise σ_n (continuous)
+    spacing_m: float = 1.5  # capture spacing along the flown segment (samples or images)
+    noise_std: float = 0.05  # Gaussian measurement noise σ_n (continuous)
     altitude_m: float = 10.0  # camera altitude
     fov_deg: float = 60.0  # camera field of view
     flip_prob: float | None = None  # discrete label flip probability; None: from altitude
@@ -28,6 +28,9 @@ class TerrainConfig:
     """Where ground truth comes from."""
 
     source: str = "synthetic"  # synthetic | raster
+    # synthetic: gp (continuous only: samples of the map's own prior) | spectral (GRF);
+    # None: gp for continuous, spectral for discrete missions
+    generator: str | None = None
     alpha_min: float = 2.5  # GRF spectral exponent range (synthetic)
     alpha_max: float = 5.0
     path: str | None = None  # raster file (.npy/.npz/.png/.tif/.tiff)
@@ -49,10 +52,10 @@ class MissionConfig:
     lattice_spacing_m: float = 5.0
     move_radius_steps: float = 2.0
     budget_s: float = 100.0
-    v_max: float = 2.0
-    a_max: float = 2.0
+    v_max: float = 5.0
+    a_max: float = 3.0
     map: str = "kf"  # kf | gp (continuous); categorical (discrete)
-    signal_var: float = 1.0
+    signal_var: float = 1.0 / 12.0
     prior_mean: float = 0.5
     n_classes: int = 3
     sensor: SensorConfig = field(default_factory=SensorConfig)
@@ -77,9 +80,11 @@ class ProtocolConfig:
 
 @dataclass
 class FormulationConfig:
-    """``ours`` or ``prev``; ``beta`` and ``undecided_margin`` only affect ``prev``."""
+    """``ours`` or ``prev``; ``normalise`` only affects ``ours``, ``beta`` and
+    ``undecided_margin`` only ``prev``."""
 
     name: str = "ours"
+    normalise: str = "step"  # ours: eq. 6 as printed (H_t) | prior (H_0)
     beta: float = 1.0
     undecided_margin: float = 0.05
 

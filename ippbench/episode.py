@@ -3,7 +3,10 @@
 :func:`run_episode` resets the mission and the planner with their own seed streams, asks
 the planner for an action until no action fits the budget, and records the metrics of
 :mod:`ippbench.metrics` on the true area of interest after every step (and once for the
-prior, at budget 0). Replanning time is the wall-clock time of each ``plan()`` call; it is
+prior, at budget 0; the prior's accuracy metrics are kept as ``prior_*`` columns). The II
+integrates Unc. as measurements arrive: a camera image counts from its capture time
+(:meth:`~ippbench.mission.Mission.step` reports each), point samples are interpolated
+between steps. Replanning time is the wall-clock time of each ``plan()`` call; it is
 measured and reported but does not consume flight budget.
 """
 
@@ -19,6 +22,8 @@ from ippbench.mission import Mission, MissionSpec
 
 #: Per-step metric columns, in order.
 STEP_METRICS = ("unc", "rmse", "mll", "miou", "f1")
+#: Metrics also reported for the prior (step 0), so improvement over it is visible.
+PRIOR_METRICS = ("rmse", "mll", "miou", "f1")
 
 
 class PlannerError(RuntimeError):
@@ -44,16 +49,21 @@ class MetricRecorder:
         nan = float("nan")
         if self.spec.feature == "continuous":
             mean, var = np.asarray(belief.mean), np.asarray(belief.variance)
-            return {"unc": metrics.unc_continuous(var, self.h0, self.roi),
+            return {"unc": self.unc(belief),
                     "rmse": metrics.rmse(mean, self.truth, self.roi),
                     "mll": metrics.mll(mean, var, self.truth, self.roi),
                     "miou": nan, "f1": nan}
         pred = np.argmax(belief.probs, axis=1)
-        k = self.spec.n_classes
-        return {"unc": metrics.unc_discrete(belief.uncertainty("entropy"), self.h0, self.roi),
-                "rmse": nan, "mll": nan,
-                "miou": metrics.miou(pred, self.truth, self.roi, k),
-                "f1": metrics.f1(pred, self.truth, self.roi, k)}
+        k, labels = self.spec.n_classes, np.array(self.spec.interesting_classes)
+        return {"unc": self.unc(belief), "rmse": nan, "mll": nan,
+                "miou": metrics.miou(pred, self.truth, self.roi, k, labels),
+                "f1": metrics.f1(pred, self.truth, self.roi, k, labels)}
+
+    def unc(self, belief) -> float:
+        """Unc. of ``belief`` alone (cheaper than :meth:`record`; for capture-time curves)."""
+        if self.spec.feature == "continuous":
+            return metrics.unc_continuous(np.asarray(belief.variance), self.h0, self.roi)
+        return metrics.unc_discrete(belief.uncertainty("entropy"), self.h0, self.roi)
 
 
 @dataclass
@@ -87,9 +97,18 @@ def run_episode(mission: Mission, planner, formulation,
     ctx = mission.reset(seed=sensor_seed)
     planner.reset(mission.spec, formulation, np.random.default_rng(planner_seed))
     recorder = MetricRecorder(mission.spec, mission.truth, mission.belief, mission.valid)
-    rows = [{"step": 0, "budget_used_s": 0.0, **recorder.record(mission.belief),
-             "replan_time_s": float("nan"), "action": -1,
-             "row": ctx.position[0], "col": ctx.position[1]}]
+    prior = recorder.record(mission.belief)
+    rows = [{"step": 0, "budget_used_s": 0.0, **prior, "replan_time_s": float("nan"),
+             "action": -1, "row": ctx.position[0], "col": ctx.position[1]}]
+    # The Unc.-over-budget curve of the II: one point per camera image (held from its
+    # capture), or one point per step for point samples (interpolated along the segment).
+    hold = mission.sensor.kind == "camera"
+    curve: list[tuple[float, float]] = [(0.0, prior["unc"])]
+
+    def on_capture(budget_used_s: float) -> None:
+        curve.append((budget_used_s, recorder.unc(mission.belief)))
+
+    n_measurements = 0
     while not mission.done:
         t0 = time.perf_counter()
         action = planner.plan(ctx)
@@ -99,21 +118,27 @@ def run_episode(mission: Mission, planner, formulation,
                 or not ctx.valid_mask[action]:
             raise PlannerError(f"planner {planner.id} returned invalid action {action!r} at "
                                f"step {ctx.step} (valid: {np.flatnonzero(ctx.valid_mask)})")
-        mission.step(int(action))
+        outcome = mission.step(int(action), on_capture if hold else None)
+        n_measurements += len(outcome.capture_times_s) if hold \
+            else len(outcome.measurement.sites)
         ctx = mission.context()
         rows.append({"step": ctx.step, "budget_used_s": mission.budget_used_s,
                      **recorder.record(mission.belief), "replan_time_s": dt,
                      "action": int(action), "row": ctx.position[0], "col": ctx.position[1]})
-    used = np.array([r["budget_used_s"] for r in rows])
-    unc = np.array([r["unc"] for r in rows])
+        if not hold:
+            curve.append((mission.budget_used_s, rows[-1]["unc"]))
+    b_curve, unc_curve = (np.array(v) for v in zip(*curve, strict=True))
     times = np.array([r["replan_time_s"] for r in rows[1:]])
     final = rows[-1]
     summary = {
-        "ii": metrics.information_integral(used, unc, mission.spec.budget_s),
+        "ii": metrics.information_integral(b_curve, unc_curve, mission.spec.budget_s,
+                                           hold=hold),
         **{k: final[k] for k in STEP_METRICS},
+        **{f"prior_{k}": prior[k] for k in PRIOR_METRICS},
         "replan_time_median_s": float(np.median(times)) if len(times) else float("nan"),
         "replan_time_mean_s": float(np.mean(times)) if len(times) else float("nan"),
         "n_steps": len(rows) - 1,
+        "n_measurements": n_measurements,
         "roi_cells": int(recorder.roi.sum()),
         "budget_used_s": float(final["budget_used_s"]),
     }

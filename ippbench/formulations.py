@@ -9,6 +9,11 @@ Planners call only the formulation and never branch on the map type.
       discrete missions encode ``f_th = 1 − |F_I|/K``.
     * reward (eq. 6): ``Σ_x (H_t(x) − H_{t+1}(x)) / H_t(x) · p_I,t(x)`` with ``H`` the
       variance (continuous) or the exponential of the Shannon entropy (discrete).
+      ``normalise="step"`` (default) is eq. 6 as printed. ``normalise="prior"`` divides by
+      the prior's ``H_0(x)`` instead (``σ_f²``, or ``K`` for a uniform categorical prior),
+      the normalisation of the paper's reward-scaling paragraph (commented out in its
+      source): as printed, halving an already tiny variance pays as much as halving the
+      prior's; with ``H_0`` a cell pays in proportion to the uncertainty it actually loses.
 
 ``prev`` (map-specific baselines; prev-C or prev-D by the mission's feature type):
     * prev-C: state = mean and variance grids; reward = variance reduction summed over the
@@ -73,9 +78,33 @@ class Formulation:
 
 
 class OursFormulation(Formulation):
-    """The unified, map-agnostic formulation (paper eqs. 3–6)."""
+    """The unified, map-agnostic formulation (paper eqs. 3–6).
+
+    Args:
+        spec: The mission.
+        normalise: ``"step"`` (eq. 6 as printed: divide by ``H_t``) or ``"prior"``
+            (divide by the prior ``H_0``); see the module docstring.
+    """
 
     name = "ours"
+    NORMALISE = ("step", "prior")
+
+    def __init__(self, spec, normalise: str = "step") -> None:
+        super().__init__(spec)
+        if normalise not in self.NORMALISE:
+            raise unknown_name_error("formulation.normalise", normalise, self.NORMALISE)
+        self.normalise = normalise
+
+    @property
+    def variant(self) -> str:
+        """``ours`` (as printed) or ``ours-H0`` (prior-normalised), as results record it."""
+        return "ours" if self.normalise == "step" else "ours-H0"
+
+    @property
+    def prior_uncertainty(self) -> float:
+        """``H_0`` per cell: ``σ_f²`` (continuous) or ``exp(log K) = K`` (uniform prior)."""
+        return float(self.spec.signal_var) if self.spec.feature == "continuous" \
+            else float(self.spec.n_classes)
 
     @property
     def reward_measure(self) -> str:
@@ -93,7 +122,8 @@ class OursFormulation(Formulation):
         m = self.reward_measure
         h_b = before.uncertainty(m)
         h_a = np.stack([a.uncertainty(m) for a in afters])  # (g, n)
-        return (h_b - h_a) @ (before.interest_probability() / h_b)
+        scale = h_b if self.normalise == "step" else self.prior_uncertainty
+        return (h_b - h_a) @ (before.interest_probability() / scale)
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
         grid = self._grid(belief.interest_probability(), belief.uncertainty(self.state_measure))

@@ -96,6 +96,27 @@ class Kinematics:
         t = (d - 2.0 * d_acc) / self.v_max + 2.0 * np.sqrt(2.0 * d_acc / self.a_max)
         return t if t.ndim else float(t)
 
+    def time_at(self, along_m: np.ndarray | float, distance_m: float) -> np.ndarray | float:
+        """Seconds after departure at which a rest-to-rest move of ``distance_m`` metres has
+        covered ``along_m`` metres (``0 <= along_m <= distance_m``).
+
+        Same trapezoid as :meth:`flight_time`: accelerate over ``d_acc``, cruise at the peak
+        speed ``v_p = sqrt(2 a d_acc)``, decelerate over the last ``d_acc``. ``time_at(d, d)``
+        equals ``flight_time(d)``.
+        """
+        d = float(distance_m)
+        x = np.clip(np.asarray(along_m, dtype=float), 0.0, d)
+        a = self.a_max
+        d_acc = min(d / 2.0, self.v_max**2 / (2.0 * a))
+        v_p = np.sqrt(2.0 * a * d_acc)
+        t_acc = v_p / a
+        t_total = float(self.flight_time(d))
+        accel = np.sqrt(2.0 * np.maximum(x, 0.0) / a)
+        cruise = t_acc + (x - d_acc) / max(v_p, 1e-12)
+        decel = t_total - np.sqrt(2.0 * np.maximum(d - x, 0.0) / a)
+        t = np.where(x <= d_acc, accel, np.where(x <= d - d_acc, cruise, decel))
+        return t if t.ndim else float(t)
+
 
 @dataclass(frozen=True)
 class Lattice:

@@ -477,7 +477,8 @@ class IPPEnv(gym.Env):
             ``c`` seconds, mission budget ``B``; :mod:`planners.objectives`' integral
             objective). The II integrates uncertainty over the budget, so it pays for
             information early; a plain sum of step rewards pays only for the final map.
-        formulation_params: Extra formulation arguments (``beta``, ``undecided_margin``).
+        formulation_params: Extra formulation arguments (``normalise`` for ours; ``beta``,
+            ``undecided_margin`` for prev).
         fast_kf: Replace ``kf`` beliefs by the equivalent :class:`LowRankKalmanBelief`.
         probe_seed: Seed of the probe mission that fixes the spaces.
 
@@ -505,8 +506,6 @@ class IPPEnv(gym.Env):
             MissionSampler.from_names([("continuous", "static")])
         self.formulation_name = formulation
         self.formulation_params = dict(formulation_params or {})
-        if formulation == "ours":
-            self.formulation_params = {}
         self.obs_size = int(obs_size)
         self.pose_channel = bool(pose_channel)
         self.egocentric = bool(egocentric)

@@ -42,25 +42,36 @@ def unc_discrete(h_t: np.ndarray, h_0: np.ndarray, roi: np.ndarray) -> float:
 
 
 def information_integral(budget_used_s: np.ndarray, unc: np.ndarray, budget_s: float,
-                         step_s: float = 1.0) -> float:
+                         step_s: float = 1.0, hold: bool = False) -> float:
     """II = ``1 − (1/B) ∫_0^B Unc(b) db``.
 
-    The Unc. curve (recorded after every step against budget used, starting at ``(0, 1)``)
-    is linearly interpolated onto a fixed grid of ``step_s`` seconds, held at its last value
-    after the mission ends, and integrated by the trapezoid rule.
+    The Unc. curve starts at ``(0, 1)`` and is held at its last value after the mission
+    ends. Between records it is either linearly interpolated (``hold=False``: point samples
+    arrive continuously along a segment) or held at the last record (``hold=True``: the
+    records are camera captures, and an image counts from its capture time, not before).
+    The curve is evaluated on a fixed grid of ``step_s`` seconds and integrated by the
+    trapezoid rule, except that a held curve is integrated exactly (it is piecewise
+    constant).
 
     Args:
-        budget_used_s: Budget used at each record, increasing, shape ``(T,)``.
+        budget_used_s: Budget used at each record, non-decreasing, shape ``(T,)``.
         unc: Unc. at each record, shape ``(T,)``.
         budget_s: Mission budget ``B`` in seconds.
-        step_s: Integration grid spacing in seconds.
+        step_s: Integration grid spacing in seconds (linear curves).
+        hold: Step-hold instead of linear interpolation.
     """
     unc = np.asarray(unc, float)
+    b_rec = np.asarray(budget_used_s, float)
     if np.isnan(unc).any():
         return float("nan")
+    if hold:
+        # piecewise constant: unc[i] holds on [b_i, b_{i+1}), the last one up to B
+        edges = np.clip(np.append(b_rec, budget_s), 0.0, budget_s)
+        area = float(np.sum(unc * np.diff(edges))) + float(b_rec[0]) * 1.0
+        return float(1.0 - area / budget_s)
     n = int(np.ceil(budget_s / step_s - 1e-9))
     b = np.minimum(np.arange(n + 1) * step_s, budget_s)
-    curve = np.interp(b, budget_used_s, unc)  # np.interp holds the end values
+    curve = np.interp(b, b_rec, unc)  # np.interp holds the end values
     return float(1.0 - np.trapezoid(curve, b) / budget_s)
 
 
@@ -91,27 +102,34 @@ def _confusion_counts(pred: np.ndarray, truth: np.ndarray, roi: np.ndarray,
     return tp, cm.sum(axis=0) - tp, cm.sum(axis=1) - tp  # tp, fp, fn per class
 
 
-def miou(pred: np.ndarray, truth: np.ndarray, roi: np.ndarray, n_classes: int) -> float:
-    """Macro IoU over all K classes on the ROI cells, 0 for classes with no support.
+def miou(pred: np.ndarray, truth: np.ndarray, roi: np.ndarray, n_classes: int,
+         labels: np.ndarray) -> float:
+    """Macro IoU over the classes ``labels`` on the ROI cells.
 
-    Equals scikit-learn's ``jaccard_score(truth[roi], pred[roi], labels=range(K),
-    average="macro", zero_division=0)``. ``pred`` is the arg-max class map, shape ``(n,)``.
+    The ROI holds only interesting classes, so ``labels`` is ``F_I``: averaging over all K
+    classes would add a 0 for every class with no true cell there and cap the score at
+    ``|F_I|/K``. Equals scikit-learn's ``jaccard_score(truth[roi], pred[roi],
+    labels=sorted(F_I), average="macro", zero_division=0)``. ``pred`` is the arg-max class
+    map, shape ``(n,)``.
     """
     if not roi.any():
         return float("nan")
     tp, fp, fn = _confusion_counts(pred, truth, roi, n_classes)
-    den = tp + fp + fn
+    lab = np.asarray(labels, dtype=np.int64)
+    tp, den = tp[lab], (tp + fp + fn)[lab]
     return float(np.mean(np.divide(tp, den, out=np.zeros_like(tp), where=den > 0)))
 
 
-def f1(pred: np.ndarray, truth: np.ndarray, roi: np.ndarray, n_classes: int) -> float:
-    """Macro F1 over all K classes on the ROI cells, 0 for classes with no support.
+def f1(pred: np.ndarray, truth: np.ndarray, roi: np.ndarray, n_classes: int,
+       labels: np.ndarray) -> float:
+    """Macro F1 over the classes ``labels`` (``F_I``) on the ROI cells (see :func:`miou`).
 
-    Equals scikit-learn's ``f1_score(..., labels=range(K), average="macro",
-    zero_division=0)``.
+    Equals scikit-learn's ``f1_score(truth[roi], pred[roi], labels=sorted(F_I),
+    average="macro", zero_division=0)``.
     """
     if not roi.any():
         return float("nan")
     tp, fp, fn = _confusion_counts(pred, truth, roi, n_classes)
-    den = 2 * tp + fp + fn
+    lab = np.asarray(labels, dtype=np.int64)
+    tp, den = tp[lab], (2 * tp + fp + fn)[lab]
     return float(np.mean(np.divide(2 * tp, den, out=np.zeros_like(tp), where=den > 0)))

@@ -8,6 +8,7 @@ never the planner, charges flight time against the budget; it ends when no actio
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -133,9 +134,9 @@ class MissionSpec:
         if s.kind == "point":
             return PointSensor(self.grid, self.feature, spacing_m=s.spacing_m,
                                noise_std=s.noise_std)
-        return CameraSensor(self.grid, self.feature, altitude_m=s.altitude_m, fov_deg=s.fov_deg,
-                            noise_std=s.noise_std, flip_prob=s.flip_prob,
-                            n_classes=self.n_classes)
+        return CameraSensor(self.grid, self.feature, spacing_m=s.spacing_m,
+                            altitude_m=s.altitude_m, fov_deg=s.fov_deg, noise_std=s.noise_std,
+                            flip_prob=s.flip_prob, n_classes=self.n_classes)
 
     def make_belief(self, sensor: Sensor):
         """A fresh prior belief of this mission's map kind."""
@@ -190,11 +191,21 @@ class PlanningContext:
 
 @dataclass(frozen=True)
 class StepOutcome:
-    """Result of :meth:`Mission.step`."""
+    """Result of :meth:`Mission.step`.
+
+    Attributes:
+        measurement: Everything measured during the move.
+        cost_s: Flight time of the move in seconds.
+        done: Whether no action fits the remaining budget any more.
+        capture_times_s: Budget used (seconds since mission start) at each camera image,
+            in flight order, shape ``(c,)``; empty for point sensors, whose samples the
+            metrics interpolate between steps.
+    """
 
     measurement: Measurement
     cost_s: float
     done: bool
+    capture_times_s: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 class Mission:
@@ -257,8 +268,15 @@ class Mission:
         return PlanningContext(self.spec, self.belief, self.position, self.budget_left_s, mask,
                                self.steps, self.sensor)
 
-    def step(self, action: int) -> StepOutcome:
-        """Fly ``action``, measure along the way, update the belief, charge the budget."""
+    def step(self, action: int, on_capture: Callable[[float], None] | None = None
+             ) -> StepOutcome:
+        """Fly ``action``, measure along the way, update the belief, charge the budget.
+
+        Camera images update the belief one at a time, in flight order; after each,
+        ``on_capture(budget_used_s)`` is called with the budget used at that image's capture
+        (so a recorder can count an image from its capture, not from the arrival). Point
+        samples update the belief in one batch.
+        """
         if self._rng is None:
             raise RuntimeError("call reset() before step()")
         a = int(action)
@@ -269,9 +287,21 @@ class Mission:
         dest = self.spec.destination(self.position, a)
         sites = self.sensor.sites(lat.position_m(self.position), lat.position_m(dest))
         meas = self.sensor.read(sites, self.truth, self._rng)
-        self.belief.update(meas)
         cost = float(self.spec.action_costs_s[a])
+        t0 = self.budget_used_s
+        capture_times = np.zeros(0)
+        if self.sensor.kind == "camera":
+            fracs = np.unique(sites.frac)
+            dist = float(np.hypot(*self.spec.actions.moves[a])) * lat.spacing_m
+            capture_times = t0 + np.asarray(self.spec.kinematics.time_at(fracs * dist, dist))
+            for frac, t in zip(fracs, capture_times, strict=True):
+                keep = sites.frac == frac
+                self.belief.update(Measurement(sites.select(keep), meas.values[keep]))
+                if on_capture is not None:
+                    on_capture(float(t))
+        else:
+            self.belief.update(meas)
         self.budget_left_s -= cost
         self.position = (int(dest[0]), int(dest[1]))
         self.steps += 1
-        return StepOutcome(meas, cost, self.done)
+        return StepOutcome(meas, cost, self.done, capture_times)

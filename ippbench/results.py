@@ -39,7 +39,9 @@ RUN_KEYS = ("planner", "planner_id", "formulation", "formulation_id", "mission",
             "protocol", "seed")
 EPISODE_COLUMNS = (*RUN_KEYS, "mission_index", "f_th", "l_gp", "interesting_classes",
                    "terrain", "start_row", "start_col", "ii", "unc", "rmse", "mll", "miou",
-                   "f1", "replan_time_median_s", "replan_time_mean_s", "n_steps", "roi_cells",
+                   "f1", "prior_rmse", "prior_mll", "prior_miou", "prior_f1",
+                   "replan_time_median_s", "replan_time_mean_s", "n_steps",
+                   "n_measurements", "roi_cells",
                    "budget_used_s", "budget_s")
 STEP_COLUMNS = (*RUN_KEYS, "mission_index", "step", "budget_used_s", "unc", "rmse", "mll",
                 "miou", "f1", "replan_time_s", "action", "row", "col")

@@ -29,7 +29,9 @@ from missions.protocols import check_protocol
 
 def formulation_params(cfg: RunConfig) -> dict[str, Any]:
     f = cfg.formulation
-    return {} if f.name == "ours" else {"beta": f.beta, "undecided_margin": f.undecided_margin}
+    if f.name == "ours":
+        return {"normalise": f.normalise}
+    return {"beta": f.beta, "undecided_margin": f.undecided_margin}
 
 
 def make_run_planner(cfg: RunConfig):

@@ -4,13 +4,25 @@ A sensor first turns a move into measurement *sites* (:class:`Sites`), which dep
 geometry, so planners can simulate them without knowing the terrain. The mission then
 reads the sites against the ground truth with the sensor stream's noise.
 
-* ``point``: noisy point samples ``z = F(x) + ε``, ``ε ~ N(0, σ_n²)``, taken along the
-  flown segment every ``spacing_m`` metres (the last one at the arrival waypoint). ``F(x)``
-  is the ground-truth value of the map cell containing ``x``.
-* ``camera``: a square downward footprint of side ``2 h tan(FoV/2)`` centred below the
-  arrival waypoint, covering every map cell whose centre lies inside it. Continuous
-  features read cell values plus Gaussian noise; discrete features read each cell's label
-  drawn from the confusion-matrix row of its true class (:func:`confusion_matrix`).
+**Captures along a segment (both sensors).** How many measurements a planner gets is set
+by the sensor and the distance flown, never by how the planner chops its path into moves:
+a segment of length ``d`` yields ``n = max(1, round(d / spacing_m))`` captures, evenly
+spaced, the last one at the arrival waypoint (:func:`capture_fractions`). Two 5 m moves and
+one 10 m move therefore give the same count; the rounding error is at most half a capture
+per segment, in either direction. Planners' look-aheads call the same :meth:`Sensor.sites`,
+so they simulate exactly what the sensor will do.
+
+* ``point``: noisy point samples ``z = F(x) + ε``, ``ε ~ N(0, σ_n²)``, one per capture.
+  ``F(x)`` is the ground-truth value of the map cell containing ``x``.
+* ``camera``: one image per capture, a square downward footprint of side
+  ``2 h tan(FoV/2)`` centred below the capture position, covering every map cell whose
+  centre lies inside it. Continuous features read cell values plus Gaussian noise;
+  discrete features read each cell's label drawn from the confusion-matrix row of its true
+  class (:func:`confusion_matrix`). A cell seen by two images of one segment is observed
+  twice (independent draws).
+
+Every site records the fraction of the segment flown when it was captured
+(:attr:`Sites.frac`), so the metrics can count an image from its capture time.
 """
 
 from __future__ import annotations
@@ -36,14 +48,19 @@ class Sites:
         xy: Site coordinates normalised to ``[0, 1]²``, shape ``(m, 2)``.
         noise_var: Measurement noise variance of every site (continuous), shape ``(m,)``;
             zeros for discrete sensors.
+        frac: Fraction of the segment flown when each site was captured, in ``(0, 1]``,
+            shape ``(m,)``; ``None`` means all at arrival (1).
     """
 
     cells: np.ndarray
     xy: np.ndarray
     noise_var: np.ndarray
+    frac: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in ("cells", "xy", "noise_var"):  # shared through caches: keep immutable
+        if self.frac is None:
+            object.__setattr__(self, "frac", np.ones(len(np.asarray(self.cells))))
+        for name in ("cells", "xy", "noise_var", "frac"):  # shared through caches: immutable
             a = np.asarray(getattr(self, name))
             if a.flags.writeable:
                 a = a.copy()
@@ -57,7 +74,12 @@ class Sites:
     def concat(batches: list[Sites]) -> Sites:
         return Sites(np.concatenate([b.cells for b in batches]),
                      np.concatenate([b.xy for b in batches]),
-                     np.concatenate([b.noise_var for b in batches]))
+                     np.concatenate([b.noise_var for b in batches]),
+                     np.concatenate([b.frac for b in batches]))
+
+    def select(self, keep: np.ndarray) -> Sites:
+        """The sites where boolean ``keep`` (shape ``(m,)``) is true."""
+        return Sites(self.cells[keep], self.xy[keep], self.noise_var[keep], self.frac[keep])
 
 
 @dataclass(frozen=True)
@@ -66,6 +88,16 @@ class Measurement:
 
     sites: Sites
     values: np.ndarray
+
+
+def capture_fractions(distance_m: float, spacing_m: float) -> np.ndarray:
+    """Where along a segment of ``distance_m`` metres the sensor captures, as fractions.
+
+    ``n = max(1, round(d / spacing_m))`` evenly spaced captures, the last at arrival:
+    ``frac = (1..n) / n``, shape ``(n,)``. (Half-way cases round to even, as Python does.)
+    """
+    n = max(1, round(float(distance_m) / float(spacing_m) + 1e-9))
+    return np.arange(1, n + 1) / n
 
 
 def flip_probability(altitude_m: float) -> float:
@@ -89,12 +121,26 @@ class Sensor:
 
     kind: str = ""
 
-    def __init__(self, grid: Grid, feature: str) -> None:
+    def __init__(self, grid: Grid, feature: str, spacing_m: float) -> None:
         self.grid = grid
         self.feature = feature
+        self.spacing_m = check_positive("sensor.spacing_m", spacing_m)
+        self._cache: dict[tuple[float, ...], Sites] = {}
 
     def sites(self, from_m: np.ndarray, to_m: np.ndarray) -> Sites:
-        """Sites of the measurement taken while flying ``from_m -> to_m`` (metres)."""
+        """Sites of the measurements taken while flying ``from_m -> to_m`` (metres)."""
+        key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist())
+        hit = self._cache.get(key)
+        if hit is None:
+            a, b = np.asarray(from_m, float), np.asarray(to_m, float)
+            frac = capture_fractions(float(np.hypot(*(b - a))), self.spacing_m)
+            hit = self._captures(a + frac[:, None] * (b - a), frac)
+            if len(self._cache) < 65536:  # lattice moves repeat; arbitrary waypoints do not
+                self._cache[key] = hit
+        return hit
+
+    def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> Sites:
+        """Sites of captures at ``points_m`` (shape ``(c, 2)``, metres) flown at ``frac``."""
         raise NotImplementedError
 
     def read(self, sites: Sites, truth: np.ndarray, rng: np.random.Generator) -> Measurement:
@@ -121,42 +167,28 @@ class PointSensor(Sensor):
     kind = "point"
 
     def __init__(self, grid: Grid, feature: str, *, spacing_m: float, noise_std: float) -> None:
-        super().__init__(grid, feature)
         if feature != "continuous":
             raise IppbenchError(
                 "sensor.kind='point' measures continuous features only; use sensor.kind="
                 f"'camera' for mission.feature={feature!r}"
             )
-        self.spacing_m = check_positive("sensor.spacing_m", spacing_m)
+        super().__init__(grid, feature, spacing_m)
         self.noise_std = check_positive("sensor.noise_std", noise_std)
-        self._cache: dict[tuple[float, ...], Sites] = {}
 
-    def sites(self, from_m: np.ndarray, to_m: np.ndarray) -> Sites:
-        key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist())
-        hit = self._cache.get(key)
-        if hit is None:
-            hit = self._segment_sites(np.asarray(from_m, float), np.asarray(to_m, float))
-            if len(self._cache) < 65536:  # lattice moves repeat; arbitrary waypoints do not
-                self._cache[key] = hit
-        return hit
-
-    def _segment_sites(self, from_m: np.ndarray, to_m: np.ndarray) -> Sites:
-        dist = float(np.hypot(*(to_m - from_m)))
-        n = max(1, int(np.ceil(dist / self.spacing_m - 1e-9)))
-        frac = np.arange(1, n + 1) / n
-        pts = from_m + frac[:, None] * (to_m - from_m)
-        return Sites(self.grid.cell_of(pts), pts / self.grid.side_m,
-                     np.full(n, self.noise_std**2))
+    def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> Sites:
+        return Sites(self.grid.cell_of(points_m), points_m / self.grid.side_m,
+                     np.full(len(frac), self.noise_std**2), frac)
 
 
 class CameraSensor(Sensor):
-    """Square downward footprint below the arrival waypoint."""
+    """Square downward footprints, one image per capture along the flown segment."""
 
     kind = "camera"
 
-    def __init__(self, grid: Grid, feature: str, *, altitude_m: float, fov_deg: float,
-                 noise_std: float, flip_prob: float | None, n_classes: int) -> None:
-        super().__init__(grid, feature)
+    def __init__(self, grid: Grid, feature: str, *, spacing_m: float, altitude_m: float,
+                 fov_deg: float, noise_std: float, flip_prob: float | None,
+                 n_classes: int) -> None:
+        super().__init__(grid, feature, spacing_m)
         self.altitude_m = check_positive("sensor.altitude_m", altitude_m)
         self.fov_deg = check_range("sensor.fov_deg", fov_deg, 1.0, 170.0)
         self.noise_std = check_positive("sensor.noise_std", noise_std)
@@ -164,23 +196,29 @@ class CameraSensor(Sensor):
         self.flip_prob = check_range("sensor.flip_prob", p, 0.0, 1.0 - 1.0 / n_classes)
         self.n_classes = n_classes
         self.half_side_m = altitude_m * np.tan(np.deg2rad(fov_deg) / 2.0)
-        self._cache: dict[tuple[float, float], Sites] = {}
+
+    @property
+    def footprint_side_m(self) -> float:
+        """Side of the square ground footprint in metres, ``2 h tan(FoV/2)``."""
+        return 2.0 * self.half_side_m
 
     @property
     def confusion(self) -> np.ndarray:
         return confusion_matrix(self.n_classes, self.flip_prob)
 
-    def sites(self, from_m: np.ndarray, to_m: np.ndarray) -> Sites:
-        key = (round(float(to_m[0]), 6), round(float(to_m[1]), 6))
-        hit = self._cache.get(key)
-        if hit is None:
-            c = self.grid.centres_m
-            inside = np.all(np.abs(c - np.asarray(to_m, float)) <= self.half_side_m + 1e-9, axis=1)
-            cells = np.flatnonzero(inside)
-            if len(cells) == 0:  # footprint smaller than a cell: the cell below the UAV
-                cells = self.grid.cell_of(np.asarray(to_m, float)[None])
-            var = self.noise_std**2 if self.feature == "continuous" else 0.0
-            hit = Sites(cells, self.grid.centres[cells], np.full(len(cells), var))
-            if len(self._cache) < 4096:  # off-lattice waypoints (CMA-ES) are not worth keeping
-                self._cache[key] = hit
-        return hit
+    def footprint(self, centre_m: np.ndarray) -> np.ndarray:
+        """Flat indices of the cells one image centred at ``centre_m`` (metres) covers."""
+        c = self.grid.centres_m
+        inside = np.all(np.abs(c - np.asarray(centre_m, float)) <= self.half_side_m + 1e-9,
+                        axis=1)
+        cells = np.flatnonzero(inside)
+        if len(cells) == 0:  # footprint smaller than a cell: the cell below the UAV
+            cells = self.grid.cell_of(np.asarray(centre_m, float)[None])
+        return cells
+
+    def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> Sites:
+        per_image = [self.footprint(p) for p in points_m]
+        cells = np.concatenate(per_image)
+        var = self.noise_std**2 if self.feature == "continuous" else 0.0
+        return Sites(cells, self.grid.centres[cells], np.full(len(cells), var),
+                     np.repeat(frac, [len(c) for c in per_image]))

@@ -19,7 +19,10 @@ from ippbench.mission import Mission, MissionSpec, SensorSpec
 from ippbench.rasters import prepare_raster, read_array, resolve_path
 from ippbench.seeding import mission_rng
 from missions.protocols import sample_hyperparameters
-from missions.terrains import continuous_field, discrete_field
+from missions.terrains import continuous_field, discrete_field, gp_field
+
+#: Synthetic terrain generators per feature type, the default first (:mod:`missions.terrains`).
+GENERATORS = {"continuous": ("gp", "spectral"), "discrete": ("spectral",)}
 
 
 @lru_cache(maxsize=16)
@@ -34,10 +37,24 @@ def _raster_field(path: str, mtime: float, feature: str, grid_size: int, npz_key
     return field
 
 
-def terrain_field(cfg: MissionConfig, rng: np.random.Generator) -> tuple[np.ndarray, str]:
-    """The ground-truth field ``(G, G)`` of one mission and its description."""
+def terrain_field(cfg: MissionConfig, rng: np.random.Generator, l_gp: float
+                  ) -> tuple[np.ndarray, str]:
+    """The ground-truth field ``(G, G)`` of one mission and its description.
+
+    Synthetic continuous fields from the ``gp`` generator are samples with the mission's
+    own map lengthscale ``l_gp`` (:func:`missions.terrains.gp_field`), so the map prior is
+    the field's distribution under both protocols: fixed ``l_GP = 0.35`` (Static) or the
+    drawn one (Varying, whose range is the spread of spatial correlations).
+    """
     t = cfg.terrain
     if t.source == "synthetic":
+        generator = GENERATORS[cfg.feature][0] if t.generator is None else t.generator
+        if generator not in GENERATORS[cfg.feature]:
+            raise IppbenchError(f"mission.terrain.generator must be one of "
+                                f"{GENERATORS[cfg.feature]} for {cfg.feature} missions, "
+                                f"got {t.generator!r}")
+        if generator == "gp":
+            return gp_field(cfg.grid_size, l_gp, rng)
         if not 0 < t.alpha_min <= t.alpha_max:
             raise IppbenchError(f"mission.terrain.alpha_min/alpha_max must satisfy 0 < min <= "
                                 f"max, got {t.alpha_min!r}, {t.alpha_max!r}")
@@ -74,7 +91,7 @@ def build_mission(cfg: MissionConfig, protocol: ProtocolConfig, root_seed: int,
     hyper = sample_hyperparameters(protocol, cfg.feature, cfg.n_classes, stream("hyper"))
     grid = Grid(float(cfg.side_m), int(cfg.grid_size))
     lattice = Lattice(float(cfg.side_m), float(cfg.lattice_spacing_m))
-    field, desc = terrain_field(cfg, stream("terrain"))
+    field, desc = terrain_field(cfg, stream("terrain"), hyper.l_gp)
     start = tuple(int(v) for v in stream("start").integers(0, lattice.n, size=2))
     s = cfg.sensor
     spec = MissionSpec(

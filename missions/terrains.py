@@ -1,5 +1,14 @@
 """Synthetic ground-truth fields on the ``G×G`` map grid.
 
+* :func:`gp_field` (continuous default): a sample of the map's own prior,
+  ``g ~ GP(0, Matérn-3/2(l))`` on the cell centres (unit variance), mapped into ``[0, 1]``
+  by the standard normal CDF, ``F = Φ(g)``. Each ``F(x)`` is then uniform on ``[0, 1]``:
+  mean 1/2 and variance 1/12 exactly, and the correlation of ``F`` is
+  ``(6/π) arcsin(ρ/2)`` for a Matérn correlation ``ρ`` of ``g`` — within 0.02 of ``ρ``
+  everywhere. A Kalman-filter map with prior mean 0.5, ``σ_f² = 1/12`` and lengthscale
+  ``l`` therefore has the field's first two moments right (its posterior variance is the
+  mean squared error of its estimate), which is what "the prior describes the fields" means
+  for a linear-Gaussian map of a field bounded in ``[0, 1]``.
 * :func:`gaussian_random_field`: spectral synthesis with power spectrum ``P(k) = k^(−α)``
   (DC removed), min–max normalised to ``[0, 1]``. Larger ``α`` means longer spatial
   correlation; missions draw ``α`` per mission so correlation varies (paper Fig. 3).
@@ -11,7 +20,38 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
+from scipy.special import ndtr
+
+
+@lru_cache(maxsize=8)
+def _matern32_factor(size: int, lengthscale: float) -> np.ndarray:
+    """Lower Cholesky factor of the unit-variance Matérn-3/2 correlation of the cell
+    centres (normalised coordinates), shape ``(size², size²)``; read-only, cached."""
+    from ippbench.maps.gaussian import matern32
+
+    c = (np.arange(size) + 0.5) / size
+    xx, yy = np.meshgrid(c, c)
+    pts = np.stack([xx.ravel(), yy.ravel()], axis=1)
+    k = matern32(pts, pts, lengthscale, 1.0)
+    k[np.diag_indices_from(k)] += 1e-8  # numerical jitter; 1e-8 of the unit variance
+    factor = np.linalg.cholesky(k)
+    factor.flags.writeable = False
+    return factor
+
+
+def gp_field(size: int, lengthscale: float, rng: np.random.Generator) -> tuple[np.ndarray, str]:
+    """``F = Φ(g)`` with ``g`` a unit-variance Matérn-3/2 GP sample of lengthscale
+    ``lengthscale`` (normalised units) on the ``size×size`` cell centres.
+
+    Returns:
+        The field, shape ``(size, size)``, values in ``(0, 1)``, and its description.
+    """
+    g = _matern32_factor(int(size), round(float(lengthscale), 12)) @ rng.standard_normal(
+        size * size)
+    return ndtr(g).reshape(size, size), f"gp(matern32, l={lengthscale:.3f})"
 
 
 def gaussian_random_field(size: int, alpha: float, rng: np.random.Generator) -> np.ndarray:

@@ -1,11 +1,20 @@
-"""Coverage (lawnmower / boustrophedon) planner fitted to the budget; ignores the belief.
+"""Coverage (lawnmower / boustrophedon) planner, as flown in survey deployments; ignores
+the belief.
 
 At reset the planner lays out boustrophedon lanes over the waypoint lattice: lanes ``s``
-lattice steps apart, centred in the terrain, along rows or columns, entered at the corner
-nearest the start. It takes the densest pattern (smallest ``s``) whose whole flight time,
-approach from the start included, fits the budget; if none fits, the sparsest. Between
-waypoints it moves with the action that gets closest to the next waypoint (ties: the
-cheaper move), so every move is a legal action.
+lattice steps apart, centred in the terrain, along rows or columns, in the orientation and
+direction whose whole flight (approach from the start included) is cheapest. The lane
+spacing comes from the sensor, as a survey pilot would set it: the widest lattice multiple
+that leaves no gap between adjacent lanes' footprints, ``s = max(1, floor(w / spacing))``
+with ``w = 2 h tan(FoV/2)`` the camera footprint side (an 11.5 m footprint on a 5 m
+lattice gives 10 m lanes); a point sensor has no footprint width, so its lanes are one
+lattice step apart (the finest survey the action lattice can fly). The pattern is flown
+until the budget is spent (restarted if it ends early), so a lawnmower that cannot cover
+the terrain in time covers what it can. ``lane_spacing_steps`` sets ``s`` explicitly;
+``fit_budget=true`` instead takes the densest pattern whose whole flight fits the budget
+(the "budget-fitted" baseline; if none fits, the sparsest). Between waypoints the planner
+moves with the action that gets closest to the next waypoint (ties: the cheaper move), so
+every move is a legal action.
 """
 
 from __future__ import annotations
@@ -58,29 +67,43 @@ def path_cost(spec: MissionSpec, start: tuple[int, int],
     return total
 
 
+def footprint_lane_steps(spec: MissionSpec) -> int:
+    """Lane spacing in lattice steps from the sensor footprint (see the module docstring)."""
+    s = spec.sensor
+    width = 2.0 * s.altitude_m * np.tan(np.deg2rad(s.fov_deg) / 2.0) if s.kind == "camera" \
+        else 0.0
+    return max(1, int(np.floor(width / spec.lattice.spacing_m + 1e-9)))
+
+
 class CoveragePlanner(Planner):
-    """Lawnmower coverage fitted to the budget."""
+    """Lawnmower coverage with lanes from the sensor footprint, flown until the budget ends."""
 
     name = "coverage"
-    version = 1
+    version = 2
 
     @dataclass
     class Params:
         """Coverage hyperparameters."""
 
-        lane_spacing_steps: int | None = None  # None: fit the densest pattern to the budget
+        lane_spacing_steps: int | None = None  # None: from the sensor footprint
+        fit_budget: bool = False  # densest pattern whose whole flight fits the budget
 
     def validate_params(self) -> None:
         s = self.params.lane_spacing_steps
         if s is not None and (int(s) != s or s < 1):
             raise IppbenchError(f"planner.params.lane_spacing_steps must be an integer >= 1 or "
                                 f"null, got {s!r}")
+        if s is not None and self.params.fit_budget:
+            raise IppbenchError("planner.params.fit_budget=true chooses the lane spacing "
+                                f"itself; leave lane_spacing_steps null (got {s!r})")
 
     def reset(self, spec: MissionSpec, formulation, rng: np.random.Generator) -> None:
         super().reset(spec, formulation, rng)
         n = spec.lattice.n
-        spacings = [self.params.lane_spacing_steps] if self.params.lane_spacing_steps \
-            else list(range(1, max(n, 2)))
+        if self.params.fit_budget:
+            spacings = list(range(1, max(n, 2)))
+        else:
+            spacings = [self.params.lane_spacing_steps or footprint_lane_steps(spec)]
         best = None
         for s in spacings:
             variants = [lane_waypoints(n, min(s, max(n - 1, 1)), t, fr, fc)

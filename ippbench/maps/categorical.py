@@ -124,26 +124,29 @@ class CategoricalBase:
         raise NotImplementedError
 
     def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> CategoricalView:
-        """Look ahead: the view after observing the cells of ``sites`` once more.
+        """Look ahead: the view after observing every site of ``sites`` (a cell listed twice
+        is observed twice, as the sensor does when two images overlap).
 
         ``rng=None`` gives the exact-expectation view, a generator gives a sampled view
         (see the module docstring). The belief this is called on is never modified.
         """
-        cells = np.unique(sites.cells)
+        cells, mult = np.unique(sites.cells, return_counts=True)  # overlapping images
         if rng is None:
             base, counts = self._base_and_counts()
             if counts is None:
                 raise ValueError("cannot take an expected look-ahead from a sampled view")
             counts = counts.copy()
-            counts[cells] += 1
+            counts[cells] += mult  # a cell seen by two images is observed twice
             return CategoricalView(base, self, cells, probs=None, counts=counts)
         probs = self.probs.copy()
-        p = probs[cells]
-        q = p @ self.confusion  # predictive label distribution per cell, (m, K)
-        u = rng.random(len(cells))[:, None]
-        labels = np.minimum((u > np.cumsum(q, axis=1)).sum(axis=1), self.n_classes - 1)
-        post = p * self.confusion[:, labels].T
-        probs[cells] = post / post.sum(axis=1, keepdims=True)
+        for layer in range(int(mult.max())):  # one observation per cell and layer, in order
+            c = cells[mult > layer]
+            p = probs[c]
+            q = p @ self.confusion  # predictive label distribution per cell, (m, K)
+            u = rng.random(len(c))[:, None]
+            labels = np.minimum((u > np.cumsum(q, axis=1)).sum(axis=1), self.n_classes - 1)
+            post = p * self.confusion[:, labels].T
+            probs[c] = post / post.sum(axis=1, keepdims=True)
         probs.flags.writeable = False
         return CategoricalView(self._root(), self, cells, probs=probs, counts=None)
 

@@ -114,6 +114,7 @@ class TrainConfig:
     warmstart_epochs: int = 10  # passes of behaviour cloning over the demonstrations
     beta: float = 1.0  # prev-C confidence factor (formulation prev only)
     undecided_margin: float = 0.05  # prev-D undecided band (formulation prev only)
+    normalise: str = "step"  # ours: eq. 6 as printed (step) or prior-normalised (prior)
     seed: int = 0  # training root seed (missions, env streams, torch); eval uses 10_000 + seed
     out_dir: str = "results/train"  # logs, eval.csv, resume.zip
     export_dir: str | None = None  # where <planner>.pt/.sha256/.yaml go; None: out_dir
@@ -195,7 +196,9 @@ def config_dict(cfg: TrainConfig) -> dict[str, Any]:
 
 def formulation_params(cfg: TrainConfig) -> dict[str, Any]:
     form = TRAINING_DISTRIBUTIONS[cfg.planner][0]
-    return {} if form == "ours" else {"beta": cfg.beta, "undecided_margin": cfg.undecided_margin}
+    if form == "ours":
+        return {"normalise": cfg.normalise}
+    return {"beta": cfg.beta, "undecided_margin": cfg.undecided_margin}
 
 
 #: Default discrete reward weight of mixed-feature training (see TrainConfig).

@@ -1,0 +1,220 @@
+"""Calibration report: does the experiment measure what it claims, on the default missions?
+
+Checks, on missions of a calibration root seed (never the evaluation seeds 0-5):
+
+1. **The map learns the field** (continuous): prior vs final RMSE and MLL on the true ROI,
+   the share of missions whose final map beats the prior mean, and the RMS of the
+   standardised errors ``(F − μ_T)/σ_T`` over all ROI cells at the end (≈ 1 when the map
+   prior describes the fields; > 1 means an over-confident map).
+2. **Every planner gets the sensing the sensor gives**: measurements (point samples or
+   camera images) and steps per mission, per planner.
+3. **The metric can reach its best value** (discrete): prior vs final mIoU / F1.
+4. **How sensitive the coverage baseline is**: its II against lane spacing.
+5. **Paired differences** behind the paper's claims (greedy − coverage, MCTS − greedy,
+   ours − prev), II ×100 with a 95 % bootstrap interval, on the same missions.
+
+Usage (repository root, venv active)::
+
+    python benchmarks/calibration.py                 # 50 paired missions per cell (~25 min)
+    python benchmarks/calibration.py --quick         # 6 missions per cell, a smoke run
+    python benchmarks/calibration.py --out docs/calibration_report.md
+
+Nothing here chooses a default: the report checks the documented ones
+(``docs/calibration.md`` says where each comes from).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from joblib import Parallel, delayed
+from threadpoolctl import threadpool_limits
+
+from ippbench import metrics
+from ippbench.aggregate import bootstrap_mean_ci
+from ippbench.episode import run_episode
+from ippbench.formulations import make_formulation
+from ippbench.gym_env import load_mission_config, load_protocol_config
+from ippbench.registry import registry
+from ippbench.seeding import mission_seed
+from missions.builders import build_mission
+
+#: The calibration root seed: disjoint from the seeds the reference tables use (0-5).
+CALIBRATION_SEED = 1000
+
+
+@dataclasses.dataclass(frozen=True)
+class Variant:
+    """A planner under a formulation, as one column of the report."""
+
+    label: str
+    planner: str
+    formulation: str = "ours"
+    params: tuple[tuple[str, object], ...] = ()
+    formulation_params: tuple[tuple[str, object], ...] = ()
+
+
+GREEDY = Variant("greedy", "greedy")
+GREEDY_H0 = Variant("greedy (ours-H0)", "greedy", formulation_params=(("normalise", "prior"),))
+GREEDY_PREV = Variant("greedy (prev)", "greedy", "prev")
+COVERAGE = Variant("coverage", "coverage")
+COVERAGE_FIT = Variant("coverage (fit_budget)", "coverage", params=(("fit_budget", True),))
+MCTS = Variant("mcts", "mcts")
+MAP_VARIANTS = (GREEDY, GREEDY_H0, GREEDY_PREV, COVERAGE, COVERAGE_FIT)
+LANES = (1, 2, 3, 4)
+#: (label, A, B) of the paired differences A − B.
+PAIRS = (("greedy − coverage", GREEDY, COVERAGE),
+         ("mcts − greedy", MCTS, GREEDY),
+         ("greedy: ours − prev", GREEDY, GREEDY_PREV),
+         ("greedy: ours-H0 − prev", GREEDY_H0, GREEDY_PREV))
+CELLS = (("continuous", "static"), ("continuous", "varying"), ("discrete", "static"),
+         ("discrete", "varying"))
+
+
+def run_one(variant: Variant, mission_name: str, protocol_name: str, seed: int,
+            index: int) -> dict:
+    """One episode; the summary plus the standardised-error sums of the final map."""
+    cfg, proto = load_mission_config(mission_name), load_protocol_config(protocol_name)
+    with threadpool_limits(1):
+        mission = build_mission(cfg, proto, seed, index)
+        spec = mission.spec
+        planner = registry.make(variant.planner, **dict(variant.params))
+        form = make_formulation(variant.formulation, spec, **dict(variant.formulation_params))
+        key = (seed, proto.name, spec.feature, index)
+        res = run_episode(mission, planner, form, mission_seed(*key, "sensor"),
+                          mission_seed(*key, "planner"))
+    out = {"label": variant.label, "mission": mission_name, "protocol": protocol_name,
+           "index": index, **res.summary}
+    if spec.feature == "continuous":
+        roi = metrics.roi_continuous(mission.truth, spec.f_th) & mission.valid
+        z = (mission.truth[roi] - mission.belief.mean[roi]) / np.sqrt(
+            mission.belief.variance[roi])
+        out["z2_sum"], out["z_n"] = float(np.sum(z**2)), int(roi.sum())
+    return out
+
+
+def run_all(tasks: list[tuple], jobs: int) -> list[dict]:
+    return Parallel(n_jobs=jobs)(delayed(run_one)(*t) for t in tasks)
+
+
+def _by(rows: list[dict], **match) -> list[dict]:
+    return [r for r in rows if all(r[k] == v for k, v in match.items())]
+
+
+def _mean(rows: list[dict], key: str) -> float:
+    return float(np.nanmean([r[key] for r in rows])) if rows else float("nan")
+
+
+def map_table(rows: list[dict], mission: str, protocol: str) -> str:
+    """Continuous: does the map learn the field, and what does each planner measure."""
+    head = ("| planner | RMSE prior | RMSE final | final/prior | beats prior | MLL prior | "
+            "MLL final | z RMS | samples | steps | II ×100 |")
+    lines = [head, "|" + "---|" * 11]
+    for v in MAP_VARIANTS:
+        r = _by(rows, label=v.label, mission=mission, protocol=protocol)
+        if not r:
+            continue
+        prior, final = np.array([x["prior_rmse"] for x in r]), np.array([x["rmse"] for x in r])
+        z = np.sqrt(sum(x["z2_sum"] for x in r) / sum(x["z_n"] for x in r))
+        lines.append(f"| {v.label} | {prior.mean():.3f} | {final.mean():.3f} | "
+                     f"{final.mean() / prior.mean():.2f} | {np.mean(final < prior):.0%} | "
+                     f"{_mean(r, 'prior_mll'):.3f} | {_mean(r, 'mll'):.3f} | {z:.2f} | "
+                     f"{_mean(r, 'n_measurements'):.1f} | {_mean(r, 'n_steps'):.1f} | "
+                     f"{100 * _mean(r, 'ii'):.2f} |")
+    return "\n".join(lines)
+
+
+def class_table(rows: list[dict], mission: str, protocol: str) -> str:
+    """Discrete: what each planner images and how far mIoU / F1 move from the prior."""
+    lines = ["| planner | images | steps | mIoU prior | mIoU final | F1 prior | F1 final | "
+             "II ×100 |", "|" + "---|" * 8]
+    for v in MAP_VARIANTS:
+        r = _by(rows, label=v.label, mission=mission, protocol=protocol)
+        if not r:
+            continue
+        lines.append(f"| {v.label} | {_mean(r, 'n_measurements'):.1f} | "
+                     f"{_mean(r, 'n_steps'):.1f} | {100 * _mean(r, 'prior_miou'):.1f} | "
+                     f"{100 * _mean(r, 'miou'):.1f} | {100 * _mean(r, 'prior_f1'):.1f} | "
+                     f"{100 * _mean(r, 'f1'):.1f} | {100 * _mean(r, 'ii'):.2f} |")
+    return "\n".join(lines)
+
+
+def lane_table(rows: list[dict]) -> str:
+    labels = ["coverage", *(f"lanes {s}" for s in LANES), "coverage (fit_budget)"]
+    lines = ["| mission | " + " | ".join(labels) + " |", "|" + "---|" * (len(labels) + 1)]
+    for mission in ("continuous", "discrete"):
+        cells = []
+        for lab in labels:
+            r = _by(rows, label=lab, mission=mission, protocol="static")
+            cells.append(f"{100 * _mean(r, 'ii'):.2f} ({_mean(r, 'n_measurements'):.0f})"
+                         if r else "-")
+        lines.append(f"| {mission} static | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
+def paired_table(rows: list[dict]) -> str:
+    lines = ["| A − B | cell | A | B | A − B [95 % CI] | n |", "|" + "---|" * 6]
+    for label, a, b in PAIRS:
+        for mission, protocol in CELLS:
+            ra = {x["index"]: x["ii"] for x in _by(rows, label=a.label, mission=mission,
+                                                      protocol=protocol)}
+            rb = {x["index"]: x["ii"] for x in _by(rows, label=b.label, mission=mission,
+                                                      protocol=protocol)}
+            common = sorted(set(ra) & set(rb))
+            if not common:
+                continue
+            d = 100 * np.array([ra[i] - rb[i] for i in common])
+            lo, hi = bootstrap_mean_ci(d)
+            lines.append(f"| {label} | {mission} {protocol} | "
+                         f"{100 * np.mean([ra[i] for i in common]):.2f} | "
+                         f"{100 * np.mean([rb[i] for i in common]):.2f} | "
+                         f"{d.mean():+.2f} [{lo:+.2f}, {hi:+.2f}] | {len(common)} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> str:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--missions", type=int, default=50, help="paired missions per cell")
+    ap.add_argument("--seed", type=int, default=CALIBRATION_SEED)
+    ap.add_argument("--jobs", type=int, default=-1, help="joblib processes (-1: all cores)")
+    ap.add_argument("--quick", action="store_true", help="6 missions per cell")
+    ap.add_argument("--no-mcts", action="store_true", help="skip the (slowest) MCTS rows")
+    ap.add_argument("--out", type=Path, help="also write the report (markdown) here")
+    args = ap.parse_args(argv)
+    n = 6 if args.quick else args.missions
+    idx = range(n)
+    lane_variants = [Variant(f"lanes {s}", "coverage", params=(("lane_spacing_steps", s),))
+                     for s in LANES]
+    tasks = [(v, m, p, args.seed, i) for m, p in CELLS for v in MAP_VARIANTS for i in idx]
+    tasks += [(v, m, "static", args.seed, i) for m in ("continuous", "discrete")
+              for v in lane_variants for i in idx]
+    if not args.no_mcts:
+        tasks += [(MCTS, m, p, args.seed, i) for m, p in CELLS for i in idx]
+    t0 = time.perf_counter()
+    rows = run_all(tasks, args.jobs)
+    wall = time.perf_counter() - t0
+    parts = [f"# Calibration report\n\nRoot seed {args.seed}, {n} paired missions per cell, "
+             f"default missions (`conf/mission/continuous.yaml`, `discrete.yaml`); "
+             f"{len(tasks)} episodes in {wall:.0f} s. Command: `python benchmarks/"
+             f"calibration.py {' '.join(argv if argv is not None else sys.argv[1:])}`.\n"]
+    for mission, protocol in CELLS:
+        table = map_table if mission == "continuous" else class_table
+        parts.append(f"## {mission} {protocol}\n\n{table(rows, mission, protocol)}\n")
+    parts.append("## Coverage: II ×100 (measurements) against lane spacing (lattice steps)\n\n"
+                 f"{lane_table(rows)}\n")
+    parts.append(f"## Paired differences of II ×100\n\n{paired_table(rows)}\n")
+    report = "\n".join(parts)
+    print(report)
+    if args.out:
+        args.out.parent.mkdir(parents=True, exist_ok=True)
+        args.out.write_text(report)
+    return report
+
+
+if __name__ == "__main__":
+    main()
