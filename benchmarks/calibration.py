@@ -18,6 +18,7 @@ Usage (repository root, venv active)::
     python benchmarks/calibration.py                 # 50 paired missions per cell (~25 min)
     python benchmarks/calibration.py --quick         # 6 missions per cell, a smoke run
     python benchmarks/calibration.py --out docs/calibration_report.md
+    python benchmarks/calibration.py --quick --no-mcts --set v_max=2 a_max=2   # an alternative
 
 Nothing here chooses a default: the report checks the documented ones
 (``docs/calibration.md`` says where each comes from).
@@ -76,10 +77,22 @@ CELLS = (("continuous", "static"), ("continuous", "varying"), ("discrete", "stat
          ("discrete", "varying"))
 
 
+def mission_config(name: str, overrides: tuple[str, ...] = ()):
+    """``conf/mission/<name>.yaml`` with ``key=value`` overrides of its fields applied."""
+    cfg = load_mission_config(name)
+    if not overrides:
+        return cfg
+    from omegaconf import OmegaConf
+
+    merged = OmegaConf.merge(OmegaConf.structured(cfg), OmegaConf.from_dotlist(list(overrides)))
+    return OmegaConf.to_object(merged)
+
+
 def run_one(variant: Variant, mission_name: str, protocol_name: str, seed: int,
-            index: int) -> dict:
+            index: int, overrides: tuple[str, ...] = ()) -> dict:
     """One episode; the summary plus the standardised-error sums of the final map."""
-    cfg, proto = load_mission_config(mission_name), load_protocol_config(protocol_name)
+    cfg = mission_config(mission_name, overrides)
+    proto = load_protocol_config(protocol_name)
     with threadpool_limits(1):
         mission = build_mission(cfg, proto, seed, index)
         spec = mission.spec
@@ -185,21 +198,27 @@ def main(argv: list[str] | None = None) -> str:
     ap.add_argument("--quick", action="store_true", help="6 missions per cell")
     ap.add_argument("--no-mcts", action="store_true", help="skip the (slowest) MCTS rows")
     ap.add_argument("--out", type=Path, help="also write the report (markdown) here")
+    ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                    help="override mission fields of both mission types, e.g. v_max=2 "
+                         "sensor.noise_std=0.1 (to measure an alternative to a default)")
     args = ap.parse_args(argv)
+    overrides = tuple(args.set)
     n = 6 if args.quick else args.missions
     idx = range(n)
     lane_variants = [Variant(f"lanes {s}", "coverage", params=(("lane_spacing_steps", s),))
                      for s in LANES]
-    tasks = [(v, m, p, args.seed, i) for m, p in CELLS for v in MAP_VARIANTS for i in idx]
-    tasks += [(v, m, "static", args.seed, i) for m in ("continuous", "discrete")
+    tasks = [(v, m, p, args.seed, i, overrides) for m, p in CELLS for v in MAP_VARIANTS
+             for i in idx]
+    tasks += [(v, m, "static", args.seed, i, overrides) for m in ("continuous", "discrete")
               for v in lane_variants for i in idx]
     if not args.no_mcts:
-        tasks += [(MCTS, m, p, args.seed, i) for m, p in CELLS for i in idx]
+        tasks += [(MCTS, m, p, args.seed, i, overrides) for m, p in CELLS for i in idx]
     t0 = time.perf_counter()
     rows = run_all(tasks, args.jobs)
     wall = time.perf_counter() - t0
     parts = [f"# Calibration report\n\nRoot seed {args.seed}, {n} paired missions per cell, "
-             f"default missions (`conf/mission/continuous.yaml`, `discrete.yaml`); "
+             f"default missions (`conf/mission/continuous.yaml`, `discrete.yaml`)"
+             f"{' with ' + ', '.join(overrides) if overrides else ''}; "
              f"{len(tasks)} episodes in {wall:.0f} s. Command: `python benchmarks/"
              f"calibration.py {' '.join(argv if argv is not None else sys.argv[1:])}`.\n"]
     for mission, protocol in CELLS:

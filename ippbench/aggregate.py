@@ -38,7 +38,7 @@ def aggregate(episodes: pd.DataFrame, group: list[str] | None = None,
                                                       .add_suffix("_std"))
         out["n_seeds"] = g["seed"].nunique()
         out["n_missions"] = g.size()
-        return out.reset_index()
+        return _count_empty_roi(episodes, group, out).reset_index()
     per_seed = per_seed_means(episodes, group)
     cols = [m for m in METRICS if m in per_seed]
     g = per_seed.groupby(group, dropna=False)
@@ -47,7 +47,19 @@ def aggregate(episodes: pd.DataFrame, group: list[str] | None = None,
     out["n_seeds"] = g.size()
     counts = episodes.groupby([*group, "seed"], dropna=False).size().groupby(group).min()
     out["n_missions"] = counts
+    out = _count_empty_roi(episodes, group, out)
     return out.reset_index()
+
+
+def _count_empty_roi(episodes: pd.DataFrame, group: list[str], out: pd.DataFrame
+                     ) -> pd.DataFrame:
+    """Add ``n_empty_roi``: missions with no scored cell (a raster window entirely below
+    ``f_th`` or outside the valid data). Their accuracy metrics are NaN and left out of the
+    means, so the count is reported beside them instead of vanishing silently."""
+    empty = (episodes["roi_cells"] == 0) if "roi_cells" in episodes \
+        else pd.Series(False, index=episodes.index)
+    out["n_empty_roi"] = empty.groupby([episodes[g] for g in group], dropna=False).sum()
+    return out
 
 
 def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
@@ -104,8 +116,10 @@ def format_summary(agg: pd.DataFrame) -> str:
                                                 else f"{mean:.4f}")
         row["seeds"] = int(r["n_seeds"])
         row["missions"] = int(r["n_missions"])
+        if r.get("n_empty_roi", 0) > 0:
+            row["empty_roi"] = int(r["n_empty_roi"])  # excluded from the accuracy means
         rows.append(row)
     df = pd.DataFrame(rows)
     order = [c for c in [*GROUP, *(m for m, sc in METRICS.items() if sc), "replan_s", "seeds",
-                         "missions"] if c in df]
+                         "missions", "empty_roi"] if c in df]
     return df[order].fillna("-").to_string(index=False)

@@ -16,7 +16,10 @@ class SensorConfig:
     """Sensor model; see :mod:`ippbench.sensors`."""
 
     kind: str = "point"  # point | camera
-    spacing_m: float = 1.5  # capture spacing along the flown segment (samples or images)
+    # capture spacing along the flown segment (samples or images); None: a quarter of the
+    # lattice spacing (point: 1.25 m, ~one sample per 1.56 m cell) or the lattice spacing
+    # (camera: one image per lattice step)
+    spacing_m: float | None = None
     noise_std: float = 0.05  # Gaussian measurement noise σ_n (continuous)
     altitude_m: float = 10.0  # camera altitude
     fov_deg: float = 60.0  # camera field of view
@@ -38,7 +41,15 @@ class TerrainConfig:
     band: int | None = None  # band of a multi-band raster
     nodata: float | None = None  # raw value meaning "no data"
     class_map: dict[str, int] | None = None  # discrete rasters: raw value -> class id
-    crop_square: bool = True  # crop a rectangular raster to its central square
+    # ground metres per raster pixel: each mission cuts a mission.side_m window at a random
+    # position; None: the whole raster (square only) is every mission's terrain
+    cell_size_m: float | None = None
+    # rotate each mission's terrain by a random multiple of 90° and/or mirror it: 8
+    # orientations multiply the distinct terrains a small raster yields
+    augment: bool = False
+    # continuous: accept an integer raster of <= 32 distinct levels (e.g. a DEM in whole
+    # metres over low relief), refused by default as a class map run as a continuous field
+    quantised: bool = False
 
 
 @dataclass

@@ -43,6 +43,10 @@ class MetricRecorder:
             self.h0 = np.array(prior.variance, copy=True)
         else:
             self.roi = metrics.roi_discrete(truth, np.array(spec.interesting_classes)) & valid
+            # mIoU / F1 average over the classes that occur in the scored cells: the
+            # interesting classes present in the true ROI (an absent one would add a 0 that
+            # no map can avoid)
+            self.labels = np.unique(np.asarray(truth)[self.roi]).astype(np.int64)
             self.h0 = np.array(prior.uncertainty("entropy"), copy=True)
 
     def record(self, belief) -> dict[str, float]:
@@ -54,7 +58,7 @@ class MetricRecorder:
                     "mll": metrics.mll(mean, var, self.truth, self.roi),
                     "miou": nan, "f1": nan}
         pred = np.argmax(belief.probs, axis=1)
-        k, labels = self.spec.n_classes, np.array(self.spec.interesting_classes)
+        k, labels = self.spec.n_classes, self.labels
         return {"unc": self.unc(belief), "rmse": nan, "mll": nan,
                 "miou": metrics.miou(pred, self.truth, self.roi, k, labels),
                 "f1": metrics.f1(pred, self.truth, self.roi, k, labels)}

@@ -55,6 +55,11 @@ class Formulation:
     def id(self) -> str:
         return f"{self.name}-v{self.version}"
 
+    @property
+    def label(self) -> str:
+        """What results call this formulation (its ``formulation`` column)."""
+        return self.name
+
     def reward(self, before, after) -> float:
         """Reward of moving from belief/view ``before`` to look-ahead ``after``."""
         return float(self.rewards(before, [after])[0])
@@ -99,6 +104,11 @@ class OursFormulation(Formulation):
     def variant(self) -> str:
         """``ours`` (as printed) or ``ours-H0`` (prior-normalised), as results record it."""
         return "ours" if self.normalise == "step" else "ours-H0"
+
+    @property
+    def label(self) -> str:
+        # the two readings of eq. 6 must never be pooled by a summary or a table
+        return self.variant
 
     @property
     def prior_uncertainty(self) -> float:

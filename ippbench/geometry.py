@@ -77,8 +77,8 @@ class Grid:
 class Kinematics:
     """Trapezoidal velocity profile of the UAV."""
 
-    v_max: float = 2.0  # m/s
-    a_max: float = 2.0  # m/s²
+    v_max: float = 5.0  # m/s
+    a_max: float = 3.0  # m/s²
 
     def __post_init__(self) -> None:
         check_positive("mission.v_max", self.v_max)

@@ -28,8 +28,8 @@ class SensorSpec:
     """Sensor parameters (see :mod:`ippbench.sensors`)."""
 
     kind: str = "point"
-    spacing_m: float = 1.5
-    noise_std: float = 0.1
+    spacing_m: float = 1.25
+    noise_std: float = 0.05
     altitude_m: float = 10.0
     fov_deg: float = 60.0
     flip_prob: float | None = None
@@ -67,7 +67,7 @@ class MissionSpec:
     l_gp: float = 0.35
     interesting_classes: tuple[int, ...] = ()
     n_classes: int = 3
-    signal_var: float = 1.0
+    signal_var: float = 1.0 / 12.0
     prior_mean: float = 0.5
     protocol: str = "static"
     mission_index: int = 0

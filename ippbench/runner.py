@@ -49,6 +49,8 @@ def validate_run(cfg: RunConfig) -> Mission:
         raise IppbenchError(f"seed must be a non-negative integer, got {cfg.seed!r}")
     check_protocol(cfg.protocol)
     mission = build_mission(cfg.mission, cfg.protocol, cfg.seed, 0)
+    from missions.builders import check_raster_run  # raster: own name, reachable ROI
+    check_raster_run(cfg.mission, cfg.protocol)
     planner_cls = registry.get(cfg.planner.name)
     planner_cls.check_supports(mission.spec, cfg.formulation.name)
     make_run_planner(cfg)
@@ -75,7 +77,7 @@ def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
             res = run_episode(mission, planner, formulation, mission_seed(*key, "sensor"),
                               mission_seed(*key, "planner"))
             run_keys = {"planner": cfg.planner.name, "planner_id": planner.id,
-                        "formulation": cfg.formulation.name,
+                        "formulation": formulation.label,
                         "formulation_id": getattr(formulation, "variant", formulation.name)
                         + f"-v{formulation.version}",
                         "mission": cfg.mission.name, "feature": spec.feature,

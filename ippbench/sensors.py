@@ -7,10 +7,11 @@ reads the sites against the ground truth with the sensor stream's noise.
 **Captures along a segment (both sensors).** How many measurements a planner gets is set
 by the sensor and the distance flown, never by how the planner chops its path into moves:
 a segment of length ``d`` yields ``n = max(1, round(d / spacing_m))`` captures, evenly
-spaced, the last one at the arrival waypoint (:func:`capture_fractions`). Two 5 m moves and
-one 10 m move therefore give the same count; the rounding error is at most half a capture
-per segment, in either direction. Planners' look-aheads call the same :meth:`Sensor.sites`,
-so they simulate exactly what the sensor will do.
+spaced, the last one at the arrival waypoint (:func:`capture_fractions`). The rounding error
+is at most half a capture per segment, in either direction; when the spacing divides the
+lattice spacing (the defaults: 1.25 m samples, 5 m images on a 5 m lattice), two 5 m moves
+and one 10 m move give exactly the same count. Planners' look-aheads call the same
+:meth:`Sensor.sites`, so they simulate exactly what the sensor will do.
 
 * ``point``: noisy point samples ``z = F(x) + ε``, ``ε ~ N(0, σ_n²)``, one per capture.
   ``F(x)`` is the ground-truth value of the map cell containing ``x``.
@@ -94,7 +95,8 @@ def capture_fractions(distance_m: float, spacing_m: float) -> np.ndarray:
     """Where along a segment of ``distance_m`` metres the sensor captures, as fractions.
 
     ``n = max(1, round(d / spacing_m))`` evenly spaced captures, the last at arrival:
-    ``frac = (1..n) / n``, shape ``(n,)``. (Half-way cases round to even, as Python does.)
+    ``frac = (1..n) / n``, shape ``(n,)``. Half-way cases round up (a 1e-9 nudge keeps
+    floating-point lengths such as 10.000000001 / 5 from depending on the last bit).
     """
     n = max(1, round(float(distance_m) / float(spacing_m) + 1e-9))
     return np.arange(1, n + 1) / n

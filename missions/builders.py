@@ -8,15 +8,13 @@ planner sees the same missions.
 
 from __future__ import annotations
 
-from functools import lru_cache
-
 import numpy as np
 
+from ippbench import rasters
 from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.errors import IppbenchError
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice
 from ippbench.mission import Mission, MissionSpec, SensorSpec
-from ippbench.rasters import prepare_raster, read_array, resolve_path
 from ippbench.seeding import mission_rng
 from missions.protocols import sample_hyperparameters
 from missions.terrains import continuous_field, discrete_field, gp_field
@@ -25,21 +23,77 @@ from missions.terrains import continuous_field, discrete_field, gp_field
 GENERATORS = {"continuous": ("gp", "spectral"), "discrete": ("spectral",)}
 
 
-@lru_cache(maxsize=16)
-def _raster_field(path: str, mtime: float, feature: str, grid_size: int, npz_key: str | None,
-                  band: int | None, nodata: float | None, class_map: tuple | None,
-                  n_classes: int, crop_square: bool) -> np.ndarray:
-    field = prepare_raster(read_array(path, npz_key), feature=feature, grid_size=grid_size,
-                           name=path, band=band, nodata=nodata,
-                           class_map=dict(class_map) if class_map else None, n_classes=n_classes,
-                           crop_square=crop_square)
-    field.flags.writeable = False
-    return field
+def _raster_field(cfg: MissionConfig) -> rasters.Raster:
+    """The mission's raster, validated and normalised (cached per file version)."""
+    t = cfg.terrain
+    if not t.path:
+        raise IppbenchError("mission.terrain.source='raster' needs mission.terrain.path")
+    p = rasters.resolve_path(t.path).resolve()
+    mtime = p.stat().st_mtime if p.is_file() else -1.0
+    cmap = tuple(sorted((str(k), int(v)) for k, v in t.class_map.items())) \
+        if t.class_map else None
+    return rasters.load_raster_file(str(p), mtime, cfg.feature, t.npz_key, t.band, t.nodata,
+                                    cmap, int(cfg.n_classes), bool(t.quantised))
+
+
+#: Names of the synthetic mission types; a raster mission must not reuse them.
+SYNTHETIC_NAMES = ("continuous", "discrete")
+
+
+def check_raster_run(cfg: MissionConfig, protocol: ProtocolConfig) -> None:
+    """Run-level checks of a raster mission (``ippbench run`` calls this before running).
+
+    - It carries its own ``mission.name``: results are keyed and pooled by mission name, so a
+      raster run as ``continuous``/``discrete`` would be averaged with synthetic terrains.
+    - Some mission can have a cell of interest: continuous, the protocol's smallest
+      ``f_th`` is reached by a valid map cell of some window
+      (:func:`~ippbench.rasters.reaches_threshold`); discrete, under Static, no draw of
+      ``|F_I|`` interesting classes can consist only of classes the raster never shows.
+      (One window with an empty ROI is a legitimate mission, recorded with 0 ROI cells.)
+    """
+    t = cfg.terrain
+    if t.source != "raster":
+        return
+    if cfg.name in SYNTHETIC_NAMES:
+        stem = rasters.resolve_path(t.path).stem if t.path else "<file stem>"
+        raise IppbenchError(f"raster missions need their own mission.name (got {cfg.name!r}, "
+                            "a synthetic mission's name, whose results would be pooled with "
+                            f"this raster's), e.g. mission.name={stem}")
+    raster = _raster_field(cfg)
+    n = rasters.window_pixels(raster, cfg.side_m, t.cell_size_m)
+    g = int(cfg.grid_size)
+    if cfg.feature == "continuous":
+        fixed = protocol.f_th is not None
+        f_min = float(protocol.f_th if fixed else min(protocol.f_th_range))
+        if not rasters.reaches_threshold(raster, g, n, f_min):
+            what = f"protocol.f_th={f_min:g}" if fixed else \
+                f"protocol.f_th_range starts at {f_min:g}, which"
+            raise IppbenchError(
+                f"{what} lies above every value a valid map cell of raster {raster.name!r} "
+                "reaches (its valid pixels are min–max normalised to [0, 1] over the whole "
+                f"raster, then resampled to the {g}x{g} map grid): no mission would have a "
+                "cell of interest; lower it")
+    elif protocol.f_th is not None:
+        k = int(cfg.n_classes)
+        n_int = len(sample_hyperparameters(protocol, "discrete", k,
+                                           np.random.default_rng(0)).interesting_classes)
+        shown = rasters.reachable_classes(raster, g, n)
+        absent = sorted(set(range(k)) - set(shown))
+        if len(absent) >= n_int:
+            raise IppbenchError(
+                f"raster {raster.name!r} shows classes {shown} of 0..{k - 1}; a static "
+                f"mission (protocol.f_th={protocol.f_th:g}) draws {n_int} interesting "
+                f"class(es) at random, and drawing {absent[:n_int]} would leave no cell of "
+                "interest anywhere on the raster: set mission.n_classes to the classes it "
+                "holds (merging them with mission.terrain.class_map) or lower protocol.f_th")
 
 
 def terrain_field(cfg: MissionConfig, rng: np.random.Generator, l_gp: float
-                  ) -> tuple[np.ndarray, str]:
-    """The ground-truth field ``(G, G)`` of one mission and its description.
+                  ) -> tuple[np.ndarray, str, np.ndarray | None]:
+    """The ground-truth field ``(G, G)`` of one mission, its description and its validity
+    mask ``(G, G)`` (``None``: every cell is valid, as on synthetic terrains).
+
+    Raster terrains are windows of the raster (:func:`~ippbench.rasters.cut_terrain`).
 
     Synthetic continuous fields from the ``gp`` generator are samples with the mission's
     own map lengthscale ``l_gp`` (:func:`missions.terrains.gp_field`), so the map prior is
@@ -54,24 +108,19 @@ def terrain_field(cfg: MissionConfig, rng: np.random.Generator, l_gp: float
                                 f"{GENERATORS[cfg.feature]} for {cfg.feature} missions, "
                                 f"got {t.generator!r}")
         if generator == "gp":
-            return gp_field(cfg.grid_size, l_gp, rng)
+            return (*gp_field(cfg.grid_size, l_gp, rng), None)
         if not 0 < t.alpha_min <= t.alpha_max:
             raise IppbenchError(f"mission.terrain.alpha_min/alpha_max must satisfy 0 < min <= "
                                 f"max, got {t.alpha_min!r}, {t.alpha_max!r}")
         rng_alpha = (float(t.alpha_min), float(t.alpha_max))
         if cfg.feature == "continuous":
-            return continuous_field(cfg.grid_size, rng, rng_alpha)
-        return discrete_field(cfg.grid_size, cfg.n_classes, rng, rng_alpha)
+            return (*continuous_field(cfg.grid_size, rng, rng_alpha), None)
+        return (*discrete_field(cfg.grid_size, cfg.n_classes, rng, rng_alpha), None)
     if t.source == "raster":
-        if not t.path:
-            raise IppbenchError("mission.terrain.source='raster' needs mission.terrain.path")
-        p = resolve_path(t.path).resolve()
-        mtime = p.stat().st_mtime if p.is_file() else -1.0
-        cmap = tuple(sorted((str(k), int(v)) for k, v in t.class_map.items())) \
-            if t.class_map else None
-        field = _raster_field(str(p), mtime, cfg.feature, cfg.grid_size, t.npz_key, t.band,
-                              t.nodata, cmap, cfg.n_classes, bool(t.crop_square))
-        return field, f"raster({p.name})"
+        field, valid, desc = rasters.cut_terrain(_raster_field(cfg), cfg.grid_size, rng,
+                                                 side_m=cfg.side_m, cell_size_m=t.cell_size_m,
+                                                 augment=bool(t.augment))
+        return field, desc, valid
     raise IppbenchError(f"mission.terrain.source must be 'synthetic' or 'raster', "
                         f"got {t.source!r}")
 
@@ -91,19 +140,22 @@ def build_mission(cfg: MissionConfig, protocol: ProtocolConfig, root_seed: int,
     hyper = sample_hyperparameters(protocol, cfg.feature, cfg.n_classes, stream("hyper"))
     grid = Grid(float(cfg.side_m), int(cfg.grid_size))
     lattice = Lattice(float(cfg.side_m), float(cfg.lattice_spacing_m))
-    field, desc = terrain_field(cfg, stream("terrain"), hyper.l_gp)
+    field, desc, valid = terrain_field(cfg, stream("terrain"), hyper.l_gp)
     start = tuple(int(v) for v in stream("start").integers(0, lattice.n, size=2))
     s = cfg.sensor
+    spacing = s.spacing_m if s.spacing_m is not None else \
+        float(cfg.lattice_spacing_m) / (4.0 if s.kind == "point" else 1.0)
     spec = MissionSpec(
         feature=cfg.feature, grid=grid, lattice=lattice,
         actions=ActionSet(float(cfg.move_radius_steps)),
         kinematics=Kinematics(float(cfg.v_max), float(cfg.a_max)),
         budget_s=float(cfg.budget_s), map_kind=cfg.map,
-        sensor=SensorSpec(s.kind, float(s.spacing_m), float(s.noise_std), float(s.altitude_m),
+        sensor=SensorSpec(s.kind, float(spacing), float(s.noise_std), float(s.altitude_m),
                           float(s.fov_deg), None if s.flip_prob is None else float(s.flip_prob)),
         start=start, f_th=hyper.f_th, l_gp=hyper.l_gp,
         interesting_classes=hyper.interesting_classes, n_classes=int(cfg.n_classes),
         signal_var=float(cfg.signal_var), prior_mean=float(cfg.prior_mean),
         protocol=protocol.name, mission_index=int(index), root_seed=int(root_seed),
         terrain=desc)
-    return Mission(spec, np.asarray(field).ravel())
+    return Mission(spec, np.asarray(field).ravel(),
+                   valid=None if valid is None else np.asarray(valid).ravel())

@@ -10,7 +10,8 @@ with ``w = 2 h tan(FoV/2)`` the camera footprint side (an 11.5 m footprint on a 
 lattice gives 10 m lanes); a point sensor has no footprint width, so its lanes are one
 lattice step apart (the finest survey the action lattice can fly). The pattern is flown
 until the budget is spent (restarted if it ends early), so a lawnmower that cannot cover
-the terrain in time covers what it can. ``lane_spacing_steps`` sets ``s`` explicitly;
+the terrain in time covers what it can; lanes are flown in full-length moves
+(:func:`lane_waypoints`). ``lane_spacing_steps`` sets ``s`` explicitly;
 ``fit_budget=true`` instead takes the densest pattern whose whole flight fits the budget
 (the "budget-fitted" baseline; if none fits, the sparsest). Between waypoints the planner
 moves with the action that gets closest to the next waypoint (ties: the cheaper move), so
@@ -39,14 +40,23 @@ def step_towards(spec: MissionSpec, ij: np.ndarray, target: np.ndarray,
 
 
 def lane_waypoints(n: int, spacing: int, transpose: bool, flip_rows: bool,
-                   flip_cols: bool) -> list[tuple[int, int]]:
-    """Lattice waypoints of a boustrophedon with lanes ``spacing`` apart on an ``n×n`` lattice."""
+                   flip_cols: bool, leg_steps: int = 1) -> list[tuple[int, int]]:
+    """Lattice waypoints of a boustrophedon with lanes ``spacing`` apart on an ``n×n`` lattice.
+
+    Each lane spans the largest multiple of ``leg_steps`` lattice steps that fits (from the
+    first column), so a lane is flown in full-length moves only: a stop-and-go UAV pays an
+    acceleration overhead per move, and a short remainder move would buy fewer images per
+    second than the planners it is compared with (on the default 10-point lattice with
+    two-step moves the lanes span 40 of the 45 m; the camera footprint still reaches all
+    but the last 1.7 m).
+    """
     n_lanes = (n - 1) // spacing + 1
     first = ((n - 1) - (n_lanes - 1) * spacing) // 2
+    span = max(1, (n - 1) - (n - 1) % max(1, leg_steps))
     pts: list[tuple[int, int]] = []
     for k in range(n_lanes):
         r = first + k * spacing
-        ends = [0, n - 1] if k % 2 == 0 else [n - 1, 0]
+        ends = [0, span] if k % 2 == 0 else [span, 0]
         for c in ends:
             rr = n - 1 - r if flip_rows else r
             cc = n - 1 - c if flip_cols else c
@@ -106,7 +116,8 @@ class CoveragePlanner(Planner):
             spacings = [self.params.lane_spacing_steps or footprint_lane_steps(spec)]
         best = None
         for s in spacings:
-            variants = [lane_waypoints(n, min(s, max(n - 1, 1)), t, fr, fc)
+            leg = int(np.floor(spec.actions.radius_steps + 1e-9))
+            variants = [lane_waypoints(n, min(s, max(n - 1, 1)), t, fr, fc, leg)
                         for t in (False, True) for fr in (False, True) for fc in (False, True)]
             costs = [path_cost(spec, spec.start, v) for v in variants]
             i = int(np.argmin(costs))

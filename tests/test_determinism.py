@@ -52,9 +52,12 @@ def test_same_config_same_episode_rows(planner, feature):
             if k.startswith("replan_time_"):
                 continue
             assert same(ra[k], rb[k]), (k, ra[k], rb[k])
-    # the rows are about different missions, so the check above is not vacuous
+    # the rows are about different missions, so the check above is not vacuous (the
+    # terrain description alone may coincide: a gp terrain's names only its lengthscale)
     assert a[0]["mission_index"] == 0 and a[1]["mission_index"] == 1
-    assert a[0]["terrain"] != a[1]["terrain"]
+    truths = [build_mission(cfg.mission, cfg.protocol, cfg.seed, i).truth for i in (0, 1)]
+    assert not np.array_equal(*truths)
+    assert a[0]["ii"] != a[1]["ii"]
 
 
 @pytest.mark.parametrize("feature", FEATURES)
@@ -98,7 +101,14 @@ def test_terrain_and_start_depend_on_index_and_seed_only(feature):
     m01, m10 = build_mission(cfg, proto, 0, 1), build_mission(cfg, proto, 1, 0)
     assert not np.array_equal(m00.truth, m01.truth)
     assert not np.array_equal(m00.truth, m10.truth)
-    assert m00.spec.terrain != m01.spec.terrain != m10.spec.terrain
+    assert m00.spec.terrain == m00b.spec.terrain
+    if feature == "continuous":
+        # default gp generator with the Static protocol's fixed l_GP = 0.35: the same
+        # description for every mission, so only the fields themselves tell them apart
+        assert m00.spec.terrain == m01.spec.terrain == m10.spec.terrain \
+            == "gp(matern32, l=0.350)"
+    else:  # the spectral generator draws α per mission and names it
+        assert m00.spec.terrain != m01.spec.terrain != m10.spec.terrain
 
 
 def _standardised_noise(feature: str, planner_name: str, index: int = 0, seed: int = 0):

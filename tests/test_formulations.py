@@ -11,6 +11,9 @@ from scipy.stats import norm
 
 from ippbench.errors import IppbenchError
 from ippbench.formulations import OursFormulation, PrevFormulation, make_formulation
+from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice
+from ippbench.mission import MissionSpec, SensorSpec
+from ippbench.sensors import Measurement, Sites
 from ippbench.testing import small_mission
 
 pytestmark = pytest.mark.unit
@@ -105,10 +108,84 @@ def test_ours_state_discrete_encodes_hyperparameters():
     np.testing.assert_allclose(st.vector, [x, y, ctx.budget_left_s / spec.budget_s, 0.0, 1 / 3])
 
 
+def _tiny_kf_spec():
+    # 3×3 cells of a 10 m terrain (centres (i + 0.5)/3 in normalised units)
+    return MissionSpec(feature="continuous", grid=Grid(10.0, 3), lattice=Lattice(10.0, 5.0),
+                       actions=ActionSet(1.0), kinematics=Kinematics(), budget_s=30.0,
+                       map_kind="kf", sensor=SensorSpec(), start=(0, 0), signal_var=0.2,
+                       l_gp=0.4, f_th=0.45, prior_mean=0.5)
+
+
+def _kf_by_hand(spec, batches):
+    """Dense Kalman filter from the Matérn-3/2 prior, written out: returns (μ, P)."""
+    c = spec.grid.centres
+    r = np.hypot(*(c[:, None, :] - c[None, :, :]).transpose(2, 0, 1))
+    s3 = np.sqrt(3.0) * r / spec.l_gp
+    p = spec.signal_var * (1.0 + s3) * np.exp(-s3)
+    mu = np.full(len(c), spec.prior_mean)
+    for cells, z, noise in batches:
+        h = np.eye(len(c))[cells]
+        gain = p @ h.T @ np.linalg.inv(h @ p @ h.T + np.diag(noise))
+        mu = mu + gain @ (z - h @ mu)
+        p = p - gain @ h @ p
+    return mu, p
+
+
+def test_ours_prior_normalised_reward_on_tiny_kf():
+    spec = _tiny_kf_spec()
+    belief = spec.make_belief(spec.make_sensor())
+    cells1, z1, n1 = np.array([0, 4]), np.array([0.9, 0.2]), np.array([0.01, 0.01])
+    belief.update(Measurement(Sites(cells1, spec.grid.centres[cells1], n1), z1))
+    cells2, n2 = np.array([4, 5, 8]), np.full(3, 0.0025)
+    view = belief.simulate(Sites(cells2, spec.grid.centres[cells2], n2))
+    mu1, p1 = _kf_by_hand(spec, [(cells1, z1, n1)])
+    _, p2 = _kf_by_hand(spec, [(cells1, z1, n1), (cells2, np.zeros(3), n2)])
+    h_t, h_next = np.diag(p1), np.diag(p2)
+    # (the library adds 1e-10 jitter to innovation covariances: ~1e-8 relative here)
+    np.testing.assert_allclose(belief.variance, h_t, rtol=1e-6)
+    np.testing.assert_allclose(view.variance, h_next, rtol=1e-6)
+    p_i = norm.sf(spec.f_th, loc=mu1, scale=np.sqrt(h_t))  # eq. 5
+    # prior-normalised: Σ (H_t − H_{t+1}) p_I / H_0 with H_0 = σ_f² = 0.2
+    expected = np.sum((h_t - h_next) * p_i) / 0.2
+    form = OursFormulation(spec, normalise="prior")
+    assert form.variant == "ours-H0" and form.prior_uncertainty == 0.2
+    assert form.reward(belief, view) == pytest.approx(expected, rel=1e-6)
+    # eq. 6 as printed divides by H_t instead, a different number here
+    step = np.sum((h_t - h_next) / h_t * p_i)
+    assert OursFormulation(spec).variant == "ours"
+    assert OursFormulation(spec).reward(belief, view) == pytest.approx(step, rel=1e-6)
+    assert abs(step - expected) > 0.1 * expected
+    assert make_formulation("ours", spec, normalise="prior").reward(belief, view) == \
+        pytest.approx(expected, rel=1e-6)
+
+
+def test_ours_prior_normalised_reward_discrete_divides_by_k():
+    mission, ctx = advanced("discrete")
+    b = ctx.belief
+    view = first_valid_view(ctx, rng=np.random.default_rng(3))
+    h_b = np.exp(scipy_entropy(b.probs, axis=1))
+    h_a = np.exp(scipy_entropy(view.probs, axis=1))
+    p_i = b.probs[:, list(mission.spec.interesting_classes)].sum(axis=1)
+    # H_0 = exp(ln K) = K = 3 for the uniform prior
+    expected = np.sum((h_b - h_a) * p_i) / 3.0
+    got = OursFormulation(mission.spec, normalise="prior").reward(b, view)
+    assert got == pytest.approx(expected, rel=1e-10)
+
+
+def test_ours_unknown_normalise_names_the_allowed_values():
+    spec = _tiny_kf_spec()
+    with pytest.raises(IppbenchError, match=r"normalise.*'H0'.*known: prior, step"):
+        OursFormulation(spec, normalise="H0")
+    with pytest.raises(IppbenchError, match="known: prior, step"):
+        make_formulation("ours", spec, normalise="none")
+
+
 # --- prev-C -----------------------------------------------------------------------------------
 @pytest.mark.parametrize("beta", [0.0, 1.0])
 def test_prev_c_reward_is_variance_reduction_over_ucb_region(beta):
-    mission, ctx = advanced("continuous", n_steps=5, index=1)
+    # mission 2 has low-valued terrain near the path, so some posterior means fall below
+    # f_th (with σ_f² = 1/12 the prior alone never leaves Î)
+    mission, ctx = advanced("continuous", n_steps=5, index=2)
     spec = mission.spec
     b = ctx.belief
     view = first_valid_view(ctx)
@@ -124,7 +201,7 @@ def test_prev_c_reward_is_variance_reduction_over_ucb_region(beta):
 
 
 def test_prev_c_uses_standard_deviation_not_variance():
-    mission, ctx = advanced("continuous", n_steps=5, index=1)
+    mission, ctx = advanced("continuous", n_steps=5, index=2)
     b = ctx.belief
     mu, var = np.asarray(b.mean), np.asarray(b.variance)
     beta = 0.5

@@ -7,11 +7,13 @@ import pytest
 
 from ippbench.errors import IppbenchError
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice, move_costs
-from ippbench.mission import MissionSpec, SensorSpec
+from ippbench.maps import KalmanBelief
+from ippbench.mission import Mission, MissionSpec, SensorSpec
 from ippbench.sensors import (
     CameraSensor,
     PointSensor,
     Sites,
+    capture_fractions,
     confusion_matrix,
     flip_probability,
 )
@@ -45,6 +47,53 @@ def test_flight_time_other_profile_and_vector():
 def test_flight_time_continuous_at_cruise_threshold():
     kin = Kinematics(2.0, 2.0)
     assert kin.flight_time(2.0 - 1e-9) == pytest.approx(kin.flight_time(2.0 + 1e-9), abs=1e-8)
+
+
+@pytest.mark.parametrize("d", [0.5, 5.0, 7.5, 8.0, 10.0, 20.0, 4 * np.sqrt(2)])
+@pytest.mark.parametrize("kin", [Kinematics(5.0, 3.0), Kinematics(2.0, 2.0)])
+def test_time_at_end_midpoint_and_monotone(kin, d):
+    # the whole move takes flight_time(d)
+    assert kin.time_at(d, d) == pytest.approx(kin.flight_time(d), abs=1e-12)
+    assert kin.time_at(0.0, d) == 0.0
+    # rest-to-rest trapezoid is symmetric in time: half the distance at half the time
+    assert kin.time_at(d / 2, d) == pytest.approx(kin.flight_time(d) / 2, abs=1e-12)
+    # and in general t(x) + t(d - x) = T
+    x = np.linspace(0.0, d, 401)
+    t = kin.time_at(x, d)
+    assert isinstance(t, np.ndarray) and t.shape == x.shape
+    np.testing.assert_allclose(t + t[::-1], kin.flight_time(d), atol=1e-12)
+    # strictly increasing (the UAV never stops mid-move)
+    assert np.all(np.diff(t) > 0)
+    # independent reference: integrate the speed profile v(t) = min(a t, v_p, a (T - t))
+    # (v_p = min(v_max, √(a d)) is the peak speed) and read back when each x is reached
+    total = kin.flight_time(d)
+    v_p = min(kin.v_max, np.sqrt(kin.a_max * d))
+    ts = np.linspace(0.0, total, 200_001)
+    v = np.minimum.reduce([kin.a_max * ts, np.full_like(ts, v_p), kin.a_max * (total - ts)])
+    xs = np.concatenate([[0.0], np.cumsum((v[1:] + v[:-1]) / 2 * np.diff(ts))])
+    assert xs[-1] == pytest.approx(d, rel=1e-6)
+    pick = np.linspace(0, len(ts) - 1, 57).astype(int)
+    np.testing.assert_allclose(kin.time_at(xs[pick], d), ts[pick], atol=2e-3)
+
+
+def test_time_at_hand_values_v5_a3():
+    kin = Kinematics(v_max=5.0, a_max=3.0)
+    # reaching 5 m/s at 3 m/s² takes t_acc = 5/3 s over d_acc = 25/6 = 4.1667 m.
+    # d = 20 m: T = 2·5/3 + (20 - 25/3)/5 = 10/3 + 7/3 = 17/3 s
+    assert kin.flight_time(20.0) == pytest.approx(17 / 3, abs=1e-12)
+    # accelerating: x = a t²/2 -> t(2 m) = √(2·2/3) = √(4/3)
+    assert kin.time_at(2.0, 20.0) == pytest.approx(np.sqrt(4 / 3), abs=1e-12)
+    # cruising: t(6 m) = 5/3 + (6 - 25/6)/5 = 5/3 + 11/30 = 61/30 s
+    assert kin.time_at(6.0, 20.0) == pytest.approx(61 / 30, abs=1e-12)
+    # braking: t(18 m) = T - √(2·2/3) = 17/3 - √(4/3)
+    assert kin.time_at(18.0, 20.0) == pytest.approx(17 / 3 - np.sqrt(4 / 3), abs=1e-12)
+    # 10 m move (one image at 5 m, one on arrival with 5 m spacing):
+    # T = 10/3 + (10 - 25/3)/5 = 11/3 s; t(5 m) = 5/3 + (5 - 25/6)/5 = 11/6 s (cruise)
+    assert kin.flight_time(10.0) == pytest.approx(11 / 3, abs=1e-12)
+    assert kin.time_at(5.0, 10.0) == pytest.approx(11 / 6, abs=1e-12)
+    # 5 m < 2 d_acc: triangle profile, T = 2√(2.5·2/3) = 2√(5/3); half-way at √(5/3)
+    assert kin.time_at(2.5, 5.0) == pytest.approx(np.sqrt(5 / 3), abs=1e-12)
+    assert kin.time_at(5.0, 5.0) == pytest.approx(2 * np.sqrt(5 / 3), abs=1e-12)
 
 
 # --- action set -------------------------------------------------------------------------------
@@ -134,7 +183,7 @@ def test_point_sensor_samples_along_segment():
     np.testing.assert_allclose(xy_m, [[4, 2], [6, 2], [8, 2], [10, 2]])
     np.testing.assert_array_equal(sites.cells, g.cell_of(xy_m))
     np.testing.assert_allclose(sites.noise_var, 0.01)
-    # diagonal 4√2 = 5.657 m: ceil(2.83) = 3 samples, 1.886 m apart (<= spacing)
+    # diagonal 4√2 = 5.657 m: round(2.83) = 3 samples, 1.886 m apart
     sites = s.sites(np.array([2.0, 2.0]), np.array([6.0, 6.0]))
     assert len(sites) == 3
     gaps = np.hypot(*np.diff(np.vstack([[2.0, 2.0], sites.xy * 20.0]), axis=0).T)
@@ -142,6 +191,47 @@ def test_point_sensor_samples_along_segment():
     np.testing.assert_allclose(sites.xy[-1] * 20.0, [6.0, 6.0])
     # a distance that is an exact multiple of the spacing: 4 m / 2 m -> 2 samples, not 3
     assert len(s.sites(np.array([2.0, 2.0]), np.array([2.0, 6.0]))) == 2
+    # 4.4 m / 2 m = 2.2 -> round -> 2 samples 2.2 m apart (the old ceil rule took 3)
+    sites = s.sites(np.array([2.0, 2.0]), np.array([6.4, 2.0]))
+    np.testing.assert_allclose(sites.xy * 20.0, [[4.2, 2.0], [6.4, 2.0]])
+    np.testing.assert_allclose(sites.frac, [0.5, 1.0])
+    # a segment shorter than half the spacing still gets its one sample at arrival
+    sites = s.sites(np.array([2.0, 2.0]), np.array([2.5, 2.0]))
+    np.testing.assert_allclose(sites.xy * 20.0, [[2.5, 2.0]])
+
+
+@pytest.mark.parametrize(("d", "fracs"), [
+    (5.0, [1.0]),  # 5 m / 5 m = 1 -> one capture, on arrival
+    (10.0, [0.5, 1.0]),  # 2 -> half-way and arrival
+    (5 * np.sqrt(2), [1.0]),  # 7.07 m: 1.41 -> 1 (a diagonal lattice step)
+    (5 * np.sqrt(5), [0.5, 1.0]),  # 11.18 m (knight's move): 2.24 -> 2
+    (15.0, [1 / 3, 2 / 3, 1.0]),  # 3
+    (1.0, [1.0]),  # 0.2 -> at least one capture
+    (0.0, [1.0]),
+])
+def test_capture_fractions_hand(d, fracs):
+    np.testing.assert_allclose(capture_fractions(d, 5.0), fracs, atol=1e-12)
+
+
+def _point(spacing_m: float) -> PointSensor:
+    return PointSensor(Grid(40.0, 16), "continuous", spacing_m=spacing_m, noise_std=0.1)
+
+
+@pytest.mark.parametrize("make", [
+    lambda: _point(2.5), lambda: _point(1.25),
+    lambda: _camera(spacing_m=5.0, grid=Grid(40.0, 16), altitude_m=10.0),
+    lambda: _camera(spacing_m=2.5, grid=Grid(40.0, 16), altitude_m=10.0),
+], ids=["point-2.5", "point-1.25", "camera-5", "camera-2.5"])
+def test_two_short_moves_capture_as_often_as_one_long_move(make):
+    sensor = make()
+    a, b, c = np.array([7.5, 12.5]), np.array([12.5, 12.5]), np.array([17.5, 12.5])
+    s_ab, s_bc, s_ac = sensor.sites(a, b), sensor.sites(b, c), sensor.sites(a, c)
+    n_short = len(np.unique(s_ab.frac)) + len(np.unique(s_bc.frac))
+    assert n_short == len(np.unique(s_ac.frac)) == 10 / sensor.spacing_m
+    # and they are the same captures: the same sites, in the same order
+    both = Sites.concat([s_ab, s_bc])
+    np.testing.assert_array_equal(both.cells, s_ac.cells)
+    np.testing.assert_allclose(both.xy, s_ac.xy, atol=1e-12)
 
 
 def test_point_sensor_refuses_discrete():
@@ -150,21 +240,29 @@ def test_point_sensor_refuses_discrete():
 
 
 # --- camera sensor ----------------------------------------------------------------------------
-def _camera(feature="discrete", altitude_m=4.0, flip_prob=None, noise_std=0.1):
-    return CameraSensor(Grid(20.0, 12), feature, altitude_m=altitude_m, fov_deg=60.0,
-                        noise_std=noise_std, flip_prob=flip_prob, n_classes=3)
+def _camera(feature="discrete", altitude_m=4.0, flip_prob=None, noise_std=0.1,
+            spacing_m=5.0, grid=None):
+    return CameraSensor(grid or Grid(20.0, 12), feature, spacing_m=spacing_m,
+                        altitude_m=altitude_m, fov_deg=60.0, noise_std=noise_std,
+                        flip_prob=flip_prob, n_classes=3)
 
 
 def test_camera_footprint_cells():
     cam = _camera()
     # half side = 4 tan 30° = 2.309 m; 12 cells of 1.667 m, centres at 0.833, 2.5, 4.167, …
     # below (2, 2): centres 0.833, 2.5, 4.167 are within 2.309 -> 3×3 = 9 cells
+    assert cam.footprint_side_m == pytest.approx(8 * np.tan(np.pi / 6), abs=1e-12)
+    np.testing.assert_array_equal(cam.footprint(np.array([2.0, 2.0])),
+                                  [0, 1, 2, 12, 13, 14, 24, 25, 26])
+    # a 4 m move at 5 m spacing: round(0.8) -> 1 image, on arrival
     sites = cam.sites(np.array([6.0, 2.0]), np.array([2.0, 2.0]))
     np.testing.assert_array_equal(np.sort(sites.cells), [0, 1, 2, 12, 13, 14, 24, 25, 26])
     np.testing.assert_allclose(sites.xy, Grid(20.0, 12).centres[sites.cells])
     np.testing.assert_array_equal(sites.noise_var, 0.0)
+    np.testing.assert_array_equal(sites.frac, 1.0)
     # below (10, 10): centres 9.167, 10.833 (0.833 away) yes, 7.5/12.5 (2.5 away) no -> 2×2
-    assert len(cam.sites(np.array([2.0, 2.0]), np.array([10.0, 10.0]))) == 4
+    assert len(cam.footprint(np.array([10.0, 10.0]))) == 4
+    assert len(cam.sites(np.array([10.0, 6.0]), np.array([10.0, 10.0]))) == 4
     # continuous camera: noise variance σ² at every site
     cont = _camera("continuous", noise_std=0.2)
     np.testing.assert_allclose(cont.sites(np.zeros(2), np.array([2.0, 2.0])).noise_var, 0.04)
@@ -173,8 +271,36 @@ def test_camera_footprint_cells():
 def test_camera_footprint_smaller_than_cell_uses_cell_below():
     # 0.5 m altitude: half side 0.289 m; nearest centre to (2, 2) is 0.5 m away per axis
     cam = _camera(altitude_m=0.5)
-    sites = cam.sites(np.zeros(2), np.array([2.0, 2.0]))
+    np.testing.assert_array_equal(cam.footprint(np.array([2.0, 2.0])), [13])
+    sites = cam.sites(np.array([2.0, 0.0]), np.array([2.0, 2.0]))  # 2 m: one image
     np.testing.assert_array_equal(sites.cells, [13])  # floor(2/1.667) = 1 -> 1·12 + 1
+
+
+def overlap_camera() -> CameraSensor:
+    # 30 m terrain, 12 cells of 2.5 m (centres 1.25, 3.75, …); 10 m altitude, 60° FoV:
+    # footprint side 2·10·tan 30° = 11.55 m, half side 5.774 m; one image per 5 m flown
+    return _camera(altitude_m=10.0, spacing_m=5.0, grid=Grid(30.0, 12))
+
+
+def test_camera_sites_of_a_10m_move_list_the_overlap_twice():
+    cam = overlap_camera()
+    # (2.5, 2.5) -> (12.5, 2.5): images at x = 7.5 (frac 0.5) and x = 12.5 (frac 1)
+    sites = cam.sites(np.array([2.5, 2.5]), np.array([12.5, 2.5]))
+    # rows: centres y within 5.774 of 2.5 -> 1.25, 3.75, 6.25 (rows 0..2)
+    # image 1 columns: x within 5.774 of 7.5  -> 3.75, 6.25, 8.75, 11.25 (cols 1..4)
+    # image 2 columns: x within 5.774 of 12.5 -> 8.75, 11.25, 13.75, 16.25 (cols 3..6)
+    img1 = [r * 12 + c for r in range(3) for c in (1, 2, 3, 4)]
+    img2 = [r * 12 + c for r in range(3) for c in (3, 4, 5, 6)]
+    np.testing.assert_array_equal(sites.cells, img1 + img2)  # flight order
+    np.testing.assert_array_equal(sites.frac, [0.5] * 12 + [1.0] * 12)
+    cells, mult = np.unique(sites.cells, return_counts=True)
+    overlap = [r * 12 + c for r in range(3) for c in (3, 4)]  # 6 cells seen twice
+    np.testing.assert_array_equal(cells[mult == 2], overlap)
+    assert (mult == 1).sum() == 12
+    # select() keeps one image
+    first = sites.select(sites.frac == 0.5)
+    np.testing.assert_array_equal(first.cells, img1)
+    np.testing.assert_array_equal(first.frac, 0.5)
 
 
 def test_camera_flip_probability_from_altitude():
@@ -224,3 +350,82 @@ def test_point_sensor_has_no_confusion():
     s = PointSensor(Grid(20.0, 10), "continuous", spacing_m=2.0, noise_std=0.1)
     with pytest.raises(IppbenchError, match="confusion"):
         _ = s.confusion
+
+
+# --- mission steps with a camera ---------------------------------------------------------------
+def _camera_spec(feature: str) -> MissionSpec:
+    # the overlap_camera geometry: 30 m terrain, 12×12 cells, 5 m lattice (6×6, origin 2.5 m)
+    cont = feature == "continuous"
+    return MissionSpec(feature=feature, grid=Grid(30.0, 12), lattice=Lattice(30.0, 5.0),
+                       actions=ActionSet(2.0), kinematics=Kinematics(5.0, 3.0), budget_s=30.0,
+                       map_kind="kf" if cont else "categorical",
+                       sensor=SensorSpec(kind="camera", spacing_m=5.0, noise_std=0.1,
+                                         altitude_m=10.0, fov_deg=60.0),
+                       start=(0, 0), interesting_classes=() if cont else (0, 2),
+                       signal_var=1.0 / 12, l_gp=0.35, f_th=0.4)
+
+
+def _action(spec: MissionSpec, move) -> int:
+    return [tuple(int(v) for v in m) for m in spec.actions.moves].index(tuple(move))
+
+
+@pytest.mark.parametrize("feature", ["discrete", "continuous"])
+def test_mission_step_applies_images_one_at_a_time(feature):
+    spec = _camera_spec(feature)
+    rng = np.random.default_rng(0)
+    truth = rng.integers(0, 3, 144) if feature == "discrete" else rng.random(144)
+    mission = Mission(spec, truth)
+    mission.reset(seed=5)
+    seen: list[tuple[float, np.ndarray]] = []
+
+    def snapshot() -> np.ndarray:
+        b = mission.belief
+        return np.array(b.probs if feature == "discrete" else b.variance, copy=True)
+
+    prior = snapshot()
+    out = mission.step(_action(spec, (0, 2)), lambda t: seen.append((t, snapshot())))
+    # 10 m east: images at 5 m (cruise, t = 5/3 + (5 - 25/6)/5 = 11/6 s) and on arrival
+    # (T = 10/3 + (10 - 25/3)/5 = 11/3 s); v = 5 m/s, a = 3 m/s², d_acc = 25/6 m
+    np.testing.assert_allclose(out.capture_times_s, [11 / 6, 11 / 3], atol=1e-12)
+    assert [t for t, _ in seen] == pytest.approx([11 / 6, 11 / 3], abs=1e-12)
+    assert out.cost_s == pytest.approx(11 / 3, abs=1e-12)
+    # after the first image only its footprint has changed (cols 1..4 of rows 0..2)
+    img1 = [r * 12 + c for r in range(3) for c in (1, 2, 3, 4)]
+    only2 = [r * 12 + c for r in range(3) for c in (5, 6)]
+    first = seen[0][1]
+    diff = np.abs(first - prior).reshape(144, -1).max(axis=1)
+    changed = np.flatnonzero(diff > 1e-15)
+    assert set(img1) <= set(changed)
+    if feature == "discrete":  # a categorical update is local; a KF one spreads
+        np.testing.assert_array_equal(sorted(changed), img1)
+    else:
+        assert np.all(first[only2] > seen[1][1][only2])  # image 2 reduces them further
+    # Bayes commutes: image by image equals one batch update with the same readings
+    batch = spec.make_belief(mission.sensor)
+    batch.update(out.measurement)
+    if feature == "discrete":
+        np.testing.assert_allclose(mission.belief.probs, batch.probs, atol=1e-12)
+    else:
+        np.testing.assert_allclose(mission.belief.mean, batch.mean, atol=1e-9)
+        np.testing.assert_allclose(mission.belief.variance, batch.variance, atol=1e-9)
+    # the next move's images are timed from its own departure: 5 m south, one image on
+    # arrival; 5 m < 2·25/6 m: triangle profile, 2√(2.5·2/3) = 2√(5/3) s
+    out2 = mission.step(_action(spec, (1, 0)), lambda t: seen.append((t, snapshot())))
+    np.testing.assert_allclose(out2.capture_times_s, [11 / 3 + 2 * np.sqrt(5 / 3)],
+                               atol=1e-12)
+    assert seen[-1][0] == pytest.approx(mission.budget_used_s, abs=1e-12)
+
+
+def test_mission_step_point_sensor_has_no_capture_times():
+    spec = MissionSpec(feature="continuous", grid=Grid(20.0, 10), lattice=Lattice(20.0, 4.0),
+                       actions=ActionSet(2.0), kinematics=Kinematics(2.0, 2.0), budget_s=30.0,
+                       map_kind="kf", sensor=SensorSpec(kind="point", spacing_m=2.0),
+                       start=(0, 0))
+    mission = Mission(spec, np.linspace(0, 1, 100))
+    mission.reset(seed=1)
+    calls = []
+    out = mission.step(_action(spec, (0, 1)), calls.append)
+    assert len(out.capture_times_s) == 0 and calls == []
+    assert len(out.measurement.sites) == 2  # 4 m at 2 m spacing
+    assert isinstance(mission.belief, KalmanBelief)
+

@@ -21,7 +21,7 @@ from sklearn.gaussian_process.kernels import ConstantKernel, Matern
 from ippbench.geometry import Grid
 from ippbench.maps import CategoricalBelief, CategoricalView, GPBelief, KalmanBelief, matern32
 from ippbench.maps.gaussian import dense_lookahead_variance
-from ippbench.sensors import Measurement, Sites, confusion_matrix
+from ippbench.sensors import CameraSensor, Measurement, Sites, confusion_matrix
 
 pytestmark = pytest.mark.unit
 
@@ -413,6 +413,51 @@ def test_categorical_expected_lookahead_equals_brute_force(measure):
     assert b.version == 1
 
 
+def _expected_after(p: np.ndarray, conf: np.ndarray, n_obs: int, measure: str) -> float:
+    """E[H(posterior)] after ``n_obs`` independent looks at a cell with belief ``p``:
+    every ordered label sequence enumerated, weighted by its predictive probability."""
+    total = 0.0
+    for labels in itertools.product(range(len(p)), repeat=n_obs):
+        joint = p * np.prod([conf[:, o] for o in labels], axis=0)
+        post = joint / joint.sum()
+        h = scipy_entropy(post)
+        total += joint.sum() * (np.exp(h) if measure == "exp_entropy" else h)
+    return total
+
+
+@pytest.mark.parametrize("measure", ["entropy", "exp_entropy"])
+def test_categorical_lookahead_of_overlapping_camera_images(measure):
+    # a 10 m move with one image per 5 m: the 6 cells in both footprints are observed twice
+    cam = CameraSensor(Grid(30.0, 12), "discrete", spacing_m=5.0, altitude_m=10.0,
+                       fov_deg=60.0, noise_std=0.1, flip_prob=None, n_classes=3)
+    conf = cam.confusion  # flip probability 0.27 at 10 m
+    sites = cam.sites(np.array([2.5, 2.5]), np.array([12.5, 2.5]))
+    cells, mult = np.unique(sites.cells, return_counts=True)
+    assert sorted(set(mult)) == [1, 2]
+    b = CategoricalBelief(144, 3, np.array([0, 2]), conf)
+    # a non-uniform belief (so the expectation is not symmetric) inside the footprints
+    rng = np.random.default_rng(4)
+    obs = rng.choice(cells, 20)
+    b.update(Measurement(Sites(obs, np.zeros((20, 2)), np.zeros(20)), rng.integers(0, 3, 20)))
+    probs0 = np.array(b.probs, copy=True)
+    h = b.simulate(sites).uncertainty(measure)
+    for c, m in zip(cells, mult, strict=True):
+        assert h[c] == pytest.approx(_expected_after(probs0[c], conf, int(m), measure),
+                                     abs=1e-12)
+    # a cell seen by two images is not scored as seen once
+    twice = cells[mult == 2]
+    once = [_expected_after(probs0[c], conf, 1, measure) for c in twice]
+    assert np.all(h[twice] < np.array(once) - 1e-6)
+    # the other cells are untouched
+    rest = np.setdiff1d(np.arange(144), cells)
+    np.testing.assert_allclose(h[rest], uncertainty_ref(probs0[rest], measure), atol=1e-12)
+
+
+def uncertainty_ref(probs: np.ndarray, measure: str) -> np.ndarray:
+    h = scipy_entropy(probs, axis=1)
+    return np.exp(h) if measure == "exp_entropy" else h
+
+
 def test_categorical_view_uncertainty_cache_cannot_be_corrupted():
     b = cat(4)
     view = b.simulate(label_sites([1]))
@@ -449,10 +494,16 @@ def test_categorical_sampled_lookahead_reproducible_and_local():
     np.testing.assert_array_equal(v1.probs[outside], probs0[outside])
     inside = [2, 3, 5]
     assert not np.allclose(v1.probs[inside], probs0[inside])
-    # each footprint cell got exactly one Bayes update with some label
-    for c in inside:
+    # cells 2 and 3 (listed once) got exactly one Bayes update with some label ...
+    for c in (2, 3):
         cands = [probs0[c] * C3[:, o] / (probs0[c] * C3[:, o]).sum() for o in range(3)]
         assert any(np.allclose(v1.probs[c], q, atol=1e-12) for q in cands)
+    # ... and cell 5 (listed twice: two overlapping images) exactly two
+    cands = [probs0[5] * C3[:, o1] * C3[:, o2] / (probs0[5] * C3[:, o1] * C3[:, o2]).sum()
+             for o1, o2 in itertools.product(range(3), repeat=2)]
+    assert any(np.allclose(v1.probs[5], q, atol=1e-12) for q in cands)
+    once = [probs0[5] * C3[:, o] / (probs0[5] * C3[:, o]).sum() for o in range(3)]
+    assert not any(np.allclose(v1.probs[5], q, atol=1e-6) for q in once)
     np.testing.assert_allclose(v1.probs.sum(axis=1), 1.0, atol=1e-12)
     np.testing.assert_array_equal(b.probs, probs0)
     assert b.version == 1

@@ -6,9 +6,16 @@ import math
 
 import numpy as np
 import pytest
+from scipy.stats import entropy as scipy_entropy
 from sklearn.metrics import f1_score, jaccard_score
 
 from ippbench import metrics
+from ippbench.config import ProtocolConfig
+from ippbench.episode import run_episode
+from ippbench.formulations import make_formulation
+from ippbench.registry import registry
+from ippbench.testing import small_mission_config
+from missions.builders import build_mission
 
 pytestmark = pytest.mark.unit
 
@@ -84,6 +91,84 @@ def test_information_integral_partial_last_step_and_no_progress():
     assert ii == pytest.approx(0.25, abs=1e-12)
 
 
+def test_information_integral_hold_hand():
+    # camera images: each Unc. holds from its capture until the next one, the last to B.
+    # records (0, 1), (10, 0.5), (30, 0.2), B = 100:
+    # ∫ = 1·10 + 0.5·20 + 0.2·70 = 10 + 10 + 14 = 34 -> II = 1 - 34/100 = 0.66
+    used, unc = np.array([0.0, 10.0, 30.0]), np.array([1.0, 0.5, 0.2])
+    assert metrics.information_integral(used, unc, 100.0, hold=True) == pytest.approx(
+        0.66, abs=1e-12)
+    # the same records interpolated linearly: 0.75·10 + 0.35·20 + 0.2·70 = 28.5 -> 0.715
+    assert metrics.information_integral(used, unc, 100.0) == pytest.approx(0.715, abs=1e-12)
+    # two images at the same time (zero-width hold): (0,1), (10,0.5), (10,0.4), (30,0.2):
+    # 1·10 + 0.5·0 + 0.4·20 + 0.2·70 = 32 -> 0.68
+    ii = metrics.information_integral(np.array([0.0, 10.0, 10.0, 30.0]),
+                                      np.array([1.0, 0.5, 0.4, 0.2]), 100.0, hold=True)
+    assert ii == pytest.approx(0.68, abs=1e-12)
+    # held exactly, not on the 1 s grid: a drop 1 -> 0 at 0.5 s, B = 2: ∫ = 0.5 -> 0.75
+    ii = metrics.information_integral(np.array([0.0, 0.5]), np.array([1.0, 0.0]), 2.0,
+                                      hold=True)
+    assert ii == pytest.approx(0.75, abs=1e-12)
+    # a drop at 0.3 s: ∫ = 0.3 -> II = 0.85 (a 1 s grid could not resolve 0.3 s)
+    ii = metrics.information_integral(np.array([0.0, 0.3]), np.array([1.0, 0.0]), 2.0,
+                                      hold=True)
+    assert ii == pytest.approx(0.85, abs=1e-12)
+
+
+def _discrete_unc_by_hand(probs: np.ndarray, roi: np.ndarray) -> float:
+    """Unc. = Σ_ROI H_t / Σ_ROI H_0 with scipy's Shannon entropy and the uniform prior."""
+    h_t = scipy_entropy(probs[roi], axis=1)
+    return float(h_t.sum() / (roi.sum() * np.log(probs.shape[1])))
+
+
+def test_episode_ii_counts_each_camera_image_from_its_capture():
+    """The II of a real camera episode equals the hand-integrated per-image Unc. curve."""
+    cfg = small_mission_config("discrete", budget_s=20.0)
+    mission = build_mission(cfg, ProtocolConfig(), 0, 0)
+    spec = mission.spec
+    assert spec.sensor.kind == "camera"
+    res = run_episode(mission, registry.make("greedy"), make_formulation("ours", spec),
+                      sensor_seed=11, planner_seed=12)
+    actions = [r["action"] for r in res.steps[1:]]
+    assert len(actions) >= 2
+    # replay the same actions with the same sensor stream and record every image by hand
+    roi = np.isin(mission.truth, spec.interesting_classes)
+    mission.reset(seed=11)
+    times, uncs = [0.0], [1.0]  # the prior: Unc. = 1 at budget 0
+
+    def on_capture(t: float) -> None:
+        times.append(t)
+        uncs.append(_discrete_unc_by_hand(np.asarray(mission.belief.probs), roi))
+
+    step_ends, last_image = [], []
+    for a in actions:
+        t_before = mission.budget_used_s
+        out = mission.step(a, on_capture)
+        step_ends.append(mission.budget_used_s)
+        last_image.append(len(uncs) - 1)
+        # this step's images happen during this step, the last on arrival
+        assert t_before < out.capture_times_s[0]
+        assert out.capture_times_s[-1] == pytest.approx(mission.budget_used_s, abs=1e-9)
+    assert len(times) - 1 == res.summary["n_measurements"] > len(actions)
+    np.testing.assert_allclose(times[1:], np.sort(times[1:]))
+    # step rows report the Unc. after the step's last image
+    np.testing.assert_allclose([r["unc"] for r in res.steps[1:]],
+                               [uncs[i] for i in last_image], atol=1e-12)
+    # hand integral of the step-hold curve: each image's Unc. holds to the next, last to B
+    b = spec.budget_s
+    area = 0.0
+    for i, u in enumerate(uncs):
+        t_next = times[i + 1] if i + 1 < len(times) else b
+        area += u * (t_next - times[i])
+    assert res.summary["ii"] == pytest.approx(1.0 - area / b, abs=1e-12)
+    # counting the images only at the end of each step would give another number
+    step_only = [1.0, *[r["unc"] for r in res.steps[1:]]]
+    area_steps = sum(u * ((step_ends[i] if i < len(step_ends) else b)
+                          - (0.0 if i == 0 else step_ends[i - 1]))
+                     for i, u in enumerate(step_only))
+    assert abs((1.0 - area_steps / b) - res.summary["ii"]) > 1e-3
+
+
 def test_information_integral_nan_propagates():
     ii = metrics.information_integral(np.array([0.0, 5.0]), np.array([1.0, np.nan]), 10.0)
     assert math.isnan(ii)
@@ -116,26 +201,75 @@ def test_miou_f1_hand():
     # class 0: tp 1 fp 0 fn 1 -> IoU 1/2, F1 2/3
     # class 1: tp 1 fp 2 fn 0 -> IoU 1/3, F1 2/4
     # class 2: tp 0 fp 0 fn 1 -> IoU 0,   F1 0
-    assert metrics.miou(pred, truth, roi, 3) == pytest.approx((1 / 2 + 1 / 3) / 3, abs=1e-12)
-    assert metrics.f1(pred, truth, roi, 3) == pytest.approx((2 / 3 + 1 / 2) / 3, abs=1e-12)
+    every = np.arange(3)
+    assert metrics.miou(pred, truth, roi, 3, every) == pytest.approx((1 / 2 + 1 / 3) / 3,
+                                                                     abs=1e-12)
+    assert metrics.f1(pred, truth, roi, 3, every) == pytest.approx((2 / 3 + 1 / 2) / 3,
+                                                                   abs=1e-12)
+    # macro over labels {0, 2} only: IoU (1/2 + 0)/2, F1 (2/3 + 0)/2
+    sub = np.array([0, 2])
+    assert metrics.miou(pred, truth, roi, 3, sub) == pytest.approx(1 / 4, abs=1e-12)
+    assert metrics.f1(pred, truth, roi, 3, sub) == pytest.approx(1 / 3, abs=1e-12)
+
+
+def test_miou_f1_hand_interesting_classes_only():
+    # K = 3, F_I = {0, 2}: the true ROI holds classes 0 and 2 only; predicting the
+    # uninteresting class 1 there is a miss of the interesting one.
+    truth = np.array([0, 0, 2, 2, 1])
+    pred = np.array([0, 1, 2, 0, 1])
+    roi = metrics.roi_discrete(truth, np.array([0, 2]))  # cells 0..3
+    # class 0: tp 1 (cell 0), fp 1 (cell 3), fn 1 (cell 1) -> IoU 1/3, F1 2/4
+    # class 2: tp 1 (cell 2), fp 0,          fn 1 (cell 3) -> IoU 1/2, F1 2/3
+    # miou = (1/3 + 1/2)/2 = 5/12; f1 = (1/2 + 2/3)/2 = 7/12 (class 1 is not averaged)
+    assert metrics.miou(pred, truth, roi, 3, np.array([0, 2])) == pytest.approx(5 / 12,
+                                                                                abs=1e-12)
+    assert metrics.f1(pred, truth, roi, 3, np.array([0, 2])) == pytest.approx(7 / 12,
+                                                                              abs=1e-12)
+
+
+@pytest.mark.parametrize("interesting", [(0, 2), (1,), (0, 1)])
+def test_perfectly_known_roi_scores_one(interesting):
+    # |F_I| < K = 3. pred == truth on the ROI (and wrong everywhere else): a perfect map of
+    # the area of interest scores mIoU = F1 = 1. Averaged over all K classes, the classes
+    # absent from the ROI would add zeros and cap it at |F_I|/K.
+    rng = np.random.default_rng(7)
+    truth = rng.integers(0, 3, 200)
+    labels = np.array(interesting)
+    roi = metrics.roi_discrete(truth, labels)
+    assert 0 < roi.sum() < len(roi)
+    pred = np.where(roi, truth, (truth + 1) % 3)
+    assert metrics.miou(pred, truth, roi, 3, labels) == pytest.approx(1.0, abs=1e-12)
+    assert metrics.f1(pred, truth, roi, 3, labels) == pytest.approx(1.0, abs=1e-12)
+    # independent references: sklearn over F_I gives 1, over all K gives the old ceiling
+    kw = {"average": "macro", "zero_division": 0}
+    assert jaccard_score(truth[roi], pred[roi], labels=sorted(interesting), **kw) == 1.0
+    capped = jaccard_score(truth[roi], pred[roi], labels=[0, 1, 2], **kw)
+    assert capped == pytest.approx(len(interesting) / 3, abs=1e-12)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_miou_f1_match_sklearn_on_roi_with_absent_class(seed):
     rng = np.random.default_rng(seed)
-    k = 4  # class 3 never appears in truth or prediction; counts as 0
+    k = 4
+    # F_I = {0, 2, 3}: class 3 never appears in truth or prediction (counts as 0); class 2
+    # appears in truth only; the uninteresting class 1 appears in predictions
+    interesting = (3, 0, 2)  # unsorted on purpose
     n = 300
     truth = rng.integers(0, 3, n)
     pred = np.where(rng.random(n) < 0.6, truth, rng.integers(0, 3, n))
     pred[pred == 2] = rng.choice([0, 1], size=(pred == 2).sum())  # class 2: truth only
-    roi = rng.random(n) < 0.5
-    kw = {"labels": list(range(k)), "average": "macro", "zero_division": 0}
+    roi = metrics.roi_discrete(truth, np.array(interesting)) & (rng.random(n) < 0.7)
+    labels = np.array(interesting)
+    kw = {"labels": sorted(interesting), "average": "macro", "zero_division": 0}
     ref_iou = jaccard_score(truth[roi], pred[roi], **kw)
     ref_f1 = f1_score(truth[roi], pred[roi], **kw)
-    assert metrics.miou(pred, truth, roi, k) == pytest.approx(ref_iou, abs=1e-12)
-    assert metrics.f1(pred, truth, roi, k) == pytest.approx(ref_f1, abs=1e-12)
+    assert metrics.miou(pred, truth, roi, k, labels) == pytest.approx(ref_iou, abs=1e-12)
+    assert metrics.f1(pred, truth, roi, k, labels) == pytest.approx(ref_f1, abs=1e-12)
     # the ROI restriction matters: the full-map scores differ
-    assert metrics.miou(pred, truth, np.ones(n, bool), k) != pytest.approx(ref_iou, abs=1e-9)
+    full = np.ones(n, bool)
+    assert metrics.miou(pred, truth, full, k, labels) != pytest.approx(ref_iou, abs=1e-9)
+    # and so does the label set: macro over all K classes differs
+    assert metrics.miou(pred, truth, roi, k, np.arange(k)) != pytest.approx(ref_iou, abs=1e-9)
 
 
 def test_empty_roi_gives_nan_for_every_metric():
@@ -147,5 +281,5 @@ def test_empty_roi_gives_nan_for_every_metric():
     assert math.isnan(metrics.unc_discrete(x, x + 1, roi))
     assert math.isnan(metrics.rmse(x, x[::-1], roi))
     assert math.isnan(metrics.mll(x, x, x[::-1], roi))
-    assert math.isnan(metrics.miou(lab, lab, roi, 3))
-    assert math.isnan(metrics.f1(lab, lab, roi, 3))
+    assert math.isnan(metrics.miou(lab, lab, roi, 3, np.array([0, 2])))
+    assert math.isnan(metrics.f1(lab, lab, roi, 3, np.array([0, 2])))

@@ -14,7 +14,7 @@ signal_var: 0.0833333    # 1/12: the variance of the gp fields' uniform marginal
 prior_mean: 0.5          # their mean
 sensor:
   kind: point            # samples along the flown segment
-  spacing_m: 1.5         # about one sample per 1.56 m map cell flown over
+  spacing_m: 1.25        # a quarter of the lattice: ~one sample per 1.56 m cell, exact counts
   noise_std: 0.05        # 5 % of the [0, 1] range (the group's earlier sensor model)
 terrain:
   source: synthetic

@@ -13,9 +13,10 @@ two modes:
   over all label outcomes of those observations (the count vectors are enumerated; the
   expectation of the posterior itself equals the current belief, so ``probs`` and
   ``interest_probability()`` stay those of the belief). One-step planners (greedy) use this.
-* **sampled** (``rng`` given): one label per footprint cell is drawn from the predictive
-  distribution ``q(o) = Σ_k p(k) C[k, o]`` and applied by Bayes' rule, as in a particle
-  rollout. Multi-step planners (MCTS) use this so later steps see the sampled beliefs.
+* **sampled** (``rng`` given): one label per observation (a cell seen by two overlapping
+  images is observed twice, in turn) is drawn from the predictive distribution
+  ``q(o) = Σ_k p(k) C[k, o]`` and applied by Bayes' rule, as in a particle rollout.
+  Multi-step planners (MCTS) use this so later steps see the sampled beliefs.
 """
 
 from __future__ import annotations
@@ -139,7 +140,7 @@ class CategoricalBase:
             counts[cells] += mult  # a cell seen by two images is observed twice
             return CategoricalView(base, self, cells, probs=None, counts=counts)
         probs = self.probs.copy()
-        for layer in range(int(mult.max())):  # one observation per cell and layer, in order
+        for layer in range(int(mult.max(initial=0))):  # one observation per cell and layer
             c = cells[mult > layer]
             p = probs[c]
             q = p @ self.confusion  # predictive label distribution per cell, (m, K)
