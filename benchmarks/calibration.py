@@ -104,10 +104,14 @@ def run_one(variant: Variant, mission_name: str, protocol_name: str, seed: int,
     out = {"label": variant.label, "mission": mission_name, "protocol": protocol_name,
            "index": index, **res.summary}
     if spec.feature == "continuous":
-        roi = metrics.roi_continuous(mission.truth, spec.f_th) & mission.valid
-        z = (mission.truth[roi] - mission.belief.mean[roi]) / np.sqrt(
-            mission.belief.variance[roi])
+        truth, mean, var = mission.truth, mission.belief.mean, mission.belief.variance
+        roi = metrics.roi_continuous(truth, spec.f_th) & mission.valid
+        z = (truth[roi] - mean[roi]) / np.sqrt(var[roi])
         out["z2_sum"], out["z_n"] = float(np.sum(z**2)), int(roi.sum())
+        # the whole (valid) field too: the ROI is selected by the truth, which biases it
+        v = mission.valid
+        out["field_rmse"] = float(np.sqrt(np.mean((mean[v] - truth[v]) ** 2)))
+        out["field_prior_rmse"] = float(np.sqrt(np.mean((spec.prior_mean - truth[v]) ** 2)))
     return out
 
 
@@ -126,26 +130,31 @@ def _mean(rows: list[dict], key: str) -> float:
 def map_table(rows: list[dict], mission: str, protocol: str) -> str:
     """Continuous: does the map learn the field, and what does each planner measure."""
     head = ("| planner | RMSE prior | RMSE final | final/prior | beats prior | MLL prior | "
-            "MLL final | z RMS | samples | steps | II ×100 |")
-    lines = [head, "|" + "---|" * 11]
+            "MLL final | z RMS | field final/prior | field beats prior | samples | steps | "
+            "II ×100 | empty ROI |")
+    lines = [head, "|" + "---|" * 14]
     for v in MAP_VARIANTS:
-        r = _by(rows, label=v.label, mission=mission, protocol=protocol)
+        every = _by(rows, label=v.label, mission=mission, protocol=protocol)
+        r = [x for x in every if x["roi_cells"] > 0]  # an empty ROI scores nothing
         if not r:
             continue
         prior, final = np.array([x["prior_rmse"] for x in r]), np.array([x["rmse"] for x in r])
+        fp = np.array([x["field_prior_rmse"] for x in every])
+        ff = np.array([x["field_rmse"] for x in every])
         z = np.sqrt(sum(x["z2_sum"] for x in r) / sum(x["z_n"] for x in r))
         lines.append(f"| {v.label} | {prior.mean():.3f} | {final.mean():.3f} | "
                      f"{final.mean() / prior.mean():.2f} | {np.mean(final < prior):.0%} | "
                      f"{_mean(r, 'prior_mll'):.3f} | {_mean(r, 'mll'):.3f} | {z:.2f} | "
-                     f"{_mean(r, 'n_measurements'):.1f} | {_mean(r, 'n_steps'):.1f} | "
-                     f"{100 * _mean(r, 'ii'):.2f} |")
+                     f"{ff.mean() / fp.mean():.2f} | {np.mean(ff < fp):.0%} | "
+                     f"{_mean(every, 'n_measurements'):.1f} | {_mean(every, 'n_steps'):.1f} | "
+                     f"{100 * _mean(r, 'ii'):.2f} | {len(every) - len(r)} |")
     return "\n".join(lines)
 
 
 def class_table(rows: list[dict], mission: str, protocol: str) -> str:
     """Discrete: what each planner images and how far mIoU / F1 move from the prior."""
     lines = ["| planner | images | steps | mIoU prior | mIoU final | F1 prior | F1 final | "
-             "II ×100 |", "|" + "---|" * 8]
+             "II ×100 |", "|" + "---|" * 8]  # discrete synthetic fields hold every class
     for v in MAP_VARIANTS:
         r = _by(rows, label=v.label, mission=mission, protocol=protocol)
         if not r:
@@ -178,7 +187,8 @@ def paired_table(rows: list[dict]) -> str:
                                                       protocol=protocol)}
             rb = {x["index"]: x["ii"] for x in _by(rows, label=b.label, mission=mission,
                                                       protocol=protocol)}
-            common = sorted(set(ra) & set(rb))
+            common = sorted(i for i in set(ra) & set(rb)
+                            if np.isfinite(ra[i]) and np.isfinite(rb[i]))  # empty ROIs out
             if not common:
                 continue
             d = 100 * np.array([ra[i] - rb[i] for i in common])
