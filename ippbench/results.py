@@ -1,6 +1,6 @@
 """The results store of one run directory.
 
-Layout (see ``results/README.md`` for the column schema)::
+Layout (the column schema is in the README's "Results schema")::
 
     <run_dir>/
         config.yaml        the resolved run config (minus n_missions / progress)
@@ -8,16 +8,20 @@ Layout (see ``results/README.md`` for the column schema)::
                            root seed, and one entry per invocation (start/resume)
         episodes.parquet   one row per finished mission
         steps.parquet      one row per executed step (step 0 = the prior, at budget 0)
+        .ippbench.lock     the lock held by the process writing the run
 
-Every file is written atomically (temporary file in the same folder + ``os.replace``), and
-``episodes.parquet`` is rewritten after every finished mission, so an interrupted run loses
-at most the mission in flight. Re-running the same config in the same directory resumes: it
-skips the missions already in ``episodes.parquet``. A directory that holds results of a
-*different* config is refused rather than mixed.
+Every file is written atomically and durably (temporary file in the same folder, fsync,
+``os.replace``, fsync of the folder), and both tables are rewritten after every finished
+mission, so an interrupted run loses at most the mission in flight. Re-running the same
+config in the same directory resumes: it skips the missions already in
+``episodes.parquet``. A directory is adopted only if its files agree with each other and
+with the config; one that holds a *different* config, or whose files are missing, damaged
+or inconsistent, is refused with a message saying what is wrong, rather than mixed.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import platform
@@ -51,8 +55,32 @@ LIBRARIES = ("numpy", "scipy", "pandas", "pyarrow", "hydra-core", "omegaconf", "
              "gymnasium", "torch", "stable-baselines3", "sb3-contrib")
 
 
+def fsync_dir(path: Path) -> None:
+    """Flush a directory entry (a rename into it) to disk; a no-op where the OS refuses."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems cannot fsync a directory; the rename is still atomic
+    finally:
+        os.close(fd)
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (never leaves a half-written file)."""
+    """Write ``data`` to ``path`` atomically and durably.
+
+    The bytes go to a temporary file in the same folder, which is fsynced and renamed over
+    ``path``; the folder is then fsynced so the rename survives a power cut. A reader sees
+    the old file or the new one, never a mix; on any error the temporary file is removed and
+    the old ``path`` is left as it was.
+
+    Raises:
+        OSError: Whatever the file system raises (permission denied, disk full, ...).
+    """
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -64,17 +92,20 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    fsync_dir(path.parent)
+
+
+def parquet_bytes(df: pd.DataFrame) -> bytes:
+    """``df`` serialised as a Parquet file (no index)."""
+    buf = io.BytesIO()
+    df.to_parquet(buf, index=False)
+    return buf.getvalue()
 
 
 def atomic_write_parquet(path: Path, df: pd.DataFrame) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        df.to_parquet(tmp, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``df`` to ``path`` as Parquet, atomically and durably (see
+    :func:`atomic_write_bytes`)."""
+    atomic_write_bytes(path, parquet_bytes(df))
 
 
 def git_state(repo: Path) -> dict[str, Any]:
@@ -116,8 +147,33 @@ def _diff(a: Any, b: Any, prefix: str = "") -> list[str]:
     return [] if a == b else [f"{prefix[:-1]}: {a!r} -> {b!r}"]
 
 
+#: Name of the lock file inside a run directory (held by the one process writing it).
+LOCK_NAME = ".ippbench.lock"
+#: The files a run directory is made of.
+RUN_FILES = ("config.yaml", "provenance.json", "episodes.parquet", "steps.parquet")
+#: The recovery every refusal of a damaged directory ends with.
+RECOVER = ("move or remove the directory to start the run afresh, or choose another "
+           "hydra.run.dir")
+
+
 class RunStore:
-    """Reads and writes the tables of one run directory (see the module docstring)."""
+    """Reads and writes the tables of one run directory (see the module docstring).
+
+    Usage::
+
+        with RunStore(run_dir) as store:      # takes the directory's lock
+            done = store.open(config, seed, argv, run_keys)
+            store.append(episode, steps)      # for every finished mission
+
+    While a store is open its process holds an exclusive lock on ``<run_dir>/.ippbench.lock``
+    (:mod:`filelock`, an OS lock the kernel drops when the process dies, so a killed run
+    never leaves a stale lock). A second writer is refused at once rather than waiting:
+    two processes appending to one directory would overwrite each other's missions.
+
+    :meth:`open` adopts an existing directory only if its files agree with each other and
+    with the config (:meth:`check_directory`); every disagreement is an
+    :class:`~ippbench.errors.IppbenchError` that says what is wrong and how to recover.
+    """
 
     def __init__(self, run_dir: str | Path) -> None:
         self.dir = Path(run_dir)
@@ -125,21 +181,82 @@ class RunStore:
         self.steps_path = self.dir / "steps.parquet"
         self.config_path = self.dir / "config.yaml"
         self.provenance_path = self.dir / "provenance.json"
+        self.lock_path = self.dir / LOCK_NAME
         self.episodes = pd.DataFrame(columns=list(EPISODE_COLUMNS))
         self.steps = pd.DataFrame(columns=list(STEP_COLUMNS))
+        self._lock: Any = None
 
-    def check_config(self, config: dict[str, Any]) -> bool:
-        """Whether the directory already holds this config's run; refuse a different one.
-
-        Returns:
-            ``True`` if the run is being resumed.
+    # --- lock ---------------------------------------------------------------------------
+    def lock(self) -> None:
+        """Create the directory if needed and take its exclusive lock (without waiting).
 
         Raises:
-            IppbenchError: If the directory holds results of a different config.
+            IppbenchError: If another process holds the lock, or the directory cannot be
+                created or written.
         """
+        from filelock import FileLock, Timeout
+
+        if self._lock is not None:
+            return
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            lock = FileLock(self.lock_path)
+            lock.acquire(timeout=0)
+        except Timeout:
+            raise IppbenchError(
+                f"run directory {str(self.dir)!r} is in use by another ippbench process (it "
+                f"holds {LOCK_NAME}); wait for that run to finish, or choose another "
+                "hydra.run.dir") from None
+        except OSError as exc:
+            raise io_error("cannot create the run directory", self.dir, exc) from None
+        self._lock = lock
+
+    def close(self) -> None:
+        """Release the lock (the lock file stays: deleting it would race a new writer)."""
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+
+    def __enter__(self) -> RunStore:
+        self.lock()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- integrity ----------------------------------------------------------------------
+    def _refuse(self, what: str) -> IppbenchError:
+        return IppbenchError(f"run directory {str(self.dir)!r} {what}; {RECOVER}")
+
+    def check_config(self, config: dict[str, Any]) -> bool:
+        """Whether the directory already holds this config's run; refuse anything else.
+
+        Returns:
+            ``True`` if the run is being resumed (``config.yaml`` exists and matches).
+
+        Raises:
+            IppbenchError: If ``config.yaml`` is missing while results exist, is not valid
+                YAML, or holds a different config.
+        """
+        present = [n for n in RUN_FILES[1:] if (self.dir / n).exists()]
         if not self.config_path.exists():
+            if present:
+                raise self._refuse(
+                    f"holds {', '.join(present)} but no config.yaml, so nothing shows which "
+                    "config those results belong to (restore config.yaml if you have it)")
             return False
-        old = yaml.safe_load(self.config_path.read_text()) or {}
+        try:
+            old = yaml.safe_load(self.config_path.read_text())
+        except yaml.YAMLError as exc:
+            where = getattr(exc, "problem_mark", None)
+            line = f" (line {where.line + 1})" if where is not None else ""
+            raise self._refuse(f"has a config.yaml that is not valid YAML{line}: "
+                               f"{getattr(exc, 'problem', None) or exc}") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise self._refuse(f"has an unreadable config.yaml ({exc})") from None
+        if not isinstance(old, dict):
+            raise self._refuse("has a config.yaml that does not hold a config mapping "
+                               f"(found {type(old).__name__})")
         strip = {k: v for k, v in config.items() if k not in RESUMABLE_KEYS}
         old = {k: v for k, v in old.items() if k not in RESUMABLE_KEYS}
         diff = _diff(old, strip)
@@ -149,34 +266,164 @@ class RunStore:
                                 "hydra.run.dir or remove the directory")
         return True
 
-    def open(self, config: dict[str, Any], root_seed: int, argv: list[str]) -> set[int]:
-        """Create or resume the run; return the mission indices already finished."""
+    def _read_provenance(self, has_results: bool) -> dict[str, Any] | None:
+        """The recorded provenance (``None`` if there is none yet); refuse a damaged one."""
+        if not self.provenance_path.exists():
+            if has_results:
+                raise self._refuse("holds results but no provenance.json, the record of the "
+                                   "code and libraries that made them (restore it if you "
+                                   "have it)")
+            return None
+        try:
+            prov = json.loads(self.provenance_path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise self._refuse(f"has a provenance.json that is not valid JSON ({exc})") \
+                from None
+        if not isinstance(prov, dict) or not isinstance(prov.get("invocations"), list):
+            raise self._refuse("has a provenance.json without the list of 'invocations' an "
+                               "ippbench run writes")
+        return prov
+
+    def _read_table(self, path: Path, columns: tuple[str, ...]) -> pd.DataFrame | None:
+        if not path.exists():
+            return None
+        try:
+            df = pd.read_parquet(path)
+        except Exception as exc:  # pyarrow raises several types for a damaged file
+            raise self._refuse(f"has an unreadable {path.name} ({exc})") from None
+        missing = [c for c in columns if c not in df]
+        extra = [c for c in df if c not in columns]
+        if missing or extra:
+            raise self._refuse(
+                f"has a {path.name} with other columns than this ippbench version writes "
+                f"(missing: {', '.join(missing) or 'none'}; unexpected: "
+                f"{', '.join(extra) or 'none'})")
+        return df[list(columns)]
+
+    def _check_keys(self, df: pd.DataFrame, name: str, run_keys: dict[str, Any]) -> None:
+        """Every row carries this run's keys (a table copied in from another run does not)."""
+        for key, value in run_keys.items():
+            bad = df[key] != value
+            if bad.any():
+                found = df.loc[bad, key].iloc[0]
+                raise self._refuse(f"has {int(bad.sum())} rows in {name} with {key}={found!r} "
+                                   f"where this run has {key}={value!r}, so they belong to "
+                                   "another run")
+
+    def check_tables(self, episodes: pd.DataFrame | None, steps: pd.DataFrame | None,
+                     run_keys: dict[str, Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """Check that both tables describe the same finished missions of this run.
+
+        Every finished mission (a row of ``episodes``) has its steps ``0..n_steps`` in
+        ``steps``, and ``steps`` holds no other mission, except at most one: the one whose
+        steps were written when the run was stopped before its episode row (the tables are
+        written steps first). Its steps are dropped here, and it is run again.
+
+        Returns:
+            The two tables, ``steps`` without the interrupted mission's rows.
+
+        Raises:
+            IppbenchError: On any other disagreement, naming the missions.
+        """
+        if episodes is None and steps is not None and steps["mission_index"].nunique() > 1:
+            raise self._refuse("holds steps.parquet but no episodes.parquet, the table of "
+                               "finished missions (restore it if you have it)")
+        episodes = self.episodes if episodes is None else episodes
+        if len(episodes) and steps is None:
+            raise self._refuse(f"holds {len(episodes)} finished missions in episodes.parquet "
+                               "but no steps.parquet (restore it if you have it)")
+        steps = self.steps if steps is None else steps
+        self._check_keys(episodes, "episodes.parquet", run_keys)
+        self._check_keys(steps, "steps.parquet", run_keys)
+        dup = episodes["mission_index"][episodes["mission_index"].duplicated()]
+        if len(dup):
+            raise self._refuse(f"has missions {_ids(dup)} twice in episodes.parquet")
+        done = set(episodes["mission_index"].astype(int))
+        in_steps = set(steps["mission_index"].astype(int))
+        lost = sorted(done - in_steps)
+        if lost:
+            raise self._refuse(f"has no steps in steps.parquet for finished missions "
+                               f"{_ids(lost)} (restore steps.parquet if you have it)")
+        orphans = sorted(in_steps - done)
+        if len(orphans) > 1:
+            raise self._refuse(f"has steps for missions {_ids(orphans)} that are not in "
+                               "episodes.parquet (restore episodes.parquet if you have it)")
+        steps = steps[steps["mission_index"].isin(done)]
+        per = steps.groupby("mission_index")["step"].agg(["count", "nunique", "min", "max"])
+        want = episodes.set_index("mission_index")["n_steps"].astype(int).reindex(per.index)
+        bad = per[(per["count"] != want + 1) | (per["nunique"] != want + 1)
+                  | (per["min"] != 0) | (per["max"] != want)]
+        if len(bad):
+            i = int(bad.index[0])
+            raise self._refuse(
+                f"has {int(bad.loc[i, 'count'])} step rows for mission {i} in steps.parquet, "
+                f"whose episode has n_steps={int(want[i])} (steps 0..{int(want[i])} "
+                f"expected; {len(bad)} mission(s) disagree)")
+        return episodes.reset_index(drop=True), steps.reset_index(drop=True)
+
+    def _remove_stale_temporaries(self) -> None:
+        """Delete temporary files of writes killed before their rename (we hold the lock,
+        so no other writer's temporaries can be among them)."""
+        for name in RUN_FILES:
+            for tmp in self.dir.glob(f".{name}.*.tmp"):
+                tmp.unlink(missing_ok=True)
+
+    # --- open / append ------------------------------------------------------------------
+    def open(self, config: dict[str, Any], root_seed: int, argv: list[str],
+             run_keys: dict[str, Any] | None = None) -> set[int]:
+        """Lock the directory, create or resume the run, return the finished missions.
+
+        Args:
+            config: The resolved config (``RESUMABLE_KEYS`` are not compared or stored).
+            root_seed: Recorded in a new ``provenance.json``.
+            argv: This invocation's arguments, appended to ``provenance.json``.
+            run_keys: Column values every row of this run carries (:data:`RUN_KEYS`); rows
+                that differ are refused. ``None``: not checked.
+
+        Returns:
+            Indices of the missions already in ``episodes.parquet``.
+
+        Raises:
+            IppbenchError: If the directory is locked by another process, does not agree
+                with itself or with ``config`` (nothing is written then), or cannot be
+                written.
+        """
+        self.lock()
         resumed = self.check_config(config)
-        self.dir.mkdir(parents=True, exist_ok=True)
+        prov = self._read_provenance(self.episodes_path.exists() or self.steps_path.exists())
+        episodes, steps = self.check_tables(self._read_table(self.episodes_path,
+                                                             EPISODE_COLUMNS),
+                                            self._read_table(self.steps_path, STEP_COLUMNS),
+                                            run_keys or {})
+        self._remove_stale_temporaries()
         if not resumed:
-            atomic_write_bytes(self.config_path, yaml.safe_dump(
+            self._write(self.config_path, yaml.safe_dump(
                 {k: v for k, v in config.items() if k not in RESUMABLE_KEYS},
                 sort_keys=False).encode())
-        prov = json.loads(self.provenance_path.read_text()) if self.provenance_path.exists() \
-            else {**provenance(root_seed), "invocations": []}
+        prov = prov or {**provenance(root_seed), "invocations": []}
         prov["invocations"].append({"time_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                                     "argv": argv, "resumed": resumed,
                                     "n_missions": config.get("n_missions")})
-        atomic_write_bytes(self.provenance_path, json.dumps(prov, indent=2).encode())
-        if self.episodes_path.exists():
-            try:
-                self.episodes = pd.read_parquet(self.episodes_path)
-                self.steps = pd.read_parquet(self.steps_path) if self.steps_path.exists() \
-                    else self.steps
-            except Exception as exc:
-                raise IppbenchError(f"cannot read results in {str(self.dir)!r}: {exc}") from None
-            done = set(self.episodes["mission_index"].astype(int))
-            # steps of a mission whose episode row never landed are from an interrupted write
-            self.steps = self.steps[self.steps["mission_index"].isin(done)]
-        return set(self.episodes["mission_index"].astype(int)) if len(self.episodes) else set()
+        self._write(self.provenance_path, json.dumps(prov, indent=2).encode())
+        self.episodes, self.steps = episodes, steps
+        return set(self.episodes["mission_index"].astype(int))
+
+    def _write(self, path: Path, data: bytes) -> None:
+        try:
+            atomic_write_bytes(path, data)
+        except OSError as exc:
+            raise io_error("cannot write", path, exc) from None
 
     def append(self, episode: dict[str, Any], steps: list[dict[str, Any]]) -> None:
-        """Add one finished mission and rewrite both tables atomically (steps first)."""
+        """Add one finished mission and rewrite both tables atomically (steps first, so a
+        stop between the two writes leaves steps without an episode row, which
+        :meth:`check_tables` recognises and drops).
+
+        Raises:
+            IppbenchError: If the store is not open, or a table cannot be written.
+        """
+        if self._lock is None:
+            raise RuntimeError("RunStore.append() before open()")
         ep = pd.DataFrame([episode], columns=list(EPISODE_COLUMNS))
         st = pd.DataFrame(steps, columns=list(STEP_COLUMNS))
         frames_e = [f for f in (self.episodes, ep) if len(f)]
@@ -185,5 +432,18 @@ class RunStore:
             "mission_index", kind="stable", ignore_index=True)
         self.steps = pd.concat(frames_s, ignore_index=True).sort_values(
             ["mission_index", "step"], kind="stable", ignore_index=True)
-        atomic_write_parquet(self.steps_path, self.steps)
-        atomic_write_parquet(self.episodes_path, self.episodes)
+        self._write(self.steps_path, parquet_bytes(self.steps))
+        self._write(self.episodes_path, parquet_bytes(self.episodes))
+
+
+def _ids(indices: Any) -> str:
+    """``[0, 3, 5]``, or the first few and a count."""
+    ids = [int(i) for i in indices]
+    return str(ids) if len(ids) <= 8 else f"[{', '.join(map(str, ids[:8]))}, ...] ({len(ids)})"
+
+
+def io_error(what: str, path: Path, exc: OSError) -> IppbenchError:
+    """One-line user error for a failed file operation: ``what 'path': reason``."""
+    reason = exc.strerror or str(exc)
+    name = exc.filename if exc.filename not in (None, str(path)) else None
+    return IppbenchError(f"{what} {str(path)!r}: {reason}" + (f" ({name})" if name else ""))

@@ -58,6 +58,17 @@ def validate_run(cfg: RunConfig) -> Mission:
     return mission
 
 
+def run_keys(cfg: RunConfig, planner, formulation, spec) -> dict[str, Any]:
+    """The columns identifying the run (:data:`~ippbench.results.RUN_KEYS`), the same on
+    every row of both tables."""
+    return {"planner": cfg.planner.name, "planner_id": planner.id,
+            "formulation": formulation.label,
+            "formulation_id": getattr(formulation, "variant", formulation.name)
+            + f"-v{formulation.version}",
+            "mission": cfg.mission.name, "feature": spec.feature,
+            "protocol": cfg.protocol.name, "seed": int(cfg.seed)}
+
+
 def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
                  progress: bool = False) -> list[dict[str, Any]]:
     """Run the missions ``indices`` and (if ``store``) append each to the store."""
@@ -76,18 +87,13 @@ def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
             key = (cfg.seed, cfg.protocol.name, spec.feature, i)
             res = run_episode(mission, planner, formulation, mission_seed(*key, "sensor"),
                               mission_seed(*key, "planner"))
-            run_keys = {"planner": cfg.planner.name, "planner_id": planner.id,
-                        "formulation": formulation.label,
-                        "formulation_id": getattr(formulation, "variant", formulation.name)
-                        + f"-v{formulation.version}",
-                        "mission": cfg.mission.name, "feature": spec.feature,
-                        "protocol": cfg.protocol.name, "seed": int(cfg.seed)}
-            episode = {**run_keys, "mission_index": i, "f_th": spec.f_th,
+            keys = run_keys(cfg, planner, formulation, spec)
+            episode = {**keys, "mission_index": i, "f_th": spec.f_th,
                        "l_gp": spec.l_gp_encoded,
                        "interesting_classes": ",".join(map(str, spec.interesting_classes)),
                        "terrain": spec.terrain, "start_row": spec.start[0],
                        "start_col": spec.start[1], **res.summary, "budget_s": spec.budget_s}
-            steps = [{**run_keys, "mission_index": i, **s} for s in res.steps]
+            steps = [{**keys, "mission_index": i, **s} for s in res.steps]
             if store is not None:
                 store.append(episode, steps)
             rows.append(episode)
@@ -101,15 +107,18 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
     Returns:
         The printed summary table.
     """
-    validate_run(cfg)
-    store = RunStore(run_dir)
-    done = store.open(config_dict, cfg.seed, argv)
-    todo = [i for i in range(int(cfg.n_missions)) if i not in done]
-    if done:
-        print(f"resuming {run_dir}: {len(done)} missions done, {len(todo)} to run",
-              file=sys.stderr)
-    run_missions(cfg, store, todo, progress=cfg.progress)
-    episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
+    mission = validate_run(cfg)
+    spec = mission.spec
+    keys = run_keys(cfg, make_run_planner(cfg), make_formulation(
+        cfg.formulation.name, spec, **formulation_params(cfg)), spec)
+    with RunStore(run_dir) as store:  # the lock is held until the last mission is written
+        done = store.open(config_dict, cfg.seed, argv, keys)
+        todo = [i for i in range(int(cfg.n_missions)) if i not in done]
+        if done:
+            print(f"resuming {run_dir}: {len(done)} missions done, {len(todo)} to run",
+                  file=sys.stderr)
+        run_missions(cfg, store, todo, progress=cfg.progress)
+        episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
     table = format_summary(aggregate(episodes, std_over="missions"))
     print("mean (std over missions); accuracy metrics x100, replanning time in s")
     print(table)

@@ -10,14 +10,11 @@ import pandas as pd
 import pytest
 from hydra.core.global_hydra import GlobalHydra
 
-from ippbench.cli import main
 from ippbench.results import EPISODE_COLUMNS, STEP_COLUMNS
 
+from cli_helpers import SMALL, assert_user_error, cli, run_dirs
+
 pytestmark = pytest.mark.unit
-
-SMALL = ["progress=false", "mission.grid_size=12", "mission.side_m=20",
-         "mission.lattice_spacing_m=4", "mission.budget_s=30"]
-
 
 @pytest.fixture(autouse=True)
 def _isolate_cli(monkeypatch):
@@ -28,37 +25,12 @@ def _isolate_cli(monkeypatch):
     GlobalHydra.instance().clear()
 
 
-def cli(capsys, *args: str) -> tuple[int, str, str]:
-    """Run ``ippbench ARGS`` in-process; return (exit code, stdout, stderr)."""
-    capsys.readouterr()
-    try:
-        main(list(args))
-        code = 0
-    except SystemExit as exc:
-        code = exc.code if isinstance(exc.code, int) else 1
-    finally:
-        GlobalHydra.instance().clear()
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_dirs(results: Path) -> list[Path]:
-    return sorted(p.parent for p in results.rglob("episodes.parquet"))
-
-
 def run_ok(capsys, results: Path, *extra: str) -> tuple[Path, str]:
     code, _out, err = cli(capsys, "run", f"results_dir={results}", *SMALL, *extra)
     assert code == 0, err
     dirs = run_dirs(results)
     assert len(dirs) == 1, dirs
     return dirs[0], err
-
-
-def assert_user_error(code: int, err: str, pattern: str) -> None:
-    assert code == 2
-    assert err.startswith("ippbench: error: "), err
-    assert "Traceback" not in err
-    assert pattern in err, err
 
 
 # --- results store ----------------------------------------------------------------------------

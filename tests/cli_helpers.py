@@ -1,0 +1,48 @@
+"""Helpers for tests that drive the ``ippbench`` command line in-process."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from hydra.core.global_hydra import GlobalHydra
+
+from ippbench.cli import main
+
+#: A mission small enough for a run of a few missions to take about a second.
+SMALL = ["progress=false", "mission.grid_size=12", "mission.side_m=20",
+         "mission.lattice_spacing_m=4", "mission.budget_s=30"]
+
+
+def cli(capsys, *args: str) -> tuple[int, str, str]:
+    """Run ``ippbench ARGS`` in-process; return (exit code, stdout, stderr)."""
+    capsys.readouterr()
+    try:
+        main(list(args))
+        code = 0
+    except SystemExit as exc:
+        code = exc.code if isinstance(exc.code, int) else 1
+    finally:
+        GlobalHydra.instance().clear()
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def run_dirs(results: Path) -> list[Path]:
+    return sorted(p.parent for p in results.rglob("episodes.parquet"))
+
+
+def assert_user_error(code: int, err: str, pattern: str) -> None:
+    """The CLI's contract for a user mistake: exit 2 and, last on stderr, one line
+    ``ippbench: error: …`` containing ``pattern``; no traceback. (Progress lines such as
+    "resuming …" may come before it.)"""
+    assert code == 2, (code, err)
+    assert "Traceback" not in err, err
+    lines = err.strip().splitlines()
+    assert lines and lines[-1].startswith("ippbench: error: "), err
+    assert sum(line.startswith("ippbench:") for line in lines) == 1, err
+    assert pattern in lines[-1], err
+
+
+def files_of(d: Path) -> dict[str, bytes]:
+    """Name -> bytes of every file in ``d`` (to prove a refusal wrote nothing)."""
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir()) if p.is_file()}
