@@ -2,17 +2,91 @@
 
 Paper rule: mean over missions per seed, then mean and standard deviation (``ddof=1``,
 the sample std; 0 for a single seed) over seeds. Accuracy metrics are reported ×100.
+
+Rows are pooled by their row label (``label``, the config's ``planner.label`` or the
+planner's name), never by planner name alone, and only rows of one variant: a group
+whose rows differ in any of :data:`VARIANT_KEYS` (planner, its version and resolved
+parameters, policy checksum, formulation version and parameters, mission config) is an
+error that says how to label the variants apart (:func:`check_variants`).
 """
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pandas as pd
+
+from ippbench.errors import IppbenchError
 
 #: Metrics and whether they are scaled ×100 in reports.
 METRICS = {"ii": True, "unc": True, "rmse": True, "mll": True, "miou": True, "f1": True,
            "replan_time_median_s": False}
-GROUP = ["mission", "protocol", "planner", "formulation"]
+GROUP = ["mission", "protocol", "label", "formulation"]
+#: Columns whose values together identify one variant (beside the group's own keys).
+VARIANT_KEYS = ("planner", "planner_id", "planner_params", "checkpoint_sha256",
+                "formulation", "formulation_id", "formulation_params", "mission_hash")
+#: Columns identifying one mission (terrain, start, noise) across variants.
+PAIR_KEYS = ["mission", "mission_hash", "protocol", "seed", "mission_index"]
+
+
+def _variant_difference(a: pd.Series, b: pd.Series) -> list[str]:
+    """Human-readable differences of two variant rows, e.g. ``planner.params.per_cost:
+    true vs false``."""
+    out = []
+    for key in VARIANT_KEYS:
+        if a[key] == b[key]:
+            continue
+        if key.endswith("_params"):
+            pa, pb = json.loads(a[key]), json.loads(b[key])
+            prefix = "planner.params" if key == "planner_params" else "formulation"
+            out += [f"{prefix}.{k}: {json.dumps(pa.get(k))} vs {json.dumps(pb.get(k))}"
+                    for k in sorted(set(pa) | set(pb)) if pa.get(k) != pb.get(k)]
+        elif key == "mission_hash":
+            out.append(f"the mission/protocol config (mission_hash {a[key]} vs {b[key]})")
+        elif key == "checkpoint_sha256":
+            out.append(f"the policy file (sha256 {str(a[key])[:12]}… vs "
+                       f"{str(b[key])[:12]}…)")
+        else:
+            out.append(f"{key}: {a[key]} vs {b[key]}")
+    return out
+
+
+def check_variants(episodes: pd.DataFrame, group: list[str] | None = None) -> None:
+    """Refuse to pool rows of different variants into one group.
+
+    Raises:
+        IppbenchError: If the identity columns are missing, or some group of ``group``
+            (default :data:`GROUP`) holds rows that differ in :data:`VARIANT_KEYS`; the
+            message names the group, what differs, and how to label the variants apart.
+    """
+    group = GROUP if group is None else group
+    missing = [c for c in dict.fromkeys((*group, *VARIANT_KEYS)) if c not in episodes]
+    if missing:
+        raise IppbenchError(f"episode rows lack the columns {', '.join(missing)} that say "
+                            "which variant produced them; read result files with "
+                            "ippbench.results.load_episodes, which fills them in for runs "
+                            "of older ippbench versions from their config.yaml")
+    cols = list(dict.fromkeys((*group, *VARIANT_KEYS)))
+    variants = episodes[cols].drop_duplicates()
+    clash = variants[variants.duplicated(group, keep=False)]
+    if not len(clash):
+        return
+    clash = clash.sort_values(group, kind="stable")
+    same = (clash[group] == clash.iloc[0][group]).all(axis=1)
+    a, b = clash[same].iloc[0], clash[same].iloc[1]
+    n = int(same.sum())
+    where = ", ".join(f"{k}={a[k]!r}" for k in group)
+    diff = _variant_difference(a, b)
+    if diff == [d for d in diff if d.startswith("the mission/protocol")]:
+        fix = ("give each mission config its own mission.name (results are pooled by "
+               "mission name)")
+    else:
+        fix = ("give each variant its own label: re-run one of them with "
+               "planner.label=NAME (its finished missions are relabelled, not recomputed), "
+               "or run it from a variant config (conf/planner/NAME.yaml with a label:)")
+    raise IppbenchError(f"{where} stands for {n} different variants, which must not be "
+                        f"averaged together; they differ in {'; '.join(diff)}; {fix}")
 
 
 def per_seed_means(episodes: pd.DataFrame, group: list[str] | None = None) -> pd.DataFrame:
@@ -29,8 +103,12 @@ def aggregate(episodes: pd.DataFrame, group: list[str] | None = None,
     With ``std_over="missions"`` the std is taken over individual missions instead (what a
     single-seed run can report). Also reports ``n_seeds`` and ``n_missions`` (missions per
     seed, minimum over seeds).
+
+    Raises:
+        IppbenchError: If a group holds rows of different variants (:func:`check_variants`).
     """
     group = GROUP if group is None else group
+    check_variants(episodes, group)
     if std_over == "missions":
         cols = [m for m in METRICS if m in episodes]
         g = episodes.groupby(group, dropna=False)
@@ -71,16 +149,26 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
     (``lo``, ``hi``), the number of pairs ``n``, the number of root seeds ``n_seeds`` and
     ``seed_std``, the standard deviation over seeds (ddof 1; NaN below two seeds) of each
     seed's mean difference — the paired counterpart of the paper's "std over three seeds".
-    Missions are paired by ``(mission, protocol, seed, mission_index)``, which identify the
-    same terrain, start and noise (common random numbers).
+    Missions are paired by :data:`PAIR_KEYS` (mission name and config hash, protocol, seed,
+    mission index), which identify the same terrain, start and noise (common random
+    numbers).
+
+    Raises:
+        IppbenchError: If ``a`` or ``b`` selects more than one row for one mission (two
+            variants: select by ``label`` too).
     """
-    keys = ["mission", "protocol", "seed", "mission_index"]
+    keys = PAIR_KEYS
 
     def select(sel: dict) -> pd.DataFrame:
         mask = np.ones(len(episodes), bool)
         for k, v in sel.items():
             mask &= (episodes[k] == v).to_numpy()
-        return episodes[mask][[*keys, metric]]
+        rows = episodes[mask]
+        if rows.duplicated(keys).any():
+            labels = sorted(map(str, rows["label"].unique())) if "label" in rows else []
+            raise IppbenchError(f"the selection {sel} holds several rows for one mission "
+                                f"(labels {labels}): add the label to the selection")
+        return rows[[*keys, metric]]
 
     m = select(a).merge(select(b), on=keys, suffixes=("_a", "_b"))
     d = (m[f"{metric}_a"] - m[f"{metric}_b"]).to_numpy()

@@ -17,8 +17,6 @@ with status 2, without a traceback.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import re
 import sys
 from pathlib import Path
@@ -26,8 +24,6 @@ from pathlib import Path
 from ippbench.errors import IppbenchError, unknown_name_error
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
-#: Keys that do not change what a run computes, so they are not part of its directory.
-NON_IDENTITY_KEYS = ("hydra", "n_missions", "progress", "results_dir")
 
 USAGE = """usage: ippbench {run,train,planners,summarize,tables} ...
 
@@ -46,13 +42,19 @@ USAGE = """usage: ippbench {run,train,planners,summarize,tables} ...
 
 
 def config_hash(root) -> str:
-    """8-hex digest of everything in the config that changes results."""
+    """8-hex digest naming the run directory (:func:`ippbench.identity.config_hash`):
+    everything in the config that changes results, and a learned planner's policy file."""
     from omegaconf import OmegaConf
 
+    from ippbench import identity
+
     data = {k: OmegaConf.to_container(root[k], resolve=True) if OmegaConf.is_config(root[k])
-            else root[k] for k in root if k not in NON_IDENTITY_KEYS}
-    blob = json.dumps(data, sort_keys=True, default=str).encode()
-    return hashlib.sha256(blob).hexdigest()[:8]
+            else root[k] for k in root if k not in identity.NON_IDENTITY_KEYS}
+    try:
+        sha = identity.planner_checkpoint_sha256(data["planner"])
+    except IppbenchError:
+        sha = ""  # the run's validation reports it before the directory is used
+    return identity.config_hash(data, sha)
 
 
 def register_configs() -> None:
@@ -84,6 +86,14 @@ def _group_options(group: str) -> list[str]:
     return sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
 
 
+def planner_options() -> list[str]:
+    """Options of the ``planner`` group: every registered planner, and each variant config
+    ``conf/planner/<name>.yaml`` (a registered planner with its own parameters and label)."""
+    from ippbench.registry import registry
+
+    return sorted({*registry.names(), *_group_options("planner")})
+
+
 def precheck_overrides(args: list[str]) -> None:
     """Catch unknown group options with a "did you mean" hint before Hydra composes."""
     from ippbench.registry import registry
@@ -93,11 +103,11 @@ def precheck_overrides(args: list[str]) -> None:
         if not m:
             continue
         group, value = m.groups()
-        known = registry.names() if group == "planner" else _group_options(group)
+        known = planner_options() if group == "planner" else _group_options(group)
         for choice in value.split(","):
             if choice and choice not in known:
                 raise unknown_name_error(group, choice, known)
-            if group == "planner" and choice:
+            if group == "planner" and choice in registry.names():
                 registry.get(choice)  # surfaces "cannot be loaded" errors of plugins
 
 
@@ -173,8 +183,7 @@ def write_tables_cli(args: list[str]) -> None:
     """``ippbench tables PATH... [--out DIR]``: Table I / III fragments and a comparison."""
     import argparse
 
-    import pandas as pd
-
+    from ippbench.results import load_episodes
     from ippbench.tables import write_tables
 
     ap = argparse.ArgumentParser(prog="ippbench tables",
@@ -183,14 +192,7 @@ def write_tables_cli(args: list[str]) -> None:
     ap.add_argument("--out", type=Path, default=None,
                     help="output folder (default: <first path>/tables)")
     ns = ap.parse_args(args)
-    files = []
-    for p in ns.paths:
-        if not p.exists():
-            raise IppbenchError(f"{str(p)!r} does not exist")
-        files += sorted(p.rglob("episodes.parquet")) if p.is_dir() else [p]
-    if not files:
-        raise IppbenchError(f"no episodes.parquet under {', '.join(map(str, ns.paths))}")
-    episodes = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    episodes = load_episodes(ns.paths)
     out = ns.out or (ns.paths[0] if ns.paths[0].is_dir() else ns.paths[0].parent) / "tables"
     for path in write_tables(episodes, out):
         print(path)

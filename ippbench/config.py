@@ -102,10 +102,16 @@ class FormulationConfig:
 
 @dataclass
 class PlannerConfig:
-    """A planner and its hyperparameters (schema: the planner's ``Params`` dataclass)."""
+    """A planner and its hyperparameters (schema: the planner's ``Params`` dataclass).
+
+    ``label`` names the variant in summaries and tables (``None``: the planner's name). It
+    does not change results, so it is not part of the run directory's hash: re-running a
+    finished run with another label relabels its rows without recomputing them.
+    """
 
     name: str = "greedy"
     params: Any = field(default_factory=dict)
+    label: str | None = None
 
 
 @dataclass

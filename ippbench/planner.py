@@ -65,6 +65,12 @@ class Planner:
     def get_params(self) -> dict[str, Any]:
         return dataclasses.asdict(self.params)
 
+    def checkpoint_sha256(self) -> str:
+        """SHA-256 (hex) of the trained file this planner loads, part of its results'
+        identity (a policy replaced at the same path is a different variant); ``""`` for
+        planners that load none."""
+        return ""
+
     @classmethod
     def check_supports(cls, spec: MissionSpec, formulation_name: str | None = None) -> None:
         """Raise :class:`IppbenchError` if this planner cannot serve ``spec``."""

@@ -37,10 +37,14 @@ import pandas as pd
 import yaml
 
 from ippbench.errors import IppbenchError
+from ippbench.identity import IDENTITY_COLUMNS, identity_columns
 
-#: Columns identifying a run, repeated on every row of both tables.
-RUN_KEYS = ("planner", "planner_id", "formulation", "formulation_id", "mission", "feature",
-            "protocol", "seed")
+#: Columns identifying a run, repeated on every row of both tables: names and versions,
+#: and the identity of :func:`ippbench.identity.identity_columns` (row label, config hash,
+#: resolved planner and formulation parameters, checkpoint checksum, mission hash).
+RUN_KEYS = ("label", "planner", "planner_id", "planner_params", "checkpoint_sha256",
+            "formulation", "formulation_id", "formulation_params", "mission", "mission_hash",
+            "feature", "protocol", "seed", "config_hash")
 EPISODE_COLUMNS = (*RUN_KEYS, "mission_index", "f_th", "l_gp", "interesting_classes",
                    "terrain", "start_row", "start_col", "ii", "unc", "rmse", "mll", "miou",
                    "f1", "prior_rmse", "prior_mll", "prior_miou", "prior_f1",
@@ -138,6 +142,20 @@ def provenance(root_seed: int) -> dict[str, Any]:
             "host": socket.gethostname(), "libraries": libs, "root_seed": int(root_seed)}
 
 
+def _comparable(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` without what may change between invocations of one run: the
+    :data:`RESUMABLE_KEYS` and ``planner.label`` (a relabel rewrites the rows' label)."""
+    out = {k: v for k, v in config.items() if k not in RESUMABLE_KEYS}
+    if isinstance(out.get("planner"), dict):
+        out["planner"] = {k: v for k, v in out["planner"].items() if k != "label"}
+    return out
+
+
+def _planner_label(config: dict[str, Any]) -> Any:
+    planner = config.get("planner")
+    return planner.get("label") if isinstance(planner, dict) else None
+
+
 def _diff(a: Any, b: Any, prefix: str = "") -> list[str]:
     if isinstance(a, dict) and isinstance(b, dict):
         out: list[str] = []
@@ -185,6 +203,9 @@ class RunStore:
         self.episodes = pd.DataFrame(columns=list(EPISODE_COLUMNS))
         self.steps = pd.DataFrame(columns=list(STEP_COLUMNS))
         self._lock: Any = None
+        self._old_config: dict[str, Any] = {}
+        #: The label the rows had before :meth:`open` relabelled them, else ``None``.
+        self.relabelled_from: str | None = None
 
     # --- lock ---------------------------------------------------------------------------
     def lock(self) -> None:
@@ -257,9 +278,8 @@ class RunStore:
         if not isinstance(old, dict):
             raise self._refuse("has a config.yaml that does not hold a config mapping "
                                f"(found {type(old).__name__})")
-        strip = {k: v for k, v in config.items() if k not in RESUMABLE_KEYS}
-        old = {k: v for k, v in old.items() if k not in RESUMABLE_KEYS}
-        diff = _diff(old, strip)
+        self._old_config = old
+        diff = _diff(_comparable(old), _comparable(config))
         if diff:
             raise IppbenchError(f"run directory {str(self.dir)!r} holds results of a different "
                                 f"config ({'; '.join(diff[:5])}); choose another "
@@ -284,7 +304,15 @@ class RunStore:
                                "ippbench run writes")
         return prov
 
-    def _read_table(self, path: Path, columns: tuple[str, ...]) -> pd.DataFrame | None:
+    def _read_table(self, path: Path, columns: tuple[str, ...],
+                    run_keys: dict[str, Any]) -> pd.DataFrame | None:
+        """The table at ``path`` (``None`` if absent) with exactly ``columns``.
+
+        A table written before rows carried their identity (:data:`IDENTITY_COLUMNS`) gets
+        them from ``run_keys``: :meth:`check_config` has shown that its config is this
+        one. A learned planner's rows are refused instead, since nothing recorded which
+        policy file made them.
+        """
         if not path.exists():
             return None
         try:
@@ -293,6 +321,13 @@ class RunStore:
             raise self._refuse(f"has an unreadable {path.name} ({exc})") from None
         missing = [c for c in columns if c not in df]
         extra = [c for c in df if c not in columns]
+        if missing and not extra and run_keys and set(missing) <= set(IDENTITY_COLUMNS):
+            if run_keys.get("checkpoint_sha256"):
+                raise self._refuse(f"has a {path.name} written before rows recorded the "
+                                   "checkpoint's checksum, so it cannot show which policy "
+                                   "made its results")
+            df = df.assign(**{c: run_keys[c] for c in missing})
+            missing = []
         if missing or extra:
             raise self._refuse(
                 f"has a {path.name} with other columns than this ippbench version writes "
@@ -301,14 +336,18 @@ class RunStore:
         return df[list(columns)]
 
     def _check_keys(self, df: pd.DataFrame, name: str, run_keys: dict[str, Any]) -> None:
-        """Every row carries this run's keys (a table copied in from another run does not)."""
-        for key, value in run_keys.items():
+        """Every row carries this run's keys (a table copied in from another run does not,
+        nor do rows of a policy file since replaced at the same path)."""
+        for key in (k for k in RUN_KEYS if k in run_keys):
+            value = run_keys[key]
             bad = df[key] != value
             if bad.any():
                 found = df.loc[bad, key].iloc[0]
+                why = ("the policy file has changed since they were written, and the two "
+                       "policies must not be mixed" if key == "checkpoint_sha256" else
+                       "so they belong to another run")
                 raise self._refuse(f"has {int(bad.sum())} rows in {name} with {key}={found!r} "
-                                   f"where this run has {key}={value!r}, so they belong to "
-                                   "another run")
+                                   f"where this run has {key}={value!r}: {why}")
 
     def check_tables(self, episodes: pd.DataFrame | None, steps: pd.DataFrame | None,
                      run_keys: dict[str, Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
@@ -378,7 +417,9 @@ class RunStore:
             root_seed: Recorded in a new ``provenance.json``.
             argv: This invocation's arguments, appended to ``provenance.json``.
             run_keys: Column values every row of this run carries (:data:`RUN_KEYS`); rows
-                that differ are refused. ``None``: not checked.
+                that differ are refused, except in ``label``: rows under another label
+                are relabelled (``relabelled_from`` then names the old label). ``None``:
+                not checked.
 
         Returns:
             Indices of the missions already in ``episodes.parquet``.
@@ -390,21 +431,32 @@ class RunStore:
         """
         self.lock()
         resumed = self.check_config(config)
+        run_keys = dict(run_keys or {})
+        label = run_keys.pop("label", None)  # may change: a relabel, checked below
         prov = self._read_provenance(self.episodes_path.exists() or self.steps_path.exists())
-        episodes, steps = self.check_tables(self._read_table(self.episodes_path,
-                                                             EPISODE_COLUMNS),
-                                            self._read_table(self.steps_path, STEP_COLUMNS),
-                                            run_keys or {})
+        fill = {**run_keys, "label": label} if run_keys else {}
+        episodes, steps = self.check_tables(
+            self._read_table(self.episodes_path, EPISODE_COLUMNS, fill),
+            self._read_table(self.steps_path, STEP_COLUMNS, fill), run_keys)
         self._remove_stale_temporaries()
-        if not resumed:
+        old_labels = sorted(set(episodes["label"].dropna()) - {label}) if label else []
+        self.relabelled_from = old_labels[0] if old_labels else None
+        if not resumed or _planner_label(self._old_config) != _planner_label(config):
             self._write(self.config_path, yaml.safe_dump(
                 {k: v for k, v in config.items() if k not in RESUMABLE_KEYS},
                 sort_keys=False).encode())
         prov = prov or {**provenance(root_seed), "invocations": []}
         prov["invocations"].append({"time_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                                     "argv": argv, "resumed": resumed,
-                                    "n_missions": config.get("n_missions")})
+                                    "n_missions": config.get("n_missions"),
+                                    **({"relabelled_from": self.relabelled_from}
+                                       if self.relabelled_from else {})})
         self._write(self.provenance_path, json.dumps(prov, indent=2).encode())
+        if label is not None and (len(episodes) or len(steps)):
+            episodes, steps = episodes.assign(label=label), steps.assign(label=label)
+            if self.relabelled_from or (steps["label"] != label).any():
+                self._write(self.steps_path, parquet_bytes(steps))
+                self._write(self.episodes_path, parquet_bytes(episodes))
         self.episodes, self.steps = episodes, steps
         return set(self.episodes["mission_index"].astype(int))
 
@@ -447,3 +499,59 @@ def io_error(what: str, path: Path, exc: OSError) -> IppbenchError:
     reason = exc.strerror or str(exc)
     name = exc.filename if exc.filename not in (None, str(path)) else None
     return IppbenchError(f"{what} {str(path)!r}: {reason}" + (f" ({name})" if name else ""))
+
+
+def load_episodes(paths: list[Path]) -> pd.DataFrame:
+    """Every ``episodes.parquet`` under ``paths`` (directories are searched recursively,
+    files taken as they are), concatenated.
+
+    Rows written before episodes carried their identity get the identity columns from
+    their run directory's ``config.yaml`` (:func:`backfill_identity`).
+
+    Raises:
+        IppbenchError: A path that does not exist, no file found, an unreadable file, or
+            an old file without a readable ``config.yaml`` beside it.
+    """
+    for p in paths:
+        if not Path(p).exists():
+            raise IppbenchError(f"{str(p)!r} does not exist")
+    files = sorted({f for p in paths for f in (Path(p).rglob("episodes.parquet")
+                                               if Path(p).is_dir() else [Path(p)])})
+    if not files:
+        raise IppbenchError(f"no episodes.parquet under {', '.join(map(str, paths))}")
+    frames = []
+    for f in files:
+        try:
+            df = pd.read_parquet(f)
+        except Exception as exc:  # pyarrow raises several types for a damaged file
+            raise IppbenchError(f"cannot read {str(f)!r}: {exc}") from None
+        missing = [c for c in IDENTITY_COLUMNS if c not in df]
+        frames.append(backfill_identity(df, f, missing) if missing else df)
+    return pd.concat(frames, ignore_index=True)
+
+
+def backfill_identity(df: pd.DataFrame, path: Path, missing: list[str]) -> pd.DataFrame:
+    """``df`` (read from ``path``) with its ``missing`` identity columns computed from the
+    run's ``config.yaml``; a learned planner's ``checkpoint_sha256`` is ``"unknown"``, since
+    no one recorded which policy file made the rows.
+
+    Raises:
+        IppbenchError: If ``config.yaml`` is missing or not a run config.
+    """
+    from ippbench.registry import registry
+
+    cfg_path = Path(path).parent / "config.yaml"
+    try:
+        config = yaml.safe_load(cfg_path.read_text())
+        params = config["planner"]["params"]
+        needs_checkpoint = registry.get(config["planner"]["name"]).needs_checkpoint
+        ids = identity_columns(config, params, "unknown" if needs_checkpoint else "")
+    except (OSError, yaml.YAMLError, KeyError, TypeError, IppbenchError) as exc:
+        raise IppbenchError(
+            f"{str(path)!r} was written before episodes recorded their variant "
+            f"({', '.join(missing)}), and its run's config.yaml, which would supply them, "
+            f"cannot be read ({type(exc).__name__}: {exc}); re-run it or leave it out"
+        ) from None
+    if needs_checkpoint:
+        ids["config_hash"] = identity_columns(config, params, "")["config_hash"]
+    return df.assign(**{c: ids[c] for c in missing})

@@ -14,6 +14,7 @@ from typing import Any
 
 from threadpoolctl import threadpool_limits
 
+from ippbench import identity
 from ippbench.aggregate import aggregate, format_summary
 from ippbench.config import RunConfig
 from ippbench.episode import run_episode
@@ -28,10 +29,8 @@ from missions.protocols import check_protocol
 
 
 def formulation_params(cfg: RunConfig) -> dict[str, Any]:
-    f = cfg.formulation
-    if f.name == "ours":
-        return {"normalise": f.normalise}
-    return {"beta": f.beta, "undecided_margin": f.undecided_margin}
+    """The parameters of ``cfg.formulation`` that apply to its formulation."""
+    return identity.formulation_params(dataclasses.asdict(cfg.formulation))
 
 
 def make_run_planner(cfg: RunConfig):
@@ -58,10 +57,18 @@ def validate_run(cfg: RunConfig) -> Mission:
     return mission
 
 
+def config_data(cfg: RunConfig) -> dict[str, Any]:
+    """``cfg`` as plain data (what ``config.yaml`` holds and the run's hash digests)."""
+    return dataclasses.asdict(cfg)
+
+
 def run_keys(cfg: RunConfig, planner, formulation, spec) -> dict[str, Any]:
     """The columns identifying the run (:data:`~ippbench.results.RUN_KEYS`), the same on
-    every row of both tables."""
-    return {"planner": cfg.planner.name, "planner_id": planner.id,
+    every row of both tables: names, versions and the identity of
+    :func:`ippbench.identity.identity_columns`."""
+    return {**identity.identity_columns(config_data(cfg), planner.get_params(),
+                                        planner.checkpoint_sha256()),
+            "planner": cfg.planner.name, "planner_id": planner.id,
             "formulation": formulation.label,
             "formulation_id": getattr(formulation, "variant", formulation.name)
             + f"-v{formulation.version}",
@@ -78,6 +85,7 @@ def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
     it = tqdm(indices, desc=f"{cfg.planner.name}/{cfg.formulation.name} {cfg.mission.name}",
               unit="mission", disable=not progress, file=sys.stderr)
     planner = make_run_planner(cfg)
+    keys: dict[str, Any] = {}
     # Small-matrix linear algebra is slower with BLAS threads than without on few cores.
     with threadpool_limits(1):
         for i in it:
@@ -87,7 +95,7 @@ def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
             key = (cfg.seed, cfg.protocol.name, spec.feature, i)
             res = run_episode(mission, planner, formulation, mission_seed(*key, "sensor"),
                               mission_seed(*key, "planner"))
-            keys = run_keys(cfg, planner, formulation, spec)
+            keys = keys or run_keys(cfg, planner, formulation, spec)  # the same every mission
             episode = {**keys, "mission_index": i, "f_th": spec.f_th,
                        "l_gp": spec.l_gp_encoded,
                        "interesting_classes": ",".join(map(str, spec.interesting_classes)),
@@ -114,6 +122,9 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
     with RunStore(run_dir) as store:  # the lock is held until the last mission is written
         done = store.open(config_dict, cfg.seed, argv, keys)
         todo = [i for i in range(int(cfg.n_missions)) if i not in done]
+        if store.relabelled_from:
+            print(f"relabelled {run_dir}: {store.relabelled_from!r} -> {keys['label']!r}",
+                  file=sys.stderr)
         if done:
             print(f"resuming {run_dir}: {len(done)} missions done, {len(todo)} to run",
                   file=sys.stderr)
@@ -128,17 +139,15 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
 
 def summarize(paths: list[Path]) -> str:
     """Aggregate every ``episodes.parquet`` under ``paths`` (mean over missions per seed,
-    then mean (std) over seeds)."""
-    import pandas as pd
+    then mean (std) over seeds), one row per mission, protocol, label and formulation.
 
-    for p in paths:
-        if not Path(p).exists():
-            raise IppbenchError(f"{str(p)!r} does not exist")
-    files = sorted({f for p in paths for f in (Path(p).rglob("episodes.parquet")
-                                               if Path(p).is_dir() else [Path(p)])})
-    if not files:
-        raise IppbenchError(f"no episodes.parquet under {', '.join(map(str, paths))}")
-    episodes = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    Raises:
+        IppbenchError: Unreadable or missing files, or two variants under one label
+            (:func:`ippbench.aggregate.check_variants`).
+    """
+    from ippbench.results import load_episodes
+
+    episodes = load_episodes(list(paths))
     return ("mean over missions per seed, then mean (std) over seeds; accuracy metrics x100, "
             "replanning time in s\n" + format_summary(aggregate(episodes)))
 

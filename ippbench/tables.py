@@ -1,10 +1,14 @@
 """LaTeX tables shaped like the paper's Tables I and III, generated from episode tables.
 
 Every number comes from results (mean over missions per seed, then mean and std over seeds,
-accuracy ×100); nothing is typed in. Marking follows the paper: the best mean of a column
-block is **bold**; the second best is underlined if the two standard-deviation intervals
-overlap (``|m1 − m2| <= s1 + s2``). :func:`comparison_markdown` puts measured numbers next
-to the paper's reference numbers (``paper_tables/paper_reference.csv``, data, not results).
+accuracy ×100); nothing is typed in. Rows are row labels (``label``: ``planner.label``, by
+default the planner's name; the built-in planners' default labels print as the paper's
+names, e.g. ``RL-Ours``, any other label as itself, LaTeX-escaped), one block per mission
+name; two variants under one label are refused (:func:`ippbench.aggregate.check_variants`).
+Marking follows the paper: the best mean of a column block is **bold**; the second best is
+underlined if the two standard-deviation intervals overlap (``|m1 − m2| <= s1 + s2``).
+:func:`comparison_markdown` puts measured numbers next to the paper's reference numbers
+(``paper_tables/paper_reference.csv``, data, not results).
 """
 
 from __future__ import annotations
@@ -26,6 +30,40 @@ METRIC_TEX = {"ii": r"II$\uparrow$", "unc": r"Unc.$\downarrow$", "mll": r"MLL$\d
 PLANNER_TEX = {"rl_ours": "RL-Ours", "rl_base_c": "RL-Base-C", "rl_base_d": "RL-Base-D",
                "mcts": "MCTS", "cmaes": "CMA-ES", "greedy": "Greedy", "coverage": "Coverage"}
 PLANNER_ORDER = ("rl_ours", "rl_base_c", "rl_base_d", "mcts", "cmaes", "greedy", "coverage")
+#: Table III's order (the paper's): the online planners, then any other by label.
+TABLE3_ORDER = ("greedy", "mcts", "cmaes")
+#: Planners whose plan is fixed before the flight: no replanning time is reported.
+NO_REPLANNING = ("coverage",)
+#: Mission names listed first (the synthetic missions), then any other in sorted order.
+MISSION_ORDER = ("continuous", "discrete")
+_TEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
+                "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
+                "^": r"\textasciicircum{}"}
+
+
+def tex_escape(text: str) -> str:
+    """``text`` with LaTeX's special characters escaped (``random_walk`` ->
+    ``random\\_walk``), so any label renders as itself."""
+    return "".join(_TEX_SPECIAL.get(ch, ch) for ch in str(text))
+
+
+def display_label(label: str, planner: str) -> str:
+    """A row's LaTeX name: the paper's name for a built-in planner under its default
+    label, else the escaped label."""
+    return PLANNER_TEX[label] if label == planner and label in PLANNER_TEX \
+        else tex_escape(label)
+
+
+def missions_in(episodes: pd.DataFrame) -> list[tuple[str, str]]:
+    """``(mission, feature)`` blocks in table order: continuous before discrete, the
+    synthetic missions first."""
+    pairs = set(zip(episodes["mission"], episodes["feature"], strict=True))
+    rank = {m: i for i, m in enumerate(MISSION_ORDER)}
+    return sorted(pairs, key=lambda mf: (mf[1] != "continuous", rank.get(mf[0], 99), mf[0]))
+
+
+def mission_title(mission: str) -> str:
+    return tex_escape(mission[:1].upper() + mission[1:])
 REFERENCE_CSV = Path(__file__).resolve().parents[1] / "paper_tables" / "paper_reference.csv"
 
 
@@ -53,23 +91,27 @@ def cell(mean: float, std: float, mark: str, digits: int = 1) -> str:
     return rf"{m} {{\scriptsize({std:.2f})}}"
 
 
-def _rows(agg: pd.DataFrame, feature: str) -> list[tuple[str, str]]:
-    sub = agg[agg["feature"] == feature]
-    pairs = {(p, f) for p, f in zip(sub["planner"], sub["formulation"], strict=True)}
+def _rows(agg: pd.DataFrame, mission: str) -> list[tuple[str, str]]:
+    """``(label, formulation)`` rows of a mission block, built-in planners in the paper's
+    order, then by label."""
+    sub = agg[agg["mission"] == mission]
+    planner_of = dict(zip(sub["label"], sub["planner"], strict=True))
+    pairs = {(lab, f) for lab, f in zip(sub["label"], sub["formulation"], strict=True)}
     rank = {p: i for i, p in enumerate(PLANNER_ORDER)}
-    return sorted(pairs, key=lambda pf: (rank.get(pf[0], 99), pf[0], pf[1]))
+    return sorted(pairs, key=lambda lf: (rank.get(planner_of[lf[0]], 99), lf[0], lf[1]))
 
 
-def formulation_blind(episodes: pd.DataFrame, feature: str, planner: str,
+def formulation_blind(episodes: pd.DataFrame, mission: str, label: str,
                       formulations: list[str]) -> bool:
-    """True when ``planner`` scored exactly the same on the same missions under every one of
-    ``formulations`` (a planner that ignores the belief, such as ``coverage``): its rows would
-    repeat one result, and marking both copies would count it twice."""
+    """True when the variant ``label`` scored exactly the same on the same missions under
+    every one of ``formulations`` (a planner that ignores the belief, such as
+    ``coverage``): its rows would repeat one result, and marking both copies would count it
+    twice."""
     if len(formulations) < 2:
         return False
     key = ["protocol", "seed", "mission_index"]
-    cols = list(FEATURE_METRICS[feature])
-    sel = episodes[(episodes["feature"] == feature) & (episodes["planner"] == planner)]
+    sel = episodes[(episodes["mission"] == mission) & (episodes["label"] == label)]
+    cols = list(FEATURE_METRICS[sel["feature"].iloc[0]])
     frames = [sel[sel["formulation"] == f].set_index(key)[cols].sort_index()
               for f in formulations]
     first = frames[0]
@@ -78,23 +120,33 @@ def formulation_blind(episodes: pd.DataFrame, feature: str, planner: str,
                for fr in frames[1:])
 
 
-def _table1_rows(episodes: pd.DataFrame, agg: pd.DataFrame, feature: str
+def _table1_rows(episodes: pd.DataFrame, agg: pd.DataFrame, mission: str
                  ) -> list[tuple[str, str, str]]:
-    """``(planner, formulation, label)`` rows of Table I; a formulation-blind planner once."""
-    rows = _rows(agg, feature)
+    """``(label, formulation, tex)`` rows of Table I; a formulation-blind variant once."""
+    rows = _rows(agg, mission)
+    sub = agg[agg["mission"] == mission]
+    planner_of = dict(zip(sub["label"], sub["planner"], strict=True))
     out: list[tuple[str, str, str]] = []
-    for p in dict.fromkeys(p for p, _ in rows):
-        forms = [f for q, f in rows if q == p]
-        name = PLANNER_TEX.get(p, p)
-        if formulation_blind(episodes, feature, p, forms):
-            out.append((p, forms[0], f"{name} (any)"))
+    for lab in dict.fromkeys(lab for lab, _ in rows):
+        forms = [f for q, f in rows if q == lab]
+        name = display_label(lab, planner_of[lab])
+        if formulation_blind(episodes, mission, lab, forms):
+            out.append((lab, forms[0], f"{name} (any)"))
         else:
-            out += [(p, f, f"{name} ({f})") for f in forms]
+            out += [(lab, f, f"{name} ({tex_escape(f)})") for f in forms]
     return out
 
 
+#: The grouping of every table: one row per variant label and formulation, per mission.
+TABLE_GROUP = ["mission", "feature", "protocol", "label", "formulation"]
+
+
 def _agg(episodes: pd.DataFrame) -> pd.DataFrame:
-    return aggregate(episodes, ["feature", "protocol", "planner", "formulation"])
+    """:func:`aggregate` per :data:`TABLE_GROUP`, with each group's planner name beside it
+    (one per group: :func:`~ippbench.aggregate.check_variants` refuses more)."""
+    agg = aggregate(episodes, TABLE_GROUP)
+    planners = episodes[[*TABLE_GROUP, "planner"]].drop_duplicates(TABLE_GROUP)
+    return agg.merge(planners, on=TABLE_GROUP, how="left")
 
 
 def _lookup(agg: pd.DataFrame, **keys) -> pd.Series | None:
@@ -105,56 +157,72 @@ def _lookup(agg: pd.DataFrame, **keys) -> pd.Series | None:
 
 
 def render_table1(episodes: pd.DataFrame) -> str:
-    """Table I: planners × {Static, Varying} × metrics, per feature type, + replanning time."""
+    """Table I: variants × {Static, Varying} × metrics, per mission, + replanning time."""
     agg = _agg(episodes)
     lines = [r"\begin{tabular}{@{}llcccccccc c@{}}", r"\toprule",
              r" & & \multicolumn{4}{c}{Static $\mathcal{H}$} & \multicolumn{4}{c}{Varying "
              r"$\mathcal{H}$} & Replanning \\"]
-    for feature in ("continuous", "discrete"):
-        rows = _table1_rows(episodes, agg, feature)
-        if not rows:
-            continue
+    for mission, feature in missions_in(episodes):
+        rows = _table1_rows(episodes, agg, mission)
         metrics = FEATURE_METRICS[feature]
         head = " & ".join(METRIC_TEX[m] for m in metrics)
-        lines += [r"\midrule", rf"{feature.capitalize()} & Approach & {head} & {head} & "
+        lines += [r"\midrule", rf"{mission_title(mission)} & Approach & {head} & {head} & "
                   r"time [s]$\downarrow$ \\", r"\midrule"]
-        body: dict[tuple[str, str], list[str]] = {(p, f): [] for p, f, _ in rows}
+        body: dict[tuple[str, str], list[str]] = {(lab, f): [] for lab, f, _ in rows}
         for protocol in ("static", "varying"):
             for m in metrics:
-                stats = [_lookup(agg, feature=feature, protocol=protocol, planner=p,
-                                 formulation=f) for p, f, _ in rows]
+                stats = [_lookup(agg, mission=mission, protocol=protocol, label=lab,
+                                 formulation=f) for lab, f, _ in rows]
                 means = [s[f"{m}_mean"] * 100 if s is not None else np.nan for s in stats]
                 stds = [s[f"{m}_std"] * 100 if s is not None else np.nan for s in stats]
-                for (p, f, _), mean, std, mk in zip(rows, means, stds,
-                                                     marks(means, stds, DIRECTION[m]),
-                                                     strict=True):
-                    body[(p, f)].append(cell(mean, std, mk, 2 if m == "rmse" else 1))
-        for p, f, label in rows:
-            sel = episodes[(episodes["feature"] == feature) & (episodes["planner"] == p)
+                for (lab, f, _), mean, std, mk in zip(rows, means, stds,
+                                                       marks(means, stds, DIRECTION[m]),
+                                                       strict=True):
+                    body[(lab, f)].append(cell(mean, std, mk, 2 if m == "rmse" else 1))
+        for lab, f, tex in rows:
+            sel = episodes[(episodes["mission"] == mission) & (episodes["label"] == lab)
                            & (episodes["formulation"] == f)]
             t = float(sel["replan_time_median_s"].mean())
-            lines.append(f" & {label} & " + " & ".join(body[(p, f)]) +
-                         f" & {t:.3f} \\\\" if p != "coverage" else
-                         f" & {label} & " + " & ".join(body[(p, f)]) + r" & - \\")
+            fixed_plan = sel["planner"].iloc[0] in NO_REPLANNING
+            lines.append(f" & {tex} & " + " & ".join(body[(lab, f)]) +
+                         (r" & - \\" if fixed_plan else f" & {t:.3f} \\\\"))
     lines += [r"\bottomrule", r"\end{tabular}"]
     return "\n".join(lines) + "\n"
+
+
+def table3_labels(episodes: pd.DataFrame, agg: pd.DataFrame, mission: str,
+                  protocol: str) -> list[str]:
+    """Labels compared in Table III's block of ``mission``: the variants with a result
+    there whose planner ran under both ``ours`` and ``prev`` somewhere in ``episodes``
+    (the online planners; a learned policy is trained for one), except a formulation-blind
+    one, in the paper's order (:data:`TABLE3_ORDER`)."""
+    sub = agg[(agg["mission"] == mission) & (agg["protocol"] == protocol)]
+    both = {p for p, fs in episodes.groupby("planner")["formulation"]
+            if {"ours", "prev"} <= set(fs)}
+    out = []
+    for lab in dict.fromkeys(lab for lab, _ in _rows(sub, mission)):
+        rows = sub[sub["label"] == lab]
+        if rows["planner"].iloc[0] in both and not formulation_blind(
+                episodes, mission, lab, sorted(set(rows["formulation"]))):
+            out.append((lab, rows["planner"].iloc[0]))
+    rank = {p: i for i, p in enumerate(TABLE3_ORDER)}
+    return [lab for lab, p in sorted(out, key=lambda lp: (rank.get(lp[1], 99), lp[0]))]
 
 
 def render_table3(episodes: pd.DataFrame, protocol: str = "varying") -> str:
     """Table III: ``ours`` vs ``prev`` per online planner (marks within each planner)."""
     agg = _agg(episodes)
     lines = [r"\begin{tabular}{@{}lllcccc@{}}", r"\toprule"]
-    for feature in ("continuous", "discrete"):
+    for mission, feature in missions_in(episodes):
         metrics = FEATURE_METRICS[feature]
-        planners = [p for p in ("greedy", "mcts", "cmaes")
-                    if _lookup(agg, feature=feature, protocol=protocol, planner=p) is not None]
-        if not planners:
+        labels = table3_labels(episodes, agg, mission, protocol)
+        if not labels:
             continue
         variant = "prev-C" if feature == "continuous" else "prev-D"
-        lines += [rf"{feature.capitalize()} & Policy & IPP & " +
+        lines += [rf"{mission_title(mission)} & Policy & IPP & " +
                   " & ".join(METRIC_TEX[m] for m in metrics) + r" \\", r"\midrule"]
-        for p in planners:
-            stats = {f: _lookup(agg, feature=feature, protocol=protocol, planner=p,
+        for lab in labels:
+            stats = {f: _lookup(agg, mission=mission, protocol=protocol, label=lab,
                                 formulation=f) for f in ("prev", "ours")}
             cols = {f: [] for f in stats}
             for m in metrics:
@@ -165,37 +233,46 @@ def render_table3(episodes: pd.DataFrame, protocol: str = "varying") -> str:
                 for f, mean, std, mk in zip(stats, means, stds,
                                             marks(means, stds, DIRECTION[m]), strict=True):
                     cols[f].append(cell(mean, std, mk, 2 if m == "rmse" else 1))
+            planner = agg.loc[agg["label"] == lab, "planner"].iloc[0]
             for f in ("prev", "ours"):
-                name = PLANNER_TEX[p] if f == "prev" else ""
+                name = display_label(lab, planner) if f == "prev" else ""
                 lines.append(f" & {name} & {variant if f == 'prev' else 'ours'} & " +
                              " & ".join(cols[f]) + r" \\")
-            lines.append(r"\cmidrule(l){2-7}" if p != planners[-1] else r"\midrule")
+            lines.append(r"\cmidrule(l){2-7}" if lab != labels[-1] else r"\midrule")
     lines[-1] = r"\bottomrule"
     lines.append(r"\end{tabular}")
     return "\n".join(lines) + "\n"
 
 
 def comparison_markdown(episodes: pd.DataFrame, reference: Path = REFERENCE_CSV) -> str:
-    """Markdown table: measured mean (std over seeds) beside the paper's Table I/III value."""
+    """Markdown table: measured mean (std over seeds) beside the paper's Table I/III value.
+
+    A row is compared with the paper only on a synthetic mission (``continuous`` /
+    ``discrete``) and under a built-in planner's default label: a relabelled variant or a
+    raster mission is not what the paper measured.
+    """
     agg = _agg(episodes)
     ref = pd.read_csv(reference, comment="#")
-    out = ["| feature | protocol | planner | formulation | metric | ippbench | paper (table) |",
+    out = ["| mission | protocol | label | formulation | metric | ippbench | paper (table) |",
            "|---|---|---|---|---|---|---|"]
-    for _, r in agg.sort_values(["feature", "protocol", "planner", "formulation"]).iterrows():
+    for _, r in agg.sort_values(["feature", "mission", "protocol", "label",
+                                 "formulation"]).iterrows():
         for m in FEATURE_METRICS[r["feature"]]:
+            comparable = r["mission"] == r["feature"] and r["label"] == r["planner"]
             hit = ref[(ref["feature"] == r["feature"]) & (ref["protocol"] == r["protocol"])
                       & (ref["approach"] == r["planner"]) & (ref["formulation"] ==
                                                               r["formulation"])
-                      & (ref["metric"] == m)]
+                      & (ref["metric"] == m)] if comparable else ref.iloc[:0]
             paper = "; ".join(f"{x.mean} ({x.std}) [{x.table}]" for x in hit.itertuples()) \
                 or "-"
             mine = f"{r[f'{m}_mean'] * 100:.2f} ({r[f'{m}_std'] * 100:.2f})"
-            out.append(f"| {r['feature']} | {r['protocol']} | {r['planner']} | "
+            out.append(f"| {r['mission']} | {r['protocol']} | {r['label']} | "
                        f"{r['formulation']} | {m} | {mine} | {paper} |")
     return "\n".join(out) + "\n"
 
 
-#: The paired comparisons ``(A, B)`` behind the paper's claims, as ``(planner, formulation)``;
+#: The paired comparisons ``(A, B)`` behind the paper's claims, as ``(label, formulation)``
+#: (the built-in planners' default labels);
 #: :func:`paired_markdown` reports each wherever both sides ran on the same missions.
 PAIRED_COMPARISONS = (
     (("mcts", "ours"), ("greedy", "ours")), (("mcts", "prev"), ("greedy", "prev")),
@@ -208,27 +285,28 @@ PAIRED_COMPARISONS = (
 
 
 def paired_markdown(episodes: pd.DataFrame, metric: str = "ii") -> str:
-    """Markdown table of :data:`PAIRED_COMPARISONS` per feature type and protocol: mean of
-    ``A − B`` over paired missions with its 95 % bootstrap interval and the std over seeds of
-    the per-seed mean difference (×100), beside each side's mean (std over seeds)."""
+    """Markdown table of :data:`PAIRED_COMPARISONS` (as ``(label, formulation)``) per mission
+    and protocol: mean of ``A − B`` over paired missions with its 95 % bootstrap interval and
+    the std over seeds of the per-seed mean difference (×100), beside each side's mean (std
+    over seeds)."""
     agg = _agg(episodes)
-    out = [f"| A − B ({metric} ×100) | feature | protocol | pairs | seeds | A mean (std) | "
+    out = [f"| A − B ({metric} ×100) | mission | protocol | pairs | seeds | A mean (std) | "
            "B mean (std) | A − B [95 % CI] | seed std of A − B |",
            "|---|---|---|---|---|---|---|---|---|"]
     for (pa, fa), (pb, fb) in PAIRED_COMPARISONS:
-        for feature in ("continuous", "discrete"):
+        for mission, _feature in missions_in(episodes):
             for protocol in ("static", "varying"):
-                cell_ = {"feature": feature, "protocol": protocol}
-                res = paired_difference(episodes, metric, {**cell_, "planner": pa,
+                cell_ = {"mission": mission, "protocol": protocol}
+                res = paired_difference(episodes, metric, {**cell_, "label": pa,
                                                            "formulation": fa},
-                                        {**cell_, "planner": pb, "formulation": fb})
+                                        {**cell_, "label": pb, "formulation": fb})
                 if res["n"] == 0:
                     continue
-                sa = _lookup(agg, **cell_, planner=pa, formulation=fa)
-                sb = _lookup(agg, **cell_, planner=pb, formulation=fb)
+                sa = _lookup(agg, **cell_, label=pa, formulation=fa)
+                sb = _lookup(agg, **cell_, label=pb, formulation=fb)
                 side = [f"{s[f'{metric}_mean'] * 100:.2f} ({s[f'{metric}_std'] * 100:.2f})"
                         for s in (sa, sb)]
-                out.append(f"| {pa} ({fa}) − {pb} ({fb}) | {feature} | {protocol} | "
+                out.append(f"| {pa} ({fa}) − {pb} ({fb}) | {mission} | {protocol} | "
                            f"{res['n']} | {res['n_seeds']} | {side[0]} | {side[1]} | "
                            f"{res['mean'] * 100:+.2f} [{res['lo'] * 100:+.2f}, "
                            f"{res['hi'] * 100:+.2f}] | {res['seed_std'] * 100:.2f} |")

@@ -27,6 +27,7 @@ inference gains nothing from more). Importing this module does not import torch.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,8 @@ CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
 
 #: (resolved path, mtime_ns, size) -> (checkpoint data without tensors, PolicyNet)
 _CACHE: dict[tuple[str, int, int], tuple[dict[str, Any], Any]] = {}
+#: (resolved path, mtime_ns, size) -> SHA-256 of the file
+_SHA_CACHE: dict[tuple[str, int, int], str] = {}
 
 
 def shipped_checkpoint(name: str) -> Path:
@@ -91,6 +94,22 @@ class RLPlanner(Planner):
     def checkpoint_path(self) -> Path:
         c = self.params.checkpoint
         return Path(c).expanduser() if c else shipped_checkpoint(self.name)
+
+    def checkpoint_sha256(self) -> str:
+        """SHA-256 of the checkpoint file (cached per path, mtime and size)."""
+        p = self.checkpoint_path
+        try:
+            st = p.resolve().stat()
+        except OSError:
+            raise IppbenchError(f"policy checkpoint {str(p)!r} does not exist") from None
+        key = (str(p.resolve()), st.st_mtime_ns, st.st_size)
+        if key not in _SHA_CACHE:
+            h = hashlib.sha256()
+            with open(p, "rb") as f:
+                for chunk in iter(lambda: f.read(1 << 20), b""):
+                    h.update(chunk)
+            _SHA_CACHE[key] = h.hexdigest()
+        return _SHA_CACHE[key]
 
     def validate_params(self) -> None:
         # Fail when the planner is built (before a run touches its directory), not at the

@@ -36,7 +36,17 @@ def synthetic_episodes() -> pd.DataFrame:
                                  "miou": np.nan if cont else ii / 2,
                                  "f1": np.nan if cont else ii / 1.5,
                                  "replan_time_median_s": 0.001 * (1 + len(planner))})
-    return pd.DataFrame(rows)
+    return with_identity(pd.DataFrame(rows))
+
+
+def with_identity(df: pd.DataFrame, **values) -> pd.DataFrame:
+    """``df`` with the identity columns of one default variant per planner/formulation
+    (overridden by ``values``)."""
+    base = {"label": df["planner"], "planner_id": df["planner"] + "-v1",
+            "planner_params": "{}", "checkpoint_sha256": "",
+            "formulation_id": df["formulation"] + "-v1", "formulation_params": "{}",
+            "mission_hash": "m-" + df["mission"]}
+    return df.assign(**{**base, **values})
 
 
 def check_golden(name: str, text: str) -> None:

@@ -7,9 +7,13 @@
     ippbench train planner=rl_ours out_dir=runs/ours resume=true   # continue a run
     ippbench train --cfg job                                       # print the config
 
-The config is ``conf/train.yaml`` over the schema :class:`~planners.ppo.train.TrainConfig`
-(stored in Hydra's ConfigStore as ``train_schema``), so a misspelled key fails when the
-config is composed. Bad values print ``ippbench: error: …`` and exit with status 2.
+The config is ``conf/train/train.yaml`` over the schema
+:class:`~planners.ppo.train.TrainConfig` (stored in Hydra's ConfigStore as
+``train_schema``), so a misspelled key fails when the config is composed. It has a folder
+of its own because Hydra reads every folder beside an app's config as a config group: in
+``conf/``, the run app's ``conf/planner/`` variants would turn this app's plain
+``planner=rl_ours`` key into a group choice. Bad values print ``ippbench: error: …`` and
+exit with status 2.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from pathlib import Path
 
 from ippbench.errors import IppbenchError
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf" / "train"
 
 
 def _task(cfg) -> None:
@@ -45,7 +49,7 @@ def _task(cfg) -> None:
 
 
 def train_app(args: list[str]) -> None:
-    """Compose ``conf/train.yaml`` with Hydra overrides ``args`` and train."""
+    """Compose ``conf/train/train.yaml`` with Hydra overrides ``args`` and train."""
     import hydra
     from hydra.core.config_store import ConfigStore
 

@@ -70,7 +70,7 @@ EVAL_SEED_OFFSET = 10_000
 
 @dataclass
 class TrainConfig:
-    """Every knob of a training run (also the schema of ``conf/train.yaml``)."""
+    """Every knob of a training run (also the schema of ``conf/train/train.yaml``)."""
 
     planner: str = "rl_ours"  # rl_ours | rl_base_c | rl_base_d: fixes formulation + missions
     total_timesteps: int = 200_000  # env steps in total (a resumed run counts earlier ones)
