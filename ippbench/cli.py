@@ -16,12 +16,22 @@ with status 2, without a traceback.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import os
 import re
 import sys
+from collections.abc import Iterator
 from pathlib import Path
+from typing import NoReturn
 
-from ippbench.errors import IppbenchError, unknown_name_error
+from ippbench.errors import (
+    IppbenchError,
+    closest_match,
+    hydra_error_message,
+    os_error_message,
+    unknown_name_error,
+)
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
 
@@ -103,6 +113,8 @@ def precheck_overrides(args: list[str]) -> None:
         if not m:
             continue
         group, value = m.groups()
+        if re.fullmatch(r"[a-z_]+\(.*\)", value):
+            continue  # Hydra's sweep syntax (choice(...), glob(...), range(...)): Hydra checks
         known = planner_options() if group == "planner" else _group_options(group)
         for choice in value.split(","):
             if choice and choice not in known:
@@ -128,6 +140,25 @@ def remove_empty_dirs(leaf: Path, stop: Path) -> None:
         d.rmdir()
 
 
+def check_known_keys(data: dict, schema: dict, prefix: str = "") -> None:
+    """Refuse keys of ``data`` that the schema ``schema`` (the config as its dataclasses
+    hold it) lacks: a ``+key=value`` override adds them past the schema check, and they
+    would enter the run's hash without meaning anything.
+
+    Raises:
+        IppbenchError: Naming the first unknown key and the closest known one.
+    """
+    for key, value in data.items():
+        if key not in schema:
+            known = [str(k) for k in schema]
+            hint = closest_match(str(key), known)
+            raise IppbenchError(f"unknown config key {prefix + str(key)!r} (added with +?); "
+                                f"known here: {', '.join(known)}"
+                                + (f". Did you mean {hint!r}?" if hint else ""))
+        if isinstance(value, dict) and isinstance(schema[key], dict):
+            check_known_keys(value, schema[key], f"{prefix}{key}.")
+
+
 def _run_task(cfg) -> None:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
@@ -140,6 +171,7 @@ def _run_task(cfg) -> None:
         obj = OmegaConf.to_object(cfg)
         data = {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()
                 if k != "hydra"}
+        check_known_keys(data, dataclasses.asdict(obj))
         execute_run(obj, run_dir, data, sys.argv[1:])
     except IppbenchError as exc:
         if created:  # leave no empty directories behind for a rejected config
@@ -155,10 +187,48 @@ def run_app(args: list[str]) -> None:
     if not (CONF_DIR / "config.yaml").is_file():
         raise IppbenchError(f"config directory {CONF_DIR} is missing; install ippbench from "
                             "its source tree with `pip install -e .`")
+    check_hydra_args(args, "run")
     precheck_overrides(args)
     register_configs()
     sys.argv = ["ippbench run", *args]
-    hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")(_run_task)()
+    with hydra_errors_raised():
+        hydra.main(config_path=str(CONF_DIR), config_name="config",
+                   version_base="1.3")(_run_task)()
+
+
+def check_hydra_args(args: list[str], app: str) -> None:
+    """Parse ``args`` with Hydra's own argument parser first, so that a bad flag is one
+    ``IppbenchError`` line instead of argparse's usage text.
+
+    Raises:
+        IppbenchError: For an unknown flag or a flag between the overrides.
+    """
+    from hydra._internal.utils import get_args_parser
+
+    parser = get_args_parser()
+
+    def error(message: str) -> NoReturn:
+        raise IppbenchError(f"{message}; flags such as -m/--multirun come before the "
+                            f"overrides (ippbench {app} -m seed=0,1 ...); "
+                            f"ippbench {app} --help lists them")
+
+    parser.error = error  # type: ignore[method-assign]
+    parser.parse_args(args)
+
+
+@contextlib.contextmanager
+def hydra_errors_raised() -> Iterator[None]:
+    """Make Hydra raise its errors instead of printing them and exiting with status 1, so
+    :func:`main` reports them like every other user mistake (one line, status 2)."""
+    old = os.environ.get("HYDRA_FULL_ERROR")
+    os.environ["HYDRA_FULL_ERROR"] = "1"
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("HYDRA_FULL_ERROR", None)
+        else:
+            os.environ["HYDRA_FULL_ERROR"] = old
 
 
 def list_planners() -> str:
@@ -191,6 +261,11 @@ def write_tables_cli(args: list[str]) -> None:
     ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
     ap.add_argument("--out", type=Path, default=None,
                     help="output folder (default: <first path>/tables)")
+
+    def error(message: str) -> NoReturn:
+        raise IppbenchError(f"tables: {message} (usage: ippbench tables PATH... [--out DIR])")
+
+    ap.error = error  # type: ignore[method-assign]
     ns = ap.parse_args(args)
     episodes = load_episodes(ns.paths)
     out = ns.out or (ns.paths[0] if ns.paths[0].is_dir() else ns.paths[0].parent) / "tables"
@@ -198,39 +273,71 @@ def write_tables_cli(args: list[str]) -> None:
         print(path)
 
 
+def _dispatch(argv: list[str]) -> None:
+    if not argv or argv[0] in ("-h", "--help", "help"):
+        print(USAGE)
+        return
+    cmd, rest = argv[0], argv[1:]
+    if cmd == "--version":
+        from ippbench import __version__
+
+        print(f"ippbench {__version__}")
+    elif cmd == "run":
+        run_app(rest)
+    elif cmd == "planners":
+        print(list_planners())
+    elif cmd == "train":
+        from planners.ppo.cli import train_app
+
+        train_app(rest)
+    elif cmd == "tables":
+        write_tables_cli(rest)
+    elif cmd == "summarize":
+        from ippbench.runner import summarize
+
+        if not rest:
+            raise IppbenchError("summarize needs at least one results directory or file")
+        print(summarize([Path(p) for p in rest]))
+    else:
+        raise unknown_name_error("command", cmd,
+                                 ["run", "train", "planners", "summarize", "tables"])
+
+
+def is_config_error(exc: BaseException) -> bool:
+    """Whether ``exc`` is Hydra's or OmegaConf's complaint about the command line or a config
+    (a typo, an unparsable override, a value of the wrong type, an unknown option)."""
+    return type(exc).__module__.split(".")[0] in ("hydra", "omegaconf")
+
+
+def fail(message: str, status: int = 2) -> NoReturn:
+    """Print ``ippbench: <message>`` as one line on stderr and exit with ``status``."""
+    print(f"ippbench: {' '.join(message.split())}", file=sys.stderr)
+    sys.exit(status)
+
+
 def main(argv: list[str] | None = None) -> None:
+    """The ``ippbench`` command (see the module docstring).
+
+    Every user mistake ends in one line ``ippbench: error: …`` on stderr and exit status 2:
+    :class:`IppbenchError`, Hydra's and OmegaConf's errors about the command line or a
+    config, and failed file operations (a read-only or full disk, a path under a file).
+    Ctrl-C ends in one line and status 130; a finished mission is never lost, so the same
+    command resumes. Anything else is a bug and keeps its traceback.
+    """
     argv = sys.argv[1:] if argv is None else list(argv)
+    resumable = bool(argv) and argv[0] in ("run", "train")
     try:
-        if not argv or argv[0] in ("-h", "--help", "help"):
-            print(USAGE)
-            return
-        cmd, rest = argv[0], argv[1:]
-        if cmd == "--version":
-            from ippbench import __version__
-
-            print(f"ippbench {__version__}")
-        elif cmd == "run":
-            run_app(rest)
-        elif cmd == "planners":
-            print(list_planners())
-        elif cmd == "train":
-            from planners.ppo.cli import train_app
-
-            train_app(rest)
-        elif cmd == "tables":
-            write_tables_cli(rest)
-        elif cmd == "summarize":
-            from ippbench.runner import summarize
-
-            if not rest:
-                raise IppbenchError("summarize needs at least one results directory or file")
-            print(summarize([Path(p) for p in rest]))
-        else:
-            raise unknown_name_error("command", cmd,
-                                     ["run", "train", "planners", "summarize", "tables"])
+        _dispatch(argv)
     except IppbenchError as exc:
-        print(f"ippbench: error: {exc}", file=sys.stderr)
-        sys.exit(2)
+        fail(f"error: {exc}")
+    except KeyboardInterrupt:
+        fail("interrupted; re-run to resume" if resumable else "interrupted", 130)
+    except Exception as exc:
+        if is_config_error(exc):  # before OSError: Hydra's MissingConfigException is one
+            fail(f"error: {hydra_error_message(exc)}")
+        if isinstance(exc, OSError):
+            fail(f"error: {os_error_message(exc)}")
+        raise
 
 
 if __name__ == "__main__":

@@ -2,14 +2,18 @@
 
 A user mistake (a bad config value, an unknown planner, a broken raster) raises
 :class:`IppbenchError` with one message that names the bad value and what is allowed. The
-CLI prints the message without a traceback and exits with status 2; anything else is a bug
-and keeps its traceback.
+CLI prints the message as one line ``ippbench: error: …`` without a traceback and exits
+with status 2, as it does for Hydra's own parse and composition errors (reworded by
+:func:`hydra_error_message`) and for failed file operations (:func:`io_error`); Ctrl-C
+prints one line and exits with 130. Anything else is a bug and keeps its traceback.
 """
 
 from __future__ import annotations
 
 import difflib
+import re
 from collections.abc import Iterable
+from pathlib import Path
 
 
 class IppbenchError(ValueError):
@@ -54,3 +58,73 @@ def check_positive(name: str, value: float, *, allow_zero: bool = False) -> floa
         bound = ">= 0" if allow_zero else "> 0"
         raise IppbenchError(f"{name} must be a finite number {bound}, got {value!r}")
     return v
+
+
+def io_error(what: str, path: str | Path | None, exc: OSError) -> IppbenchError:
+    """One-line user error for a failed file operation: ``what 'path': reason``.
+
+    ``reason`` is the OS's (``Permission denied``, ``No space left on device``, ...); the
+    file the OS names is added when it is not ``path`` itself.
+    """
+    reason = exc.strerror or str(exc)
+    named = None if exc.filename is None else str(exc.filename)
+    where = f" {str(path)!r}" if path is not None else ""
+    extra = f" ({named})" if named and named != str(path) else ""
+    return IppbenchError(f"{what}{where}: {reason}{extra}")
+
+
+#: Lines of Hydra's and OmegaConf's error text that locate the node or suggest a workaround
+#: rather than describe the mistake.
+_NOISE_LINES = re.compile(r"^\s*((full_key|object_type|reference_type|value|key)\b\s*[:=]"
+                          r"|To append to your config use)")
+
+
+def hydra_error_message(exc: BaseException) -> str:
+    """Hydra's or OmegaConf's multi-line error text for a bad command line, as one line.
+
+    An unknown key becomes ``unknown config key 'mision.budget_s' ('mision' is not one of
+    …). Did you mean 'mission'?`` (Hydra's own text suggests ``+key=…``, which would add the
+    typo to the config). Otherwise keeps the lines that describe the mistake (``Value 'abc'
+    of type 'str' could not be converted to Integer``, the available options of a group)
+    and drops the node-location lines and the config search path.
+    """
+    cause = exc.__cause__
+    key, parent = getattr(cause, "key", None), getattr(cause, "parent_node", None)
+    if type(cause).__name__ in ("ConfigKeyError", "ConfigAttributeError") \
+            and key is not None and parent is not None:
+        try:
+            known = [str(k) for k in parent.keys() if k != "hydra"]
+        except Exception:
+            known = []
+        full = getattr(cause, "full_key", None) or key
+        override = re.search(r"override '([^']+)'", str(exc))
+        msg = (f"unknown config key {override.group(1) if override else full!r} ({str(key)!r} "
+               f"is not one of: {', '.join(known)})")
+        hint = closest_match(str(key), known)
+        return msg + (f". Did you mean {hint!r}?" if hint else "")
+    parts: list[str] = []
+    for e in (exc, cause):
+        if e is None:
+            continue
+        text = str(getattr(e, "msg", None) or e).split("Config search path:")[0]
+        for line in text.splitlines():
+            line = " ".join(line.split())
+            if line and not _NOISE_LINES.match(line) and line not in parts \
+                    and "HYDRA_FULL_ERROR" not in line:
+                parts.append(line)
+    return "; ".join(p.rstrip(".;:") if i < len(parts) - 1 else p
+                     for i, p in enumerate(parts)) or type(exc).__name__
+
+
+def os_error_message(exc: OSError) -> str:
+    """A failed file operation of unknown origin (e.g. Hydra creating the run directory),
+    as one line naming the path and what is in the way."""
+    import errno
+
+    path = exc.filename
+    where = f" {str(path)!r}" if path is not None else ""
+    if exc.errno in (errno.EEXIST, errno.ENOTDIR):
+        return f"cannot create the directory{where}: a file is in the way ({exc.strerror})"
+    if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        return f"cannot write{where}: {exc.strerror}"
+    return f"file operation on{where} failed: {exc.strerror or exc}"

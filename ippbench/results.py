@@ -36,7 +36,7 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from ippbench.errors import IppbenchError
+from ippbench.errors import IppbenchError, io_error
 from ippbench.identity import IDENTITY_COLUMNS, identity_columns
 
 #: Columns identifying a run, repeated on every row of both tables: names and versions,
@@ -492,13 +492,6 @@ def _ids(indices: Any) -> str:
     """``[0, 3, 5]``, or the first few and a count."""
     ids = [int(i) for i in indices]
     return str(ids) if len(ids) <= 8 else f"[{', '.join(map(str, ids[:8]))}, ...] ({len(ids)})"
-
-
-def io_error(what: str, path: Path, exc: OSError) -> IppbenchError:
-    """One-line user error for a failed file operation: ``what 'path': reason``."""
-    reason = exc.strerror or str(exc)
-    name = exc.filename if exc.filename not in (None, str(path)) else None
-    return IppbenchError(f"{what} {str(path)!r}: {reason}" + (f" ({name})" if name else ""))
 
 
 def load_episodes(paths: list[Path]) -> pd.DataFrame:

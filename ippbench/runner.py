@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ippbench import identity
@@ -24,7 +25,7 @@ from ippbench.mission import Mission
 from ippbench.registry import registry
 from ippbench.results import RunStore
 from ippbench.seeding import mission_seed
-from missions.builders import build_mission
+from missions.builders import build_mission, check_mission_size
 from missions.protocols import check_protocol
 
 
@@ -41,19 +42,31 @@ def make_run_planner(cfg: RunConfig):
 
 
 def validate_run(cfg: RunConfig) -> Mission:
-    """Check every user-facing value of ``cfg``; return mission 0 as a built example."""
+    """Check every user-facing value of ``cfg``; return mission 0 as a built example.
+
+    Everything a run could fail on is tried here, before the run directory is touched:
+    the config's values, the mission's size (steps within the budget, memory of the map:
+    :func:`missions.builders.check_mission_size`), a raster's data, the planner's
+    parameters and capabilities, and a learned planner's checkpoint (loaded and checked
+    against mission 0 by ``Planner.reset``).
+
+    Raises:
+        IppbenchError: For the first bad value found.
+    """
     if int(cfg.n_missions) < 1:
         raise IppbenchError(f"n_missions must be an integer >= 1, got {cfg.n_missions!r}")
     if int(cfg.seed) < 0:
         raise IppbenchError(f"seed must be a non-negative integer, got {cfg.seed!r}")
     check_protocol(cfg.protocol)
+    check_mission_size(cfg.mission)
     mission = build_mission(cfg.mission, cfg.protocol, cfg.seed, 0)
     from missions.builders import check_raster_run  # raster: own name, reachable ROI
     check_raster_run(cfg.mission, cfg.protocol)
     planner_cls = registry.get(cfg.planner.name)
     planner_cls.check_supports(mission.spec, cfg.formulation.name)
-    make_run_planner(cfg)
-    make_formulation(cfg.formulation.name, mission.spec, **formulation_params(cfg))
+    planner = make_run_planner(cfg)
+    formulation = make_formulation(cfg.formulation.name, mission.spec, **formulation_params(cfg))
+    planner.reset(mission.spec, formulation, np.random.default_rng(0))  # loads a checkpoint
     return mission
 
 

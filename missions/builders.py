@@ -8,12 +8,16 @@ planner sees the same missions.
 
 from __future__ import annotations
 
+import os
+from dataclasses import replace
+from pathlib import Path
+
 import numpy as np
 
 from ippbench import rasters
 from ippbench.config import MissionConfig, ProtocolConfig
-from ippbench.errors import IppbenchError
-from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice
+from ippbench.errors import IppbenchError, check_positive
+from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice, move_costs
 from ippbench.mission import Mission, MissionSpec, SensorSpec
 from ippbench.seeding import mission_rng
 from missions.protocols import sample_hyperparameters
@@ -125,11 +129,100 @@ def terrain_field(cfg: MissionConfig, rng: np.random.Generator, l_gp: float
                         f"got {t.source!r}")
 
 
+#: The most steps one mission may take: about 250 times a default mission's ~40. A budget
+#: that allows more would run for days and write millions of step rows per mission.
+MAX_STEPS = 10_000
+#: Bytes per float64 copy of a dense ``n×n`` matrix, and how many such copies a Gaussian map
+#: holds at its peak (covariance, the update's ``W Wᵀ`` and the symmetrised result; the
+#: prior's distance matrix while it is built).
+_F8 = 8
+_DENSE_COPIES = 4
+
+
+def available_memory_bytes() -> int | None:
+    """Memory this process could still allocate (Linux ``MemAvailable``, else the physical
+    memory), or ``None`` where neither is known."""
+    try:
+        for line in Path("/proc/meminfo").read_text().splitlines():
+            if line.startswith("MemAvailable:"):
+                return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE")) * int(os.sysconf("SC_PHYS_PAGES"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def max_steps(cfg: MissionConfig) -> tuple[int, float]:
+    """The most steps a mission of ``cfg`` can take, and the shortest move's flight time in
+    seconds: ``floor(budget_s / t_min)``, since every step flies at least one move."""
+    lattice = Lattice(float(cfg.side_m), float(cfg.lattice_spacing_m))
+    kin = Kinematics(float(cfg.v_max), float(cfg.a_max))
+    t_min = float(move_costs(lattice, ActionSet(float(cfg.move_radius_steps)), kin).min())
+    return int(check_positive("mission.budget_s", cfg.budget_s) // t_min), t_min
+
+
+def memory_estimate_bytes(cfg: MissionConfig, steps: int) -> int:
+    """Peak bytes of one mission's map and ground truth, to the leading order.
+
+    With ``n = grid_size²`` cells: a ``kf`` map holds dense ``n×n`` covariances
+    (:data:`_DENSE_COPIES` of them at the peak of an update), and so does the ``gp``
+    ground-truth generator (the prior's Cholesky factor); a ``gp`` map holds its ``N×n``
+    cross-covariance and ``N×N`` factor for ``N`` measurements (at most one per
+    ``sensor.spacing_m`` flown, plus one per step); a categorical map ``O(n K)``.
+    """
+    n = int(cfg.grid_size) ** 2
+    need = 0
+    if cfg.feature == "continuous" and cfg.terrain.source == "synthetic" \
+            and cfg.terrain.generator in (None, "gp"):
+        need = max(need, _DENSE_COPIES * _F8 * n * n)  # gp_field: Cholesky of the n×n prior
+    if cfg.map == "kf":
+        need = max(need, _DENSE_COPIES * _F8 * n * n)
+    elif cfg.map == "gp":
+        spacing = cfg.sensor.spacing_m or float(cfg.lattice_spacing_m) / 4.0
+        n_meas = float(cfg.v_max) * float(cfg.budget_s) / max(float(spacing), 1e-9) + steps
+        need = max(need, _DENSE_COPIES * _F8 * int(n_meas) * (n + int(n_meas)))
+    else:
+        need = max(need, 16 * _F8 * n * max(int(cfg.n_classes), 1))
+    return need
+
+
+def check_mission_size(cfg: MissionConfig) -> None:
+    """Refuse a mission that could not finish: more than :data:`MAX_STEPS` steps within its
+    budget, or a map that does not fit in the memory available
+    (:func:`memory_estimate_bytes`). Cheap arithmetic, run before anything is allocated.
+
+    Raises:
+        IppbenchError: Naming the value, the estimate and the largest value that fits.
+    """
+    steps, t_min = max_steps(cfg)
+    if steps > MAX_STEPS:
+        raise IppbenchError(
+            f"mission.budget_s={cfg.budget_s:g} allows up to {steps:,} steps per mission (the "
+            f"shortest move flies {t_min:.3g} s), more than the {MAX_STEPS:,} a mission may "
+            f"take; use mission.budget_s <= {MAX_STEPS * t_min:.0f}")
+    avail = available_memory_bytes()
+    need = memory_estimate_bytes(cfg, steps)
+    if avail is not None and need > avail:
+        g = int(cfg.grid_size)
+        while g > 2 and memory_estimate_bytes(replace(cfg, grid_size=g), steps) > avail:
+            g = max(2, int(g * 0.9))
+        raise IppbenchError(
+            f"mission.grid_size={cfg.grid_size} with mission.map={cfg.map!r} needs about "
+            f"{need / 2**30:,.1f} GiB of memory ({cfg.grid_size}² cells), more than the "
+            f"{avail / 2**30:,.1f} GiB available; use mission.grid_size <= {g}")
+
+
 def build_mission(cfg: MissionConfig, protocol: ProtocolConfig, root_seed: int,
                   index: int) -> Mission:
     """Build mission number ``index`` of a run with root seed ``root_seed``."""
     if int(root_seed) < 0:
         raise IppbenchError(f"seed must be a non-negative integer, got {root_seed!r}")
+    if cfg.feature == "discrete" and (int(cfg.n_classes) != cfg.n_classes
+                                      or cfg.n_classes < 2):
+        raise IppbenchError(f"mission.n_classes must be an integer >= 2 for discrete "
+                            f"missions, got {cfg.n_classes!r}")
 
     def stream(name: str) -> np.random.Generator:
         return mission_rng(root_seed, protocol.name, cfg.feature, index, name)

@@ -143,6 +143,13 @@ def test_swapped_checkpoint_in_an_explicit_directory_is_refused(capsys, tmp_path
     code, _, err = cli(capsys, *args[:-2], "n_missions=2", *args[-2:])
     assert_user_error(code, err, "the policy file has changed")
     assert len(pd.read_parquet(d / "episodes.parquet")) == 1
+    # without hydra.run.dir, each policy gets a directory of its own
+    derived = [a for a in args if not a.startswith(("hydra.run.dir", "results_dir"))]
+    for seed in (0, 1):
+        policy(seed)
+        code, _, err = cli(capsys, *derived, f"results_dir={tmp_path / 'derived'}")
+        assert code == 0, err
+    assert len(run_dirs(tmp_path / "derived")) == 2
 
 
 # --- aggregation and tables key on the identity ----------------------------------------------

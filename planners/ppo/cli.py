@@ -53,15 +53,19 @@ def train_app(args: list[str]) -> None:
     import hydra
     from hydra.core.config_store import ConfigStore
 
+    from ippbench.cli import check_hydra_args, hydra_errors_raised
     from planners.ppo.train import TrainConfig
 
     if not (CONF_DIR / "train.yaml").is_file():
         raise IppbenchError(f"config file {CONF_DIR / 'train.yaml'} is missing; install "
                             "ippbench from its source tree with `pip install -e .`")
+    check_hydra_args(args, "train")
     ConfigStore.instance().store(name="train_schema", node=TrainConfig)
     argv = sys.argv
     sys.argv = ["ippbench train", *args]
     try:
-        hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")(_task)()
+        with hydra_errors_raised():
+            hydra.main(config_path=str(CONF_DIR), config_name="train",
+                       version_base="1.3")(_task)()
     finally:
         sys.argv = argv

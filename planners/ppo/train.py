@@ -443,7 +443,13 @@ def train(cfg: TrainConfig) -> Path:
             state: dict[str, Any] = {"evals": [], "wall_s_before": 0.0}
             cloned = False
             if cfg.resume and resume_file.is_file():
-                model = MaskablePPO.load(resume_file, env=vec, device="cpu")
+                try:
+                    model = MaskablePPO.load(resume_file, env=vec, device="cpu")
+                except Exception as exc:  # zipfile, torch and pickle errors of a bad file
+                    raise IppbenchError(
+                        f"cannot resume from {str(resume_file)!r}: it is damaged or not a "
+                        f"training save ({type(exc).__name__}: {exc}); restore it, or delete "
+                        "it to train from scratch") from None
                 model.set_random_seed(int(cfg.seed) + int(model.num_timesteps))
                 prev = read_run_record(ckpt)
                 state["evals"] = prev.get("eval", [])

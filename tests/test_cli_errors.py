@@ -1,0 +1,186 @@
+"""One error path: every user mistake is one ``ippbench: error: …`` line and exit status 2
+(Ctrl-C: one line and 130), with no traceback, and is found before the run directory is
+touched (issue #13, item 4)."""
+
+from __future__ import annotations
+
+import errno
+import pathlib
+import sys
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from hydra.core.global_hydra import GlobalHydra
+
+from ippbench.config import MissionConfig
+from ippbench.errors import IppbenchError
+from missions import builders
+
+from cli_helpers import SMALL, assert_user_error, cli, run_dirs
+
+pytestmark = pytest.mark.unit
+
+
+@pytest.fixture(autouse=True)
+def _isolate_cli(monkeypatch):
+    monkeypatch.setattr(sys, "argv", ["ippbench"])
+    GlobalHydra.instance().clear()
+    yield
+    GlobalHydra.instance().clear()
+
+
+def nothing_written(results: Path) -> bool:
+    return not results.exists() or not any(results.rglob("*"))
+
+
+@pytest.mark.parametrize(("overrides", "pattern"), [
+    (["n_missions=abc"], "Value 'abc' of type 'str' could not be converted to Integer"),
+    (["mision.budget_s=3"], "unknown config key 'mision.budget_s'"),
+    (["planner.params.per_costx=1"], "Did you mean 'per_cost'?"),
+    (["n_missions==3"], "Error parsing override 'n_missions==3'"),
+    (["+foo=1"], "unknown config key 'foo' (added with +?)"),
+    (["+mission.sensor.nois_std=1"], "Did you mean 'noise_std'?"),
+    (["--bogus"], "unrecognized arguments: --bogus"),
+    (["planner=choice(greedy,nope)"], "requires --multirun"),
+    (["mission=discrete", "mission.n_classes=0"], "mission.n_classes must be an integer >= 2"),
+    (["mission.grid_size=1000"], "mission.grid_size=1000 with mission.map='kf' needs about"),
+    (["mission.budget_s=1e9"], "mission.budget_s=1e+09 allows up to 433,012,701 steps"),
+], ids=["type", "key-typo", "param-typo", "parse", "plus-key", "plus-nested", "flag",
+        "sweep-without-m", "n_classes", "grid_size", "budget"])
+def test_mistakes_are_one_line_exit_2(capsys, tmp_path, overrides, pattern):
+    results = tmp_path / "results"
+    code, _, err = cli(capsys, "run", f"results_dir={results}", *SMALL, "n_missions=1",
+                       *overrides)
+    assert_user_error(code, err, pattern)
+    assert nothing_written(results)
+
+
+def test_key_typo_suggests_the_key(capsys, tmp_path):
+    code, _, err = cli(capsys, "run", f"results_dir={tmp_path}", "mision.budget_s=3")
+    assert_user_error(code, err, "Did you mean 'mission'?")
+    assert "+mision" not in err  # Hydra's "append with +" would add the typo to the config
+
+
+def test_memory_estimate_names_a_grid_that_fits(monkeypatch):
+    """A kf map of G×G cells holds ~4 dense (G²)² float64 matrices: G = 100 needs
+    4·8·10⁸ B ≈ 3.0 GiB, G = 56 needs 4·8·56⁴ B ≈ 0.29 GiB; with 1 GiB available the
+    largest grid the 10 %-steps search offers is below 76 (4·8·76⁴ B ≈ 0.99 GiB)."""
+    monkeypatch.setattr(builders, "available_memory_bytes", lambda: 2**30)
+    assert builders.memory_estimate_bytes(MissionConfig(grid_size=100), 40) == 32 * 10**8
+    with pytest.raises(IppbenchError, match=r"needs about 3\.0 GiB .* use mission.grid_size"
+                                            r" <= (\d+)") as exc:
+        builders.check_mission_size(MissionConfig(grid_size=100))
+    g = int(str(exc.value).rsplit("<= ", 1)[1])
+    assert builders.memory_estimate_bytes(MissionConfig(grid_size=g), 40) <= 2**30
+    builders.check_mission_size(MissionConfig(grid_size=g))
+    builders.check_mission_size(MissionConfig())  # the default mission fits
+
+
+def test_step_bound(monkeypatch):
+    """Default mission: the shortest move (5 m at 5 m/s, 3 m/s²) flies 2·√(5/3) ≈ 2.58 s, so
+    100 s allow 38 steps; the bound is MAX_STEPS."""
+    steps, t_min = builders.max_steps(MissionConfig())
+    assert t_min == pytest.approx(2 * (5 / 3) ** 0.5) and steps == 38
+    builders.check_mission_size(MissionConfig(budget_s=builders.MAX_STEPS * t_min * 0.999))
+    with pytest.raises(IppbenchError, match="more than the 10,000 a mission may take"):
+        builders.check_mission_size(MissionConfig(budget_s=builders.MAX_STEPS * t_min * 1.01))
+
+
+def test_run_dir_under_a_file(capsys, tmp_path):
+    f = tmp_path / "a_file"
+    f.write_text("")
+    for run_dir in (f, f / "run"):
+        code, _, err = cli(capsys, "run", f"hydra.run.dir={run_dir}",
+                           f"results_dir={tmp_path}", *SMALL, "n_missions=1")
+        assert_user_error(code, err, "a file is in the way")
+        assert str(run_dir) in err
+
+
+def test_read_only_results_directory(capsys, tmp_path, monkeypatch):
+    """As Hydra creates the run directory (simulated: the tests may run as root, for whom
+    permissions do not apply)."""
+    results = tmp_path / "ro"
+    real = pathlib.Path.mkdir
+
+    def mkdir(self, *args, **kwargs):
+        if str(self).startswith(str(results)):
+            raise PermissionError(errno.EACCES, "Permission denied", str(self))
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(pathlib.Path, "mkdir", mkdir)
+    code, _, err = cli(capsys, "run", f"results_dir={results}", *SMALL, "n_missions=1")
+    assert_user_error(code, err, "Permission denied")
+    assert "cannot write" in err
+
+
+def test_ctrl_c_is_one_line_and_resumes(capsys, tmp_path, monkeypatch):
+    import ippbench.runner
+
+    real = ippbench.runner.run_episode
+    calls = []
+
+    def interrupted(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(ippbench.runner, "run_episode", interrupted)
+    try:
+        code, _, err = cli(capsys, "run", f"results_dir={tmp_path}", *SMALL, "n_missions=3")
+    except KeyboardInterrupt:
+        pytest.fail("Ctrl-C escaped the CLI as a KeyboardInterrupt")
+    assert code == 130
+    assert err.strip().splitlines() == ["ippbench: interrupted; re-run to resume"]
+    monkeypatch.undo()
+    code, _, err = cli(capsys, "run", f"results_dir={tmp_path}", *SMALL, "n_missions=3")
+    assert code == 0, err
+    assert "1 missions done, 2 to run" in err
+    (d,) = run_dirs(tmp_path)
+    assert list(pd.read_parquet(d / "episodes.parquet")["mission_index"]) == [0, 1, 2]
+
+
+def test_rejected_checkpoint_leaves_no_run_directory(capsys, tmp_path):
+    """The checkpoint is loaded and checked while the run is validated, before the store."""
+    pytest.importorskip("torch")
+    from planners.rl import shipped_checkpoint
+
+    results = tmp_path / "results"
+    code, _, err = cli(capsys, "run", f"results_dir={results}", *SMALL, "n_missions=1",
+                       "planner=rl_base_c", "formulation=prev",
+                       f"planner.params.checkpoint={shipped_checkpoint('rl_base_d')}")
+    assert_user_error(code, err, "trained for planner 'rl_base_d', not 'rl_base_c'")
+    assert nothing_written(results)
+
+
+def test_truncated_resume_file(capsys, tmp_path):
+    pytest.importorskip("sb3_contrib")
+    out = tmp_path / "train"
+    out.mkdir()
+    (out / "resume.zip").write_bytes(b"PK\x03\x04 truncated")
+    code, _, err = cli(capsys, "train", "planner=rl_base_c", f"out_dir={out}", "resume=true",
+                       "n_envs=1", "n_steps=16", "batch_size=16", "total_timesteps=32",
+                       "progress=false")
+    assert_user_error(code, err, "cannot resume from")
+    assert "damaged" in err and "resume.zip" in err
+
+
+def test_tables_usage_error_is_one_line(capsys):
+    code, _, err = cli(capsys, "tables")
+    assert_user_error(code, err, "the following arguments are required: paths")
+
+
+def test_unreadable_results_file(capsys, tmp_path):
+    bad = tmp_path / "run" / "episodes.parquet"
+    bad.parent.mkdir()
+    bad.write_bytes(b"not parquet")
+    code, _, err = cli(capsys, "summarize", str(tmp_path))
+    assert_user_error(code, err, "cannot read")
+
+
+def test_hydra_sweep_syntax_passes_the_precheck(capsys, tmp_path):
+    code, _, err = cli(capsys, "run", "-m", f"results_dir={tmp_path}", *SMALL,
+                       "n_missions=1", "planner=choice(greedy,coverage)")
+    assert code == 0, err
+    assert [d.parent.name for d in run_dirs(tmp_path)] == ["coverage-ours", "greedy-ours"]
