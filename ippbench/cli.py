@@ -16,6 +16,7 @@ with status 2, without a traceback.
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import dataclasses
 import os
@@ -160,13 +161,32 @@ def check_known_keys(data: dict, schema: dict, prefix: str = "") -> None:
 
 
 def _run_task(cfg) -> None:
+    """One job: validate and execute the run in Hydra's run directory.
+
+    A single run exits with status 2 on a user error. A job of a sweep records its outcome
+    (:mod:`ippbench.sweep`) and returns, whatever went wrong, so the other jobs still run.
+    """
     from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
     from omegaconf import OmegaConf
 
+    from ippbench import sweep
     from ippbench.runner import execute_run
 
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    hc = HydraConfig.get()
+    run_dir = Path(hc.runtime.output_dir)
     created = is_empty_dir(run_dir)
+    in_sweep = hc.mode == RunMode.MULTIRUN and sweep.active() is not None
+    num, job = (int(hc.job.num), list(hc.overrides.task)) if in_sweep else (0, [])
+
+    def clean() -> None:
+        if created:  # leave no empty directories behind for a rejected config
+            remove_empty_dirs(run_dir, Path(str(cfg.results_dir)))
+
+    if in_sweep and (why := sweep.invalid_reason(num)) is not None:
+        clean()
+        sweep.record(num, job, "invalid", error=why)
+        return
     try:
         obj = OmegaConf.to_object(cfg)
         data = {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()
@@ -174,31 +194,58 @@ def _run_task(cfg) -> None:
         check_known_keys(data, dataclasses.asdict(obj))
         execute_run(obj, run_dir, data, sys.argv[1:])
     except IppbenchError as exc:
-        if created:  # leave no empty directories behind for a rejected config
-            remove_empty_dirs(run_dir, Path(str(cfg.results_dir)))
-        print(f"ippbench: error: {exc}", file=sys.stderr)
-        sys.exit(2)
+        clean()
+        if not in_sweep:
+            print(f"ippbench: error: {exc}", file=sys.stderr)
+            sys.exit(2)
+        sweep.record(num, job, "failed", run_dir, str(exc))
+        print(f"ippbench: error: sweep job {num} ({sweep.describe(job)}) failed: {exc}",
+              file=sys.stderr)
+    except Exception as exc:
+        if not in_sweep:
+            raise
+        clean()
+        sweep.record(num, job, "failed", run_dir, f"{type(exc).__name__}: {exc}", exc)
+        print(f"ippbench: error: sweep job {num} ({sweep.describe(job)}) failed with "
+              f"{type(exc).__name__}: {exc} (traceback in the sweep record)", file=sys.stderr)
+    else:
+        if in_sweep:
+            sweep.record(num, job, "finished", run_dir)
 
 
 def run_app(args: list[str]) -> None:
-    """``ippbench run``: compose the config with Hydra and execute the run."""
+    """``ippbench run``: compose the config with Hydra and execute the run (or, with
+    ``-m``, every job of the sweep: :mod:`ippbench.sweep`)."""
     import hydra
+
+    from ippbench import sweep
 
     if not (CONF_DIR / "config.yaml").is_file():
         raise IppbenchError(f"config directory {CONF_DIR} is missing; install ippbench from "
                             "its source tree with `pip install -e .`")
-    check_hydra_args(args, "run")
+    ns = check_hydra_args(args, "run")
     precheck_overrides(args)
     register_configs()
     sys.argv = ["ippbench run", *args]
+    main_fn = hydra.main(config_path=str(CONF_DIR), config_name="config",
+                         version_base="1.3")(_run_task)
+    if not ns.multirun or ns.cfg or ns.help or ns.hydra_help or ns.info:
+        with hydra_errors_raised():
+            main_fn()
+        return
     with hydra_errors_raised():
-        hydra.main(config_path=str(CONF_DIR), config_name="config",
-                   version_base="1.3")(_run_task)()
+        n_jobs, invalid, results_dir = sweep.prevalidate(list(ns.overrides), CONF_DIR)
+    with sweep.records(invalid) as folder, hydra_errors_raised():
+        main_fn()
+        sweep.finish(folder, n_jobs, results_dir)
 
 
-def check_hydra_args(args: list[str], app: str) -> None:
+def check_hydra_args(args: list[str], app: str) -> argparse.Namespace:
     """Parse ``args`` with Hydra's own argument parser first, so that a bad flag is one
     ``IppbenchError`` line instead of argparse's usage text.
+
+    Returns:
+        The parsed flags and ``overrides``.
 
     Raises:
         IppbenchError: For an unknown flag or a flag between the overrides.
@@ -213,7 +260,7 @@ def check_hydra_args(args: list[str], app: str) -> None:
                             f"ippbench {app} --help lists them")
 
     parser.error = error  # type: ignore[method-assign]
-    parser.parse_args(args)
+    return parser.parse_args(args)
 
 
 @contextlib.contextmanager
@@ -251,8 +298,6 @@ def list_planners() -> str:
 
 def write_tables_cli(args: list[str]) -> None:
     """``ippbench tables PATH... [--out DIR]``: Table I / III fragments and a comparison."""
-    import argparse
-
     from ippbench.results import load_episodes
     from ippbench.tables import write_tables
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import errno
 import os
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -15,6 +16,7 @@ import pytest
 from hydra.core.global_hydra import GlobalHydra
 
 from ippbench import results
+from ippbench.cli import main
 from ippbench.results import LOCK_NAME, RunStore, atomic_write_bytes
 
 from cli_helpers import SMALL, assert_user_error, cli, files_of
@@ -36,12 +38,25 @@ def run_in(capsys, run_dir: Path, *extra: str) -> tuple[int, str, str]:
                *SMALL, *extra)
 
 
+@pytest.fixture(scope="module")
+def _finished_template(tmp_path_factory) -> Path:
+    d = tmp_path_factory.mktemp("template") / "run"
+    argv = sys.argv
+    GlobalHydra.instance().clear()
+    try:
+        main(["run", f"hydra.run.dir={d}", f"results_dir={d.parent}", *SMALL, "n_missions=2"])
+    finally:
+        sys.argv = argv
+        GlobalHydra.instance().clear()
+    return d
+
+
 @pytest.fixture
-def finished(capsys, tmp_path) -> Path:
-    """A run directory holding two finished greedy missions."""
+def finished(_finished_template, tmp_path) -> Path:
+    """A run directory holding two finished greedy missions (a copy of one made per
+    module: running them is the slow part)."""
     d = tmp_path / "run"
-    code, _, err = run_in(capsys, d, "n_missions=2")
-    assert code == 0, err
+    shutil.copytree(_finished_template, d)
     return d
 
 

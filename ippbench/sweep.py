@@ -1,0 +1,225 @@
+"""Multirun sweeps (``ippbench run -m …``) that survive a bad job.
+
+Before Hydra launches anything, :func:`prevalidate` expands the sweep exactly as Hydra's
+basic sweeper does (its own syntax included: ``a,b``, ``choice(…)``, ``range(…)``,
+``glob(…)``), composes every job and validates it like a single run
+(:func:`ippbench.runner.validate_run`):
+
+* a job whose overrides cannot be composed (``n_missions=3,abc``) refuses the whole sweep:
+  it is a typo on the command line, and nothing has started;
+* a job with a bad value (``planner=rl_base_c`` on a discrete mission) is reported at once
+  and skipped when its turn comes; the other jobs run.
+
+While the sweep runs, every job writes a record (finished, invalid or failed, with its
+overrides, run directory and error) into a folder named by :data:`RECORDS_ENV`, which the
+launcher's worker processes inherit. A job that fails at run time, with a user error or a
+bug, is recorded and the sweep goes on. :func:`finish` then prints one summary, keeps the
+records as ``<results_dir>/sweeps/<time>.json`` and raises if any job did not finish, so the
+sweep's exit status is non-zero.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import json
+import os
+import shutil
+import sys
+import tempfile
+import traceback
+from collections.abc import Iterator
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from ippbench.errors import IppbenchError
+
+#: Environment variable naming the folder of the running sweep's job records.
+RECORDS_ENV = "IPPBENCH_SWEEP_RECORDS"
+
+
+def sweep_jobs(overrides: list[str], conf_dir: Path) -> list[list[str]]:
+    """The jobs of a sweep, in Hydra's job order (``hydra.job.num``), as override lists.
+
+    Raises:
+        Hydra's ``OverrideParseException`` or ``HydraException`` for an unparsable sweep.
+    """
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+    from hydra._internal.utils import create_config_search_path
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    # the loader lets glob(...) list a group's options, as in Hydra's own sweeper
+    loader = ConfigLoaderImpl(config_search_path=create_config_search_path(str(conf_dir)))
+    parsed = OverridesParser.create(config_loader=loader).parse_overrides(overrides)
+    return [job for batch in BasicSweeper.split_arguments(parsed, None) for job in batch]
+
+
+def _is_hydra_override(override: str) -> bool:
+    return override.lstrip("+~").startswith(("hydra.", "hydra/"))
+
+
+def compose_job(job: list[str], conf_dir: Path) -> tuple[Any, dict[str, Any]]:
+    """Compose one job's run config: the typed object and its plain data (no ``hydra``).
+
+    Raises:
+        Hydra's and OmegaConf's composition errors; IppbenchError for unknown keys.
+    """
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    from ippbench.cli import check_known_keys
+
+    with initialize_config_dir(str(conf_dir), version_base="1.3"):
+        cfg = compose("config", overrides=[o for o in job if not _is_hydra_override(o)])
+    obj = OmegaConf.to_object(cfg)
+    data = OmegaConf.to_container(cfg, resolve=True)
+    check_known_keys(data, dataclasses.asdict(obj))
+    return obj, data
+
+
+def _key(override: str) -> str:
+    return override.split("=", 1)[0]
+
+
+def varying_keys(jobs: list[list[str]]) -> list[str]:
+    """The override keys whose values differ between ``jobs`` (what the sweep sweeps)."""
+    values: dict[str, set[str]] = {}
+    for job in jobs:
+        for o in job:
+            values.setdefault(_key(o), set()).add(o)
+    return [k for k, v in values.items() if len(v) > 1]
+
+
+def describe(job: list[str]) -> str:
+    """A job as the overrides that tell it apart from the sweep's other jobs
+    (``seed=1 planner=greedy``); all its overrides outside a sweep."""
+    folder = active()
+    varying = json.loads((folder / "meta.json").read_text())["varying"] if folder else None
+    shown = [o for o in job if not _is_hydra_override(o)
+             and (varying is None or _key(o) in varying)]
+    return " ".join(shown) or "(defaults)"
+
+
+def prevalidate(overrides: list[str], conf_dir: Path) -> tuple[int, dict[str, Any], Path]:
+    """Compose and validate every job of a sweep before any starts.
+
+    Returns:
+        The number of jobs; the sweep's ``meta`` for :func:`records`: ``invalid``, ``{job
+        number: error}`` of the jobs with a bad value (printed here, skipped when
+        launched), and ``varying``, the swept keys; the folder the sweep's record goes to.
+
+    Raises:
+        IppbenchError: If a job cannot be composed (naming it); nothing is launched then.
+    """
+    from ippbench.cli import is_config_error
+    from ippbench.errors import hydra_error_message
+    from ippbench.runner import validate_run
+
+    jobs = sweep_jobs(overrides, conf_dir)
+    varying = varying_keys(jobs)
+
+    def name(job: list[str]) -> str:
+        return " ".join(o for o in job if _key(o) in varying) or describe(job)
+
+    invalid: dict[int, str] = {}
+    results_dir = Path("results")
+    for num, job in enumerate(jobs):
+        try:
+            obj, data = compose_job(job, conf_dir)
+        except Exception as exc:
+            if not is_config_error(exc) and not isinstance(exc, IppbenchError):
+                raise
+            msg = str(exc) if isinstance(exc, IppbenchError) else hydra_error_message(exc)
+            raise IppbenchError(f"sweep job {num} ({name(job)}) cannot be composed, so "
+                                f"no job was started: {msg}") from None
+        results_dir = Path(str(data.get("results_dir", results_dir)))
+        try:
+            validate_run(obj)
+        except IppbenchError as exc:
+            invalid[num] = str(exc)
+            print(f"ippbench: sweep job {num} ({name(job)}) is invalid and will be "
+                  f"skipped: {exc}", file=sys.stderr)
+    return len(jobs), {"invalid": {str(k): v for k, v in invalid.items()},
+                       "varying": varying}, results_dir
+
+
+@contextlib.contextmanager
+def records(meta: dict[str, Any]) -> Iterator[Path]:
+    """A temporary folder for the job records, announced to the jobs through
+    :data:`RECORDS_ENV` (with :func:`prevalidate`'s ``meta`` in ``meta.json``); removed
+    afterwards."""
+    folder = Path(tempfile.mkdtemp(prefix="ippbench-sweep-"))
+    (folder / "meta.json").write_text(json.dumps(meta))
+    old = os.environ.get(RECORDS_ENV)
+    os.environ[RECORDS_ENV] = str(folder)
+    try:
+        yield folder
+    finally:
+        if old is None:
+            os.environ.pop(RECORDS_ENV, None)
+        else:
+            os.environ[RECORDS_ENV] = old
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def active() -> Path | None:
+    """The records folder of the sweep this process runs a job of, or ``None``."""
+    folder = os.environ.get(RECORDS_ENV)
+    return Path(folder) if folder and Path(folder).is_dir() else None
+
+
+def invalid_reason(num: int) -> str | None:
+    """Why job ``num`` of the running sweep was found invalid before the sweep, if it was."""
+    folder = active()
+    if folder is None:
+        return None
+    return json.loads((folder / "meta.json").read_text())["invalid"].get(str(num))
+
+
+def record(num: int, job: list[str], status: str, run_dir: Path | None = None,
+           error: str | None = None, exc: BaseException | None = None) -> None:
+    """Write job ``num``'s record (``status``: finished, invalid or failed)."""
+    folder = active()
+    if folder is None:
+        return
+    rec = {"job": num, "overrides": describe(job), "status": status,
+           "run_dir": None if run_dir is None else str(run_dir), "error": error}
+    if exc is not None:  # a bug, not a user error: keep where it happened
+        rec["traceback"] = "".join(traceback.format_exception(exc))
+    tmp = folder / f".job{num}.json"
+    tmp.write_text(json.dumps(rec, indent=2))
+    tmp.replace(folder / f"job{num}.json")
+
+
+def finish(folder: Path, n_jobs: int, results_dir: Path) -> None:
+    """Print the sweep's summary, keep its record under ``results_dir/sweeps/``.
+
+    Raises:
+        IppbenchError: If any job did not finish (the CLI then exits with status 2).
+    """
+    from ippbench.results import atomic_write_bytes
+
+    recs = sorted((json.loads(p.read_text()) for p in folder.glob("job*.json")),
+                  key=lambda r: r["job"])
+    done = {r["job"] for r in recs}
+    recs += [{"job": n, "overrides": "?", "status": "not run", "run_dir": None,
+              "error": "the launcher never started it"} for n in range(n_jobs) if n not in done]
+    bad = [r for r in recs if r["status"] != "finished"]
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    path = results_dir / "sweeps" / f"{stamp}-{os.getpid()}.json"
+    try:
+        atomic_write_bytes(path, json.dumps({"jobs": recs}, indent=2).encode())
+    except OSError as exc:
+        path = Path(f"(not written: {exc.strerror})")
+    counts = {s: sum(r["status"] == s for r in recs)
+              for s in ("finished", "invalid", "failed", "not run")}
+    print(f"sweep: {n_jobs} jobs: " + ", ".join(f"{v} {k}" for k, v in counts.items() if v)
+          + f"; record: {path}", file=sys.stderr)
+    for r in bad:
+        print(f"  job {r['job']} {r['status']} ({r['overrides']}): {r['error']}",
+              file=sys.stderr)
+    if bad:
+        raise IppbenchError(f"{len(bad)} of {n_jobs} sweep jobs did not finish (listed "
+                            f"above; record: {path})")
