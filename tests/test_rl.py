@@ -390,3 +390,48 @@ class TestRLBaseD(_RLConformance):
     planner_name = "rl_base_d"
     formulations: ClassVar[tuple[str, ...]] = ("prev",)
     planner_params: ClassVar[dict[str, Any]] = {}
+
+
+# --- resuming: one training per folder, with the settings it started with --------------------
+def test_resume_refuses_changed_settings(trained, tmp_path):
+    """The issue's case: resume=true learning_rate=0.1 kept the old rate but recorded 0.1."""
+    out = tmp_path / "run"
+    shutil.copytree(trained.parent, out)
+    with pytest.raises(IppbenchError, match=r"changed settings \(learning_rate: 0\.0003 -> 0\.1\)"):
+        train(tiny_config(out, total_timesteps=384, resume=True, learning_rate=0.1))
+    with pytest.raises(IppbenchError, match="holds another training"):
+        train(tiny_config(out, total_timesteps=384))  # a fresh training into its folder
+
+
+def test_resume_file_is_saved_between_evaluations_and_atomically(tmp_path, monkeypatch):
+    """With resume_every_steps=64 and 64-step rollouts, resume.zip is saved after every
+    rollout, not only at the evaluation at step 256; a failing save leaves the old file."""
+    import planners.ppo.train as train_mod
+
+    saves: list[int] = []
+    real = train_mod.save_resume_file
+    monkeypatch.setattr(train_mod, "save_resume_file",
+                        lambda model, path: (saves.append(int(model.num_timesteps)),
+                                             real(model, path)))
+    train(tiny_config(tmp_path, "rl_base_d", total_timesteps=256, eval_every_steps=256,
+                      n_eval_missions=0, n_envs=1, n_steps=64, batch_size=64,
+                      resume_every_steps=64))
+    assert saves == [64, 128, 192, 256]
+    assert (tmp_path / "resume.zip").is_file() and not list(tmp_path.glob(".resume.zip*"))
+
+
+def test_train_lives_in_hydra_run_dir(tmp_path, monkeypatch, capsys):
+    """hydra.run.dir decides where a training lives (it was ignored: two trainings met in the
+    default out_dir and resumed each other's resume.zip)."""
+    from cli_helpers import cli
+
+    monkeypatch.chdir(tmp_path)  # the default out_dir is relative: keep it in tmp_path
+    here = tmp_path / "mine"
+    code, _, err = cli(capsys, "train", "planner=rl_base_d", f"hydra.run.dir={here}",
+                       "n_envs=2", "n_steps=32", "batch_size=32", "n_epochs=1",
+                       "cnn_channels=[4,8]", "cnn_features=32", "vector_features=16",
+                       "head_units=[16]", "progress=false", "total_timesteps=64",
+                       "eval_every_steps=64", "n_eval_missions=0")
+    assert code == 0, err
+    assert (here / "resume.zip").is_file() and (here / "rl_base_d.pt").is_file()
+    assert not (tmp_path / "results").exists()

@@ -41,6 +41,7 @@ seed: 0
 out_dir: results/train/${planner}-seed${seed}   # git-ignored
 export_dir: null        # null: the policy goes to out_dir
 eval_every_steps: 20000
+resume_every_steps: 5000 # also save resume.zip this often between evaluations (0: never)
 n_eval_missions: 8
 keep_best: false         # export the held-out-eval-best policy instead of the last
 resume: false

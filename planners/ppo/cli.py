@@ -39,6 +39,10 @@ def _task(cfg) -> None:
     created = is_empty_dir(run_dir)
     try:
         obj = OmegaConf.to_object(cfg)
+        # hydra.run.dir (default: ${out_dir}) decides where the training lives, so two
+        # trainings given different run directories never share a resume.zip
+        if Path(obj.out_dir).expanduser().resolve() != run_dir.resolve():
+            obj.out_dir = str(run_dir)
         path = train(obj)
     except IppbenchError as exc:
         if created:

@@ -18,18 +18,22 @@ end of a rollout) the current policy is exported to the checkpoint file, reloade
 RL planner and run with :func:`ippbench.episode.run_episode` on ``n_eval_missions`` held-out
 missions (root seed ``10_000 + seed``, the mission's own belief, the usual sensor/planner
 streams); the mean information integral is logged (``eval/ii``, per feature too) and
-``resume.zip`` (SB3 model + optimiser + step count) is saved. ``resume=True`` continues
-from ``resume.zip`` in ``out_dir`` with the step count it had; the env streams are then
+``resume.zip`` (SB3 model + optimiser + step count) is saved, atomically, as it is every
+``resume_every_steps`` between evaluations. ``resume=True`` continues from ``resume.zip`` in
+``out_dir`` with the step count it had, and only with the settings the training started
+with (``out_dir/train_config.yaml``; :func:`check_resume` refuses changed ones, and a fresh
+training refuses a folder holding another one's ``resume.zip``); the env streams are then
 re-seeded with ``seed + num_timesteps``, so a resumed run is reproducible but not identical
-to an uninterrupted one.
+to an uninterrupted one. ``resume.zip`` is SB3's own format, which SB3 loads with pickle:
+resume only from files you made.
 
 With ``warmstart_steps > 0`` the fresh policy is first fitted to a search planner's
 decisions (:mod:`planners.ppo.warmstart`) and evaluated at step 0.
 
-Outputs in ``out_dir``: ``progress.csv`` (SB3 logger; TensorBoard events as well when
-``tensorboard`` is installed), ``eval.csv``, ``resume.zip``, and unless ``export_dir`` says
-otherwise the policy ``<planner>.pt`` + ``.sha256`` + ``<planner>.yaml`` (resolved config,
-seed, steps, wall time, evaluations).
+Outputs in ``out_dir``: ``train_config.yaml``, ``progress.csv`` (SB3 logger; TensorBoard
+events as well when ``tensorboard`` is installed), ``eval.csv``, ``resume.zip``, and unless
+``export_dir`` says otherwise the policy ``<planner>.pt`` + ``.sha256`` + ``<planner>.yaml``
+(resolved config, seed, steps, wall time, evaluations).
 
 Determinism: torch runs with deterministic algorithms and ``torch.manual_seed(seed)``; SB3
 seeds Python's and numpy's global generators itself (its minibatch shuffling uses them), so
@@ -53,6 +57,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import yaml
 
 from ippbench.errors import IppbenchError, unknown_name_error
 from ippbench.gym_env import REWARD_OBJECTIVES, IPPEnv, MissionSampler, grid_side
@@ -119,6 +124,8 @@ class TrainConfig:
     out_dir: str = "results/train"  # logs, eval.csv, resume.zip
     export_dir: str | None = None  # where <planner>.pt/.sha256/.yaml go; None: out_dir
     eval_every_steps: int = 20_000  # evaluate + checkpoint this often (env steps)
+    resume_every_steps: int = 5_000  # also save resume.zip this often between evaluations
+    # (env steps; 0: at evaluations only), so a killed run loses at most this much
     n_eval_missions: int = 8  # held-out missions per evaluation (alternating sources)
     keep_best: bool = False  # export the evaluation-best policy, not the last one (model
     # selection on the held-out eval missions, never on the benchmark's seeds)
@@ -139,6 +146,9 @@ def check_config(cfg: TrainConfig) -> None:
             raise IppbenchError(f"train.{name} must be an integer >= 1, got {v!r}")
     if cfg.n_eval_missions < 0:
         raise IppbenchError(f"train.n_eval_missions must be >= 0, got {cfg.n_eval_missions!r}")
+    if int(cfg.resume_every_steps) != cfg.resume_every_steps or cfg.resume_every_steps < 0:
+        raise IppbenchError(f"train.resume_every_steps must be an integer >= 0, got "
+                            f"{cfg.resume_every_steps!r}")
     if cfg.keep_best and cfg.n_eval_missions == 0:
         raise IppbenchError("train.keep_best needs evaluations to select by: set "
                             "train.n_eval_missions >= 1 (got 0)")
@@ -308,24 +318,33 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
 
     class EvalCheckpoint(BaseCallback):
         """At the end of a rollout past the next multiple of ``eval_every_steps``: export,
-        evaluate, log, save ``resume.zip``."""
+        evaluate, log, save ``resume.zip``; past ``resume_every_steps`` since the last
+        save: save ``resume.zip``."""
 
         def __init__(self) -> None:
             super().__init__()
             self.next_eval = None
+            self.next_resume = None
 
         def _on_training_start(self) -> None:
             n = self.model.num_timesteps
             self.next_eval = (n // cfg.eval_every_steps + 1) * cfg.eval_every_steps
+            self.next_resume = n + cfg.resume_every_steps
 
         def _on_step(self) -> bool:
             return True
 
         def _on_rollout_end(self) -> None:
-            if self.model.num_timesteps >= self.next_eval:
+            n = self.model.num_timesteps
+            if n >= self.next_eval:
                 checkpoint_now(self.model, self.logger)
-                n = self.model.num_timesteps
                 self.next_eval = (n // cfg.eval_every_steps + 1) * cfg.eval_every_steps
+                self.next_resume = n + cfg.resume_every_steps
+            elif cfg.resume_every_steps and n >= self.next_resume:
+                # between evaluations: the policy, optimiser and step count only; the
+                # evaluation record a resume reads is the last evaluation's, as before
+                save_resume_file(self.model, out_dir / "resume.zip")
+                self.next_resume = n + cfg.resume_every_steps
 
     def checkpoint_now(model, logger=None) -> dict[str, float]:
         n = int(model.num_timesteps)
@@ -340,7 +359,7 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
         state["evals"].append(row)
         training["eval"] = state["evals"]
         export_policy(model, cfg, ckpt, training)  # again, now with this evaluation
-        model.save(out_dir / "resume.zip")
+        save_resume_file(model, out_dir / "resume.zip")
         write_eval_row(out_dir / "eval.csv", row)
         ii = res.get("ii", float("nan"))
         if cfg.keep_best and math.isfinite(ii) and (state.get("best") is None
@@ -417,6 +436,70 @@ def write_run_yaml(ckpt: Path, cfg: TrainConfig, training: dict[str, Any]) -> Pa
     return path
 
 
+#: Settings a resumed training may change: how long it runs, how it reports, where its
+#: folder is. Any other change would train the rest of the run with other settings than
+#: its record shows, so :func:`check_resume` refuses it.
+RESUMABLE_KEYS = ("total_timesteps", "resume", "progress", "torch_threads", "out_dir")
+#: The training's settings, written into ``out_dir`` when it starts.
+RECORD_NAME = "train_config.yaml"
+
+
+def check_resume(cfg: TrainConfig, out_dir: Path, ckpt: Path) -> None:
+    """Refuse to mix two trainings in one ``out_dir``.
+
+    ``resume=true`` continues only with the settings recorded when the training started
+    (``out_dir/train_config.yaml``; for runs older than that record, the config in the
+    exported ``<planner>.yaml``), except :data:`RESUMABLE_KEYS`. A fresh training
+    (``resume=false``) refuses an ``out_dir`` that holds another training's ``resume.zip``.
+
+    Raises:
+        IppbenchError: Naming the changed settings, or the folder in use, and what to do.
+    """
+    from omegaconf import OmegaConf
+
+    resume_file = out_dir / "resume.zip"
+    if not resume_file.is_file():
+        return
+    if not cfg.resume:
+        raise IppbenchError(
+            f"out_dir {str(out_dir)!r} holds another training (resume.zip): continue it with "
+            "resume=true, or choose another out_dir (or hydra.run.dir), or remove the folder "
+            "to start again")
+    record = out_dir / RECORD_NAME
+    try:
+        if record.is_file():
+            old = OmegaConf.to_container(OmegaConf.load(record))
+        else:
+            doc = OmegaConf.to_container(OmegaConf.load(ckpt.with_suffix(".yaml")))
+            old = doc["train_config"]
+    except Exception as exc:  # a missing or damaged record: nothing to check against
+        raise IppbenchError(
+            f"cannot resume the training in {str(out_dir)!r}: neither {RECORD_NAME} nor "
+            f"{ckpt.with_suffix('.yaml').name} records its settings ({type(exc).__name__}); "
+            "start it again in another out_dir") from None
+    new = config_dict(cfg)
+    changed = [f"{k}: {old.get(k)!r} -> {new[k]!r}" for k in new
+               if k not in RESUMABLE_KEYS and old.get(k, new[k]) != new[k]]
+    if changed:
+        raise IppbenchError(
+            f"cannot resume the training in {str(out_dir)!r} with changed settings "
+            f"({'; '.join(changed)}): the rest of the run would train with other settings "
+            "than its record shows; resume with the recorded values, or train afresh in "
+            "another out_dir")
+
+
+def save_resume_file(model, path: Path) -> None:
+    """Save the SB3 model (policy, optimiser, step count) atomically: a run killed while
+    saving keeps its previous ``resume.zip``."""
+    import io
+
+    from ippbench.results import atomic_write_bytes
+
+    buf = io.BytesIO()
+    model.save(buf)
+    atomic_write_bytes(path, buf.getvalue())
+
+
 def train(cfg: TrainConfig) -> Path:
     """Train ``cfg.planner`` and return the path of its exported checkpoint."""
     import torch
@@ -432,6 +515,12 @@ def train(cfg: TrainConfig) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     ckpt = Path(cfg.export_dir or out_dir).expanduser() / f"{cfg.planner}.pt"
     resume_file = out_dir / "resume.zip"
+    check_resume(cfg, out_dir, ckpt)
+    if not (cfg.resume and resume_file.is_file()):
+        from ippbench.results import atomic_write_bytes
+
+        atomic_write_bytes(out_dir / RECORD_NAME, yaml.safe_dump(
+            config_dict(cfg), sort_keys=False).encode())
     threads = torch.get_num_threads()
     deterministic = torch.are_deterministic_algorithms_enabled()
     with preserved_global_rng(), threadpool_limits(1, user_api="blas"):
