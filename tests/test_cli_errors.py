@@ -154,7 +154,10 @@ def test_rejected_checkpoint_leaves_no_run_directory(capsys, tmp_path):
     assert nothing_written(results)
 
 
-def test_truncated_resume_file(capsys, tmp_path):
+def test_resume_without_a_record_is_one_line(capsys, tmp_path):
+    """A resume.zip (here a truncated one) in a folder without the training's record of
+    its settings: nothing to check a resume against (a damaged resume.zip beside its
+    record: tests/test_rl.py)."""
     pytest.importorskip("sb3_contrib")
     out = tmp_path / "train"
     out.mkdir()
@@ -162,8 +165,8 @@ def test_truncated_resume_file(capsys, tmp_path):
     code, _, err = cli(capsys, "train", "planner=rl_base_c", f"out_dir={out}", "resume=true",
                        "n_envs=1", "n_steps=16", "batch_size=16", "total_timesteps=32",
                        "progress=false")
-    assert_user_error(code, err, "cannot resume from")
-    assert "damaged" in err and "resume.zip" in err
+    assert_user_error(code, err, "cannot resume the training in")
+    assert "records its settings" in err
 
 
 def test_tables_usage_error_is_one_line(capsys):

@@ -435,3 +435,12 @@ def test_train_lives_in_hydra_run_dir(tmp_path, monkeypatch, capsys):
     assert code == 0, err
     assert (here / "resume.zip").is_file() and (here / "rl_base_d.pt").is_file()
     assert not (tmp_path / "results").exists()
+
+
+def test_truncated_resume_file_is_one_error(trained, tmp_path):
+    out = tmp_path / "run"
+    shutil.copytree(trained.parent, out)
+    data = (out / "resume.zip").read_bytes()
+    (out / "resume.zip").write_bytes(data[: len(data) // 3])
+    with pytest.raises(IppbenchError, match=r"cannot resume from .*resume\.zip'?: it is damaged"):
+        train(tiny_config(out, total_timesteps=384, resume=True))
