@@ -323,14 +323,14 @@ class RunStore:
         extra = [c for c in df if c not in columns]
         if missing and not extra and run_keys and set(missing) <= set(IDENTITY_COLUMNS):
             if run_keys.get("checkpoint_sha256"):
-                raise self._refuse(f"has a {path.name} written before rows recorded the "
+                raise self._refuse(f"has {path.name} written before rows recorded the "
                                    "checkpoint's checksum, so it cannot show which policy "
                                    "made its results")
             df = df.assign(**{c: run_keys[c] for c in missing})
             missing = []
         if missing or extra:
             raise self._refuse(
-                f"has a {path.name} with other columns than this ippbench version writes "
+                f"has {path.name} with other columns than this ippbench version writes "
                 f"(missing: {', '.join(missing) or 'none'}; unexpected: "
                 f"{', '.join(extra) or 'none'})")
         return df[list(columns)]

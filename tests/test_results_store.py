@@ -40,14 +40,20 @@ def run_in(capsys, run_dir: Path, *extra: str) -> tuple[int, str, str]:
 
 @pytest.fixture(scope="module")
 def _finished_template(tmp_path_factory) -> Path:
+    from hydra.core.config_store import ConfigStore
+
     d = tmp_path_factory.mktemp("template") / "run"
-    argv = sys.argv
+    argv, repo = sys.argv, ConfigStore.instance().repo
+    before = set(repo)
     GlobalHydra.instance().clear()
     try:
         main(["run", f"hydra.run.dir={d}", f"results_dir={d.parent}", *SMALL, "n_missions=2"])
     finally:
+        # what conftest's _no_leaked_config_groups does per test, for this module fixture
         sys.argv = argv
         GlobalHydra.instance().clear()
+        for key in set(repo) - before - {"hydra"}:
+            del repo[key]
     return d
 
 
