@@ -260,7 +260,14 @@ def check_hydra_args(args: list[str], app: str) -> argparse.Namespace:
                             f"ippbench {app} --help lists them")
 
     parser.error = error  # type: ignore[method-assign]
-    return parser.parse_args(args)
+    ns = parser.parse_args(args)
+    modes = [f for f, on in (("--run", ns.run), ("--multirun", ns.multirun),
+                             ("--cfg", ns.cfg), ("--info", ns.info),
+                             ("--shell-completion", ns.shell_completion)) if on]
+    if len(modes) > 1:  # Hydra raises a bare ValueError for this one
+        raise IppbenchError(f"only one of --run, --multirun, --cfg, --info and "
+                            f"--shell-completion can be given, got {' and '.join(modes)}")
+    return ns
 
 
 @contextlib.contextmanager

@@ -42,12 +42,13 @@ def nothing_written(results: Path) -> bool:
     (["+foo=1"], "unknown config key 'foo' (added with +?)"),
     (["+mission.sensor.nois_std=1"], "Did you mean 'noise_std'?"),
     (["--bogus"], "unrecognized arguments: --bogus"),
+    (["-m", "--cfg", "job"], "only one of --run, --multirun, --cfg"),
     (["planner=choice(greedy,nope)"], "requires --multirun"),
     (["mission=discrete", "mission.n_classes=0"], "mission.n_classes must be an integer >= 2"),
     (["mission.grid_size=1000"], "mission.grid_size=1000 with mission.map='kf' needs about"),
     (["mission.budget_s=1e9"], "mission.budget_s=1e+09 allows up to 433,012,701 steps"),
 ], ids=["type", "key-typo", "param-typo", "parse", "plus-key", "plus-nested", "flag",
-        "sweep-without-m", "n_classes", "grid_size", "budget"])
+        "two-modes", "sweep-without-m", "n_classes", "grid_size", "budget"])
 def test_mistakes_are_one_line_exit_2(capsys, tmp_path, overrides, pattern):
     results = tmp_path / "results"
     code, _, err = cli(capsys, "run", f"results_dir={results}", *SMALL, "n_missions=1",
