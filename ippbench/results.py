@@ -1,6 +1,6 @@
 """The results store of one run directory.
 
-Layout (see ``results/README.md`` for the column schema)::
+Layout (the column schema is in the README's "Results schema")::
 
     <run_dir>/
         config.yaml        the resolved run config (minus n_missions / progress)
@@ -8,16 +8,20 @@ Layout (see ``results/README.md`` for the column schema)::
                            root seed, and one entry per invocation (start/resume)
         episodes.parquet   one row per finished mission
         steps.parquet      one row per executed step (step 0 = the prior, at budget 0)
+        .ippbench.lock     the lock held by the process writing the run
 
-Every file is written atomically (temporary file in the same folder + ``os.replace``), and
-``episodes.parquet`` is rewritten after every finished mission, so an interrupted run loses
-at most the mission in flight. Re-running the same config in the same directory resumes: it
-skips the missions already in ``episodes.parquet``. A directory that holds results of a
-*different* config is refused rather than mixed.
+Every file is written atomically and durably (temporary file in the same folder, fsync,
+``os.replace``, fsync of the folder), and both tables are rewritten after every finished
+mission, so an interrupted run loses at most the mission in flight. Re-running the same
+config in the same directory resumes: it skips the missions already in
+``episodes.parquet``. A directory is adopted only if its files agree with each other and
+with the config; one that holds a *different* config, or whose files are missing, damaged
+or inconsistent, is refused with a message saying what is wrong, rather than mixed.
 """
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import platform
@@ -32,11 +36,15 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from ippbench.errors import IppbenchError
+from ippbench.errors import IppbenchError, io_error
+from ippbench.identity import IDENTITY_COLUMNS, identity_columns
 
-#: Columns identifying a run, repeated on every row of both tables.
-RUN_KEYS = ("planner", "planner_id", "formulation", "formulation_id", "mission", "feature",
-            "protocol", "seed")
+#: Columns identifying a run, repeated on every row of both tables: names and versions,
+#: and the identity of :func:`ippbench.identity.identity_columns` (row label, config hash,
+#: resolved planner and formulation parameters, checkpoint checksum, mission hash).
+RUN_KEYS = ("label", "planner", "planner_id", "planner_params", "checkpoint_sha256",
+            "formulation", "formulation_id", "formulation_params", "mission", "mission_hash",
+            "feature", "protocol", "seed", "config_hash")
 EPISODE_COLUMNS = (*RUN_KEYS, "mission_index", "f_th", "l_gp", "interesting_classes",
                    "terrain", "start_row", "start_col", "ii", "unc", "rmse", "mll", "miou",
                    "f1", "prior_rmse", "prior_mll", "prior_miou", "prior_f1",
@@ -51,8 +59,32 @@ LIBRARIES = ("numpy", "scipy", "pandas", "pyarrow", "hydra-core", "omegaconf", "
              "gymnasium", "torch", "stable-baselines3", "sb3-contrib")
 
 
+def fsync_dir(path: Path) -> None:
+    """Flush a directory entry (a rename into it) to disk; a no-op where the OS refuses."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass  # some file systems cannot fsync a directory; the rename is still atomic
+    finally:
+        os.close(fd)
+
+
 def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically (never leaves a half-written file)."""
+    """Write ``data`` to ``path`` atomically and durably.
+
+    The bytes go to a temporary file in the same folder, which is fsynced and renamed over
+    ``path``; the folder is then fsynced so the rename survives a power cut. A reader sees
+    the old file or the new one, never a mix; on any error the temporary file is removed and
+    the old ``path`` is left as it was.
+
+    Raises:
+        OSError: Whatever the file system raises (permission denied, disk full, ...).
+    """
+    path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
@@ -64,17 +96,20 @@ def atomic_write_bytes(path: Path, data: bytes) -> None:
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+    fsync_dir(path.parent)
+
+
+def parquet_bytes(df: pd.DataFrame) -> bytes:
+    """``df`` serialised as a Parquet file (no index)."""
+    buf = io.BytesIO()
+    df.to_parquet(buf, index=False)
+    return buf.getvalue()
 
 
 def atomic_write_parquet(path: Path, df: pd.DataFrame) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        df.to_parquet(tmp, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    """Write ``df`` to ``path`` as Parquet, atomically and durably (see
+    :func:`atomic_write_bytes`)."""
+    atomic_write_bytes(path, parquet_bytes(df))
 
 
 def git_state(repo: Path) -> dict[str, Any]:
@@ -107,6 +142,20 @@ def provenance(root_seed: int) -> dict[str, Any]:
             "host": socket.gethostname(), "libraries": libs, "root_seed": int(root_seed)}
 
 
+def _comparable(config: dict[str, Any]) -> dict[str, Any]:
+    """``config`` without what may change between invocations of one run: the
+    :data:`RESUMABLE_KEYS` and ``planner.label`` (a relabel rewrites the rows' label)."""
+    out = {k: v for k, v in config.items() if k not in RESUMABLE_KEYS}
+    if isinstance(out.get("planner"), dict):
+        out["planner"] = {k: v for k, v in out["planner"].items() if k != "label"}
+    return out
+
+
+def _planner_label(config: dict[str, Any]) -> Any:
+    planner = config.get("planner")
+    return planner.get("label") if isinstance(planner, dict) else None
+
+
 def _diff(a: Any, b: Any, prefix: str = "") -> list[str]:
     if isinstance(a, dict) and isinstance(b, dict):
         out: list[str] = []
@@ -116,8 +165,33 @@ def _diff(a: Any, b: Any, prefix: str = "") -> list[str]:
     return [] if a == b else [f"{prefix[:-1]}: {a!r} -> {b!r}"]
 
 
+#: Name of the lock file inside a run directory (held by the one process writing it).
+LOCK_NAME = ".ippbench.lock"
+#: The files a run directory is made of.
+RUN_FILES = ("config.yaml", "provenance.json", "episodes.parquet", "steps.parquet")
+#: The recovery every refusal of a damaged directory ends with.
+RECOVER = ("move or remove the directory to start the run afresh, or choose another "
+           "hydra.run.dir")
+
+
 class RunStore:
-    """Reads and writes the tables of one run directory (see the module docstring)."""
+    """Reads and writes the tables of one run directory (see the module docstring).
+
+    Usage::
+
+        with RunStore(run_dir) as store:      # takes the directory's lock
+            done = store.open(config, seed, argv, run_keys)
+            store.append(episode, steps)      # for every finished mission
+
+    While a store is open its process holds an exclusive lock on ``<run_dir>/.ippbench.lock``
+    (:mod:`filelock`, an OS lock the kernel drops when the process dies, so a killed run
+    never leaves a stale lock). A second writer is refused at once rather than waiting:
+    two processes appending to one directory would overwrite each other's missions.
+
+    :meth:`open` adopts an existing directory only if its files agree with each other and
+    with the config (:meth:`check_directory`); every disagreement is an
+    :class:`~ippbench.errors.IppbenchError` that says what is wrong and how to recover.
+    """
 
     def __init__(self, run_dir: str | Path) -> None:
         self.dir = Path(run_dir)
@@ -125,58 +199,283 @@ class RunStore:
         self.steps_path = self.dir / "steps.parquet"
         self.config_path = self.dir / "config.yaml"
         self.provenance_path = self.dir / "provenance.json"
+        self.lock_path = self.dir / LOCK_NAME
         self.episodes = pd.DataFrame(columns=list(EPISODE_COLUMNS))
         self.steps = pd.DataFrame(columns=list(STEP_COLUMNS))
+        self._lock: Any = None
+        self._old_config: dict[str, Any] = {}
+        #: The label the rows had before :meth:`open` relabelled them, else ``None``.
+        self.relabelled_from: str | None = None
 
-    def check_config(self, config: dict[str, Any]) -> bool:
-        """Whether the directory already holds this config's run; refuse a different one.
-
-        Returns:
-            ``True`` if the run is being resumed.
+    # --- lock ---------------------------------------------------------------------------
+    def lock(self) -> None:
+        """Create the directory if needed and take its exclusive lock (without waiting).
 
         Raises:
-            IppbenchError: If the directory holds results of a different config.
+            IppbenchError: If another process holds the lock, or the directory cannot be
+                created or written.
         """
+        from filelock import FileLock, Timeout
+
+        if self._lock is not None:
+            return
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            lock = FileLock(self.lock_path)
+            lock.acquire(timeout=0)
+        except Timeout:
+            raise IppbenchError(
+                f"run directory {str(self.dir)!r} is in use by another ippbench process (it "
+                f"holds {LOCK_NAME}); wait for that run to finish, or choose another "
+                "hydra.run.dir") from None
+        except OSError as exc:
+            raise io_error("cannot create the run directory", self.dir, exc) from None
+        self._lock = lock
+
+    def close(self) -> None:
+        """Release the lock (the lock file stays: deleting it would race a new writer)."""
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+
+    def __enter__(self) -> RunStore:
+        self.lock()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # --- integrity ----------------------------------------------------------------------
+    def _refuse(self, what: str) -> IppbenchError:
+        return IppbenchError(f"run directory {str(self.dir)!r} {what}; {RECOVER}")
+
+    def check_config(self, config: dict[str, Any]) -> bool:
+        """Whether the directory already holds this config's run; refuse anything else.
+
+        Returns:
+            ``True`` if the run is being resumed (``config.yaml`` exists and matches).
+
+        Raises:
+            IppbenchError: If ``config.yaml`` is missing while results exist, is not valid
+                YAML, or holds a different config.
+        """
+        present = [n for n in RUN_FILES[1:] if (self.dir / n).exists()]
         if not self.config_path.exists():
+            if present:
+                raise self._refuse(
+                    f"holds {', '.join(present)} but no config.yaml, so nothing shows which "
+                    "config those results belong to (restore config.yaml if you have it)")
             return False
-        old = yaml.safe_load(self.config_path.read_text()) or {}
-        strip = {k: v for k, v in config.items() if k not in RESUMABLE_KEYS}
-        old = {k: v for k, v in old.items() if k not in RESUMABLE_KEYS}
-        diff = _diff(old, strip)
+        try:
+            old = yaml.safe_load(self.config_path.read_text())
+        except yaml.YAMLError as exc:
+            where = getattr(exc, "problem_mark", None)
+            line = f" (line {where.line + 1})" if where is not None else ""
+            raise self._refuse(f"has a config.yaml that is not valid YAML{line}: "
+                               f"{getattr(exc, 'problem', None) or exc}") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise self._refuse(f"has an unreadable config.yaml ({exc})") from None
+        if not isinstance(old, dict):
+            raise self._refuse("has a config.yaml that does not hold a config mapping "
+                               f"(found {type(old).__name__})")
+        self._old_config = old
+        diff = _diff(_comparable(old), _comparable(config))
         if diff:
             raise IppbenchError(f"run directory {str(self.dir)!r} holds results of a different "
                                 f"config ({'; '.join(diff[:5])}); choose another "
                                 "hydra.run.dir or remove the directory")
         return True
 
-    def open(self, config: dict[str, Any], root_seed: int, argv: list[str]) -> set[int]:
-        """Create or resume the run; return the mission indices already finished."""
+    def _read_provenance(self, has_results: bool) -> dict[str, Any] | None:
+        """The recorded provenance (``None`` if there is none yet); refuse a damaged one."""
+        if not self.provenance_path.exists():
+            if has_results:
+                raise self._refuse("holds results but no provenance.json, the record of the "
+                                   "code and libraries that made them (restore it if you "
+                                   "have it)")
+            return None
+        try:
+            prov = json.loads(self.provenance_path.read_text())
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise self._refuse(f"has a provenance.json that is not valid JSON ({exc})") \
+                from None
+        if not isinstance(prov, dict) or not isinstance(prov.get("invocations"), list):
+            raise self._refuse("has a provenance.json without the list of 'invocations' an "
+                               "ippbench run writes")
+        return prov
+
+    def _read_table(self, path: Path, columns: tuple[str, ...],
+                    run_keys: dict[str, Any]) -> pd.DataFrame | None:
+        """The table at ``path`` (``None`` if absent) with exactly ``columns``.
+
+        A table written before rows carried their identity (:data:`IDENTITY_COLUMNS`) gets
+        them from ``run_keys``: :meth:`check_config` has shown that its config is this
+        one. A learned planner's rows are refused instead, since nothing recorded which
+        policy file made them.
+        """
+        if not path.exists():
+            return None
+        try:
+            df = pd.read_parquet(path)
+        except Exception as exc:  # pyarrow raises several types for a damaged file
+            raise self._refuse(f"has an unreadable {path.name} ({exc})") from None
+        missing = [c for c in columns if c not in df]
+        extra = [c for c in df if c not in columns]
+        if missing and not extra and run_keys and set(missing) <= set(IDENTITY_COLUMNS):
+            if run_keys.get("checkpoint_sha256"):
+                raise self._refuse(f"has {path.name} written before rows recorded the "
+                                   "checkpoint's checksum, so it cannot show which policy "
+                                   "made its results")
+            df = df.assign(**{c: run_keys[c] for c in missing})
+            missing = []
+        if missing or extra:
+            raise self._refuse(
+                f"has {path.name} with other columns than this ippbench version writes "
+                f"(missing: {', '.join(missing) or 'none'}; unexpected: "
+                f"{', '.join(extra) or 'none'})")
+        return df[list(columns)]
+
+    def _check_keys(self, df: pd.DataFrame, name: str, run_keys: dict[str, Any]) -> None:
+        """Every row carries this run's keys (a table copied in from another run does not,
+        nor do rows of a policy file since replaced at the same path)."""
+        for key in (k for k in RUN_KEYS if k in run_keys):
+            value = run_keys[key]
+            bad = df[key] != value
+            if bad.any():
+                found = df.loc[bad, key].iloc[0]
+                why = ("the policy file has changed since they were written, and the two "
+                       "policies must not be mixed" if key == "checkpoint_sha256" else
+                       "so they belong to another run")
+                raise self._refuse(f"has {int(bad.sum())} rows in {name} with {key}={found!r} "
+                                   f"where this run has {key}={value!r}: {why}")
+
+    def check_tables(self, episodes: pd.DataFrame | None, steps: pd.DataFrame | None,
+                     run_keys: dict[str, Any]) -> tuple[pd.DataFrame, pd.DataFrame]:
+        """Check that both tables describe the same finished missions of this run.
+
+        Every finished mission (a row of ``episodes``) has its steps ``0..n_steps`` in
+        ``steps``, and ``steps`` holds no other mission, except at most one: the one whose
+        steps were written when the run was stopped before its episode row (the tables are
+        written steps first). Its steps are dropped here, and it is run again.
+
+        Returns:
+            The two tables, ``steps`` without the interrupted mission's rows.
+
+        Raises:
+            IppbenchError: On any other disagreement, naming the missions.
+        """
+        if episodes is None and steps is not None and steps["mission_index"].nunique() > 1:
+            raise self._refuse("holds steps.parquet but no episodes.parquet, the table of "
+                               "finished missions (restore it if you have it)")
+        episodes = self.episodes if episodes is None else episodes
+        if len(episodes) and steps is None:
+            raise self._refuse(f"holds {len(episodes)} finished missions in episodes.parquet "
+                               "but no steps.parquet (restore it if you have it)")
+        steps = self.steps if steps is None else steps
+        self._check_keys(episodes, "episodes.parquet", run_keys)
+        self._check_keys(steps, "steps.parquet", run_keys)
+        dup = episodes["mission_index"][episodes["mission_index"].duplicated()]
+        if len(dup):
+            raise self._refuse(f"has missions {_ids(dup)} twice in episodes.parquet")
+        done = set(episodes["mission_index"].astype(int))
+        in_steps = set(steps["mission_index"].astype(int))
+        lost = sorted(done - in_steps)
+        if lost:
+            raise self._refuse(f"has no steps in steps.parquet for finished missions "
+                               f"{_ids(lost)} (restore steps.parquet if you have it)")
+        orphans = sorted(in_steps - done)
+        if len(orphans) > 1:
+            raise self._refuse(f"has steps for missions {_ids(orphans)} that are not in "
+                               "episodes.parquet (restore episodes.parquet if you have it)")
+        steps = steps[steps["mission_index"].isin(done)]
+        per = steps.groupby("mission_index")["step"].agg(["count", "nunique", "min", "max"])
+        want = episodes.set_index("mission_index")["n_steps"].astype(int).reindex(per.index)
+        bad = per[(per["count"] != want + 1) | (per["nunique"] != want + 1)
+                  | (per["min"] != 0) | (per["max"] != want)]
+        if len(bad):
+            i = int(bad.index[0])
+            raise self._refuse(
+                f"has {int(bad.loc[i, 'count'])} step rows for mission {i} in steps.parquet, "
+                f"whose episode has n_steps={int(want[i])} (steps 0..{int(want[i])} "
+                f"expected; {len(bad)} mission(s) disagree)")
+        return episodes.reset_index(drop=True), steps.reset_index(drop=True)
+
+    def _remove_stale_temporaries(self) -> None:
+        """Delete temporary files of writes killed before their rename (we hold the lock,
+        so no other writer's temporaries can be among them)."""
+        for name in RUN_FILES:
+            for tmp in self.dir.glob(f".{name}.*.tmp"):
+                tmp.unlink(missing_ok=True)
+
+    # --- open / append ------------------------------------------------------------------
+    def open(self, config: dict[str, Any], root_seed: int, argv: list[str],
+             run_keys: dict[str, Any] | None = None) -> set[int]:
+        """Lock the directory, create or resume the run, return the finished missions.
+
+        Args:
+            config: The resolved config (``RESUMABLE_KEYS`` are not compared or stored).
+            root_seed: Recorded in a new ``provenance.json``.
+            argv: This invocation's arguments, appended to ``provenance.json``.
+            run_keys: Column values every row of this run carries (:data:`RUN_KEYS`); rows
+                that differ are refused, except in ``label``: rows under another label
+                are relabelled (``relabelled_from`` then names the old label). ``None``:
+                not checked.
+
+        Returns:
+            Indices of the missions already in ``episodes.parquet``.
+
+        Raises:
+            IppbenchError: If the directory is locked by another process, does not agree
+                with itself or with ``config`` (nothing is written then), or cannot be
+                written.
+        """
+        self.lock()
         resumed = self.check_config(config)
-        self.dir.mkdir(parents=True, exist_ok=True)
-        if not resumed:
-            atomic_write_bytes(self.config_path, yaml.safe_dump(
+        run_keys = dict(run_keys or {})
+        label = run_keys.pop("label", None)  # may change: a relabel, checked below
+        prov = self._read_provenance(self.episodes_path.exists() or self.steps_path.exists())
+        fill = {**run_keys, "label": label} if run_keys else {}
+        episodes, steps = self.check_tables(
+            self._read_table(self.episodes_path, EPISODE_COLUMNS, fill),
+            self._read_table(self.steps_path, STEP_COLUMNS, fill), run_keys)
+        self._remove_stale_temporaries()
+        old_labels = sorted(set(episodes["label"].dropna()) - {label}) if label else []
+        self.relabelled_from = old_labels[0] if old_labels else None
+        if not resumed or _planner_label(self._old_config) != _planner_label(config):
+            self._write(self.config_path, yaml.safe_dump(
                 {k: v for k, v in config.items() if k not in RESUMABLE_KEYS},
                 sort_keys=False).encode())
-        prov = json.loads(self.provenance_path.read_text()) if self.provenance_path.exists() \
-            else {**provenance(root_seed), "invocations": []}
+        prov = prov or {**provenance(root_seed), "invocations": []}
         prov["invocations"].append({"time_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                                     "argv": argv, "resumed": resumed,
-                                    "n_missions": config.get("n_missions")})
-        atomic_write_bytes(self.provenance_path, json.dumps(prov, indent=2).encode())
-        if self.episodes_path.exists():
-            try:
-                self.episodes = pd.read_parquet(self.episodes_path)
-                self.steps = pd.read_parquet(self.steps_path) if self.steps_path.exists() \
-                    else self.steps
-            except Exception as exc:
-                raise IppbenchError(f"cannot read results in {str(self.dir)!r}: {exc}") from None
-            done = set(self.episodes["mission_index"].astype(int))
-            # steps of a mission whose episode row never landed are from an interrupted write
-            self.steps = self.steps[self.steps["mission_index"].isin(done)]
-        return set(self.episodes["mission_index"].astype(int)) if len(self.episodes) else set()
+                                    "n_missions": config.get("n_missions"),
+                                    **({"relabelled_from": self.relabelled_from}
+                                       if self.relabelled_from else {})})
+        self._write(self.provenance_path, json.dumps(prov, indent=2).encode())
+        if label is not None and (len(episodes) or len(steps)):
+            episodes, steps = episodes.assign(label=label), steps.assign(label=label)
+            if self.relabelled_from or (steps["label"] != label).any():
+                self._write(self.steps_path, parquet_bytes(steps))
+                self._write(self.episodes_path, parquet_bytes(episodes))
+        self.episodes, self.steps = episodes, steps
+        return set(self.episodes["mission_index"].astype(int))
+
+    def _write(self, path: Path, data: bytes) -> None:
+        try:
+            atomic_write_bytes(path, data)
+        except OSError as exc:
+            raise io_error("cannot write", path, exc) from None
 
     def append(self, episode: dict[str, Any], steps: list[dict[str, Any]]) -> None:
-        """Add one finished mission and rewrite both tables atomically (steps first)."""
+        """Add one finished mission and rewrite both tables atomically (steps first, so a
+        stop between the two writes leaves steps without an episode row, which
+        :meth:`check_tables` recognises and drops).
+
+        Raises:
+            IppbenchError: If the store is not open, or a table cannot be written.
+        """
+        if self._lock is None:
+            raise RuntimeError("RunStore.append() before open()")
         ep = pd.DataFrame([episode], columns=list(EPISODE_COLUMNS))
         st = pd.DataFrame(steps, columns=list(STEP_COLUMNS))
         frames_e = [f for f in (self.episodes, ep) if len(f)]
@@ -185,5 +484,67 @@ class RunStore:
             "mission_index", kind="stable", ignore_index=True)
         self.steps = pd.concat(frames_s, ignore_index=True).sort_values(
             ["mission_index", "step"], kind="stable", ignore_index=True)
-        atomic_write_parquet(self.steps_path, self.steps)
-        atomic_write_parquet(self.episodes_path, self.episodes)
+        self._write(self.steps_path, parquet_bytes(self.steps))
+        self._write(self.episodes_path, parquet_bytes(self.episodes))
+
+
+def _ids(indices: Any) -> str:
+    """``[0, 3, 5]``, or the first few and a count."""
+    ids = [int(i) for i in indices]
+    return str(ids) if len(ids) <= 8 else f"[{', '.join(map(str, ids[:8]))}, ...] ({len(ids)})"
+
+
+def load_episodes(paths: list[Path]) -> pd.DataFrame:
+    """Every ``episodes.parquet`` under ``paths`` (directories are searched recursively,
+    files taken as they are), concatenated.
+
+    Rows written before episodes carried their identity get the identity columns from
+    their run directory's ``config.yaml`` (:func:`backfill_identity`).
+
+    Raises:
+        IppbenchError: A path that does not exist, no file found, an unreadable file, or
+            an old file without a readable ``config.yaml`` beside it.
+    """
+    for p in paths:
+        if not Path(p).exists():
+            raise IppbenchError(f"{str(p)!r} does not exist")
+    files = sorted({f for p in paths for f in (Path(p).rglob("episodes.parquet")
+                                               if Path(p).is_dir() else [Path(p)])})
+    if not files:
+        raise IppbenchError(f"no episodes.parquet under {', '.join(map(str, paths))}")
+    frames = []
+    for f in files:
+        try:
+            df = pd.read_parquet(f)
+        except Exception as exc:  # pyarrow raises several types for a damaged file
+            raise IppbenchError(f"cannot read {str(f)!r}: {exc}") from None
+        missing = [c for c in IDENTITY_COLUMNS if c not in df]
+        frames.append(backfill_identity(df, f, missing) if missing else df)
+    return pd.concat(frames, ignore_index=True)
+
+
+def backfill_identity(df: pd.DataFrame, path: Path, missing: list[str]) -> pd.DataFrame:
+    """``df`` (read from ``path``) with its ``missing`` identity columns computed from the
+    run's ``config.yaml``; a learned planner's ``checkpoint_sha256`` is ``"unknown"``, since
+    no one recorded which policy file made the rows.
+
+    Raises:
+        IppbenchError: If ``config.yaml`` is missing or not a run config.
+    """
+    from ippbench.registry import registry
+
+    cfg_path = Path(path).parent / "config.yaml"
+    try:
+        config = yaml.safe_load(cfg_path.read_text())
+        params = config["planner"]["params"]
+        needs_checkpoint = registry.get(config["planner"]["name"]).needs_checkpoint
+        ids = identity_columns(config, params, "unknown" if needs_checkpoint else "")
+    except (OSError, yaml.YAMLError, KeyError, TypeError, IppbenchError) as exc:
+        raise IppbenchError(
+            f"{str(path)!r} was written before episodes recorded their variant "
+            f"({', '.join(missing)}), and its run's config.yaml, which would supply them, "
+            f"cannot be read ({type(exc).__name__}: {exc}); re-run it or leave it out"
+        ) from None
+    if needs_checkpoint:
+        ids["config_hash"] = identity_columns(config, params, "")["config_hash"]
+    return df.assign(**{c: ids[c] for c in missing})

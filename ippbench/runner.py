@@ -12,8 +12,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from threadpoolctl import threadpool_limits
 
+from ippbench import identity
 from ippbench.aggregate import aggregate, format_summary
 from ippbench.config import RunConfig
 from ippbench.episode import run_episode
@@ -23,15 +25,13 @@ from ippbench.mission import Mission
 from ippbench.registry import registry
 from ippbench.results import RunStore
 from ippbench.seeding import mission_seed
-from missions.builders import build_mission
+from missions.builders import build_mission, check_mission_size
 from missions.protocols import check_protocol
 
 
 def formulation_params(cfg: RunConfig) -> dict[str, Any]:
-    f = cfg.formulation
-    if f.name == "ours":
-        return {"normalise": f.normalise}
-    return {"beta": f.beta, "undecided_margin": f.undecided_margin}
+    """The parameters of ``cfg.formulation`` that apply to its formulation."""
+    return identity.formulation_params(dataclasses.asdict(cfg.formulation))
 
 
 def make_run_planner(cfg: RunConfig):
@@ -42,20 +42,51 @@ def make_run_planner(cfg: RunConfig):
 
 
 def validate_run(cfg: RunConfig) -> Mission:
-    """Check every user-facing value of ``cfg``; return mission 0 as a built example."""
+    """Check every user-facing value of ``cfg``; return mission 0 as a built example.
+
+    Everything a run could fail on is tried here, before the run directory is touched:
+    the config's values, the mission's size (steps within the budget, memory of the map:
+    :func:`missions.builders.check_mission_size`), a raster's data, the planner's
+    parameters and capabilities, and a learned planner's checkpoint (loaded and checked
+    against mission 0 by ``Planner.reset``).
+
+    Raises:
+        IppbenchError: For the first bad value found.
+    """
     if int(cfg.n_missions) < 1:
         raise IppbenchError(f"n_missions must be an integer >= 1, got {cfg.n_missions!r}")
     if int(cfg.seed) < 0:
         raise IppbenchError(f"seed must be a non-negative integer, got {cfg.seed!r}")
     check_protocol(cfg.protocol)
+    check_mission_size(cfg.mission)
     mission = build_mission(cfg.mission, cfg.protocol, cfg.seed, 0)
     from missions.builders import check_raster_run  # raster: own name, reachable ROI
     check_raster_run(cfg.mission, cfg.protocol)
     planner_cls = registry.get(cfg.planner.name)
     planner_cls.check_supports(mission.spec, cfg.formulation.name)
-    make_run_planner(cfg)
-    make_formulation(cfg.formulation.name, mission.spec, **formulation_params(cfg))
+    planner = make_run_planner(cfg)
+    formulation = make_formulation(cfg.formulation.name, mission.spec, **formulation_params(cfg))
+    planner.reset(mission.spec, formulation, np.random.default_rng(0))  # loads a checkpoint
     return mission
+
+
+def config_data(cfg: RunConfig) -> dict[str, Any]:
+    """``cfg`` as plain data (what ``config.yaml`` holds and the run's hash digests)."""
+    return dataclasses.asdict(cfg)
+
+
+def run_keys(cfg: RunConfig, planner, formulation, spec) -> dict[str, Any]:
+    """The columns identifying the run (:data:`~ippbench.results.RUN_KEYS`), the same on
+    every row of both tables: names, versions and the identity of
+    :func:`ippbench.identity.identity_columns`."""
+    return {**identity.identity_columns(config_data(cfg), planner.get_params(),
+                                        planner.checkpoint_sha256()),
+            "planner": cfg.planner.name, "planner_id": planner.id,
+            "formulation": formulation.label,
+            "formulation_id": getattr(formulation, "variant", formulation.name)
+            + f"-v{formulation.version}",
+            "mission": cfg.mission.name, "feature": spec.feature,
+            "protocol": cfg.protocol.name, "seed": int(cfg.seed)}
 
 
 def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
@@ -67,6 +98,7 @@ def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
     it = tqdm(indices, desc=f"{cfg.planner.name}/{cfg.formulation.name} {cfg.mission.name}",
               unit="mission", disable=not progress, file=sys.stderr)
     planner = make_run_planner(cfg)
+    keys: dict[str, Any] = {}
     # Small-matrix linear algebra is slower with BLAS threads than without on few cores.
     with threadpool_limits(1):
         for i in it:
@@ -76,18 +108,13 @@ def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
             key = (cfg.seed, cfg.protocol.name, spec.feature, i)
             res = run_episode(mission, planner, formulation, mission_seed(*key, "sensor"),
                               mission_seed(*key, "planner"))
-            run_keys = {"planner": cfg.planner.name, "planner_id": planner.id,
-                        "formulation": formulation.label,
-                        "formulation_id": getattr(formulation, "variant", formulation.name)
-                        + f"-v{formulation.version}",
-                        "mission": cfg.mission.name, "feature": spec.feature,
-                        "protocol": cfg.protocol.name, "seed": int(cfg.seed)}
-            episode = {**run_keys, "mission_index": i, "f_th": spec.f_th,
+            keys = keys or run_keys(cfg, planner, formulation, spec)  # the same every mission
+            episode = {**keys, "mission_index": i, "f_th": spec.f_th,
                        "l_gp": spec.l_gp_encoded,
                        "interesting_classes": ",".join(map(str, spec.interesting_classes)),
                        "terrain": spec.terrain, "start_row": spec.start[0],
                        "start_col": spec.start[1], **res.summary, "budget_s": spec.budget_s}
-            steps = [{**run_keys, "mission_index": i, **s} for s in res.steps]
+            steps = [{**keys, "mission_index": i, **s} for s in res.steps]
             if store is not None:
                 store.append(episode, steps)
             rows.append(episode)
@@ -101,15 +128,21 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
     Returns:
         The printed summary table.
     """
-    validate_run(cfg)
-    store = RunStore(run_dir)
-    done = store.open(config_dict, cfg.seed, argv)
-    todo = [i for i in range(int(cfg.n_missions)) if i not in done]
-    if done:
-        print(f"resuming {run_dir}: {len(done)} missions done, {len(todo)} to run",
-              file=sys.stderr)
-    run_missions(cfg, store, todo, progress=cfg.progress)
-    episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
+    mission = validate_run(cfg)
+    spec = mission.spec
+    keys = run_keys(cfg, make_run_planner(cfg), make_formulation(
+        cfg.formulation.name, spec, **formulation_params(cfg)), spec)
+    with RunStore(run_dir) as store:  # the lock is held until the last mission is written
+        done = store.open(config_dict, cfg.seed, argv, keys)
+        todo = [i for i in range(int(cfg.n_missions)) if i not in done]
+        if store.relabelled_from:
+            print(f"relabelled {run_dir}: {store.relabelled_from!r} -> {keys['label']!r}",
+                  file=sys.stderr)
+        if done:
+            print(f"resuming {run_dir}: {len(done)} missions done, {len(todo)} to run",
+                  file=sys.stderr)
+        run_missions(cfg, store, todo, progress=cfg.progress)
+        episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
     table = format_summary(aggregate(episodes, std_over="missions"))
     print("mean (std over missions); accuracy metrics x100, replanning time in s")
     print(table)
@@ -119,17 +152,15 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
 
 def summarize(paths: list[Path]) -> str:
     """Aggregate every ``episodes.parquet`` under ``paths`` (mean over missions per seed,
-    then mean (std) over seeds)."""
-    import pandas as pd
+    then mean (std) over seeds), one row per mission, protocol, label and formulation.
 
-    for p in paths:
-        if not Path(p).exists():
-            raise IppbenchError(f"{str(p)!r} does not exist")
-    files = sorted({f for p in paths for f in (Path(p).rglob("episodes.parquet")
-                                               if Path(p).is_dir() else [Path(p)])})
-    if not files:
-        raise IppbenchError(f"no episodes.parquet under {', '.join(map(str, paths))}")
-    episodes = pd.concat([pd.read_parquet(f) for f in files], ignore_index=True)
+    Raises:
+        IppbenchError: Unreadable or missing files, or two variants under one label
+            (:func:`ippbench.aggregate.check_variants`).
+    """
+    from ippbench.results import load_episodes
+
+    episodes = load_episodes(list(paths))
     return ("mean over missions per seed, then mean (std) over seeds; accuracy metrics x100, "
             "replanning time in s\n" + format_summary(aggregate(episodes)))
 

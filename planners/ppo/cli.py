@@ -7,9 +7,13 @@
     ippbench train planner=rl_ours out_dir=runs/ours resume=true   # continue a run
     ippbench train --cfg job                                       # print the config
 
-The config is ``conf/train.yaml`` over the schema :class:`~planners.ppo.train.TrainConfig`
-(stored in Hydra's ConfigStore as ``train_schema``), so a misspelled key fails when the
-config is composed. Bad values print ``ippbench: error: …`` and exit with status 2.
+The config is ``conf/train/train.yaml`` over the schema
+:class:`~planners.ppo.train.TrainConfig` (stored in Hydra's ConfigStore as
+``train_schema``), so a misspelled key fails when the config is composed. It has a folder
+of its own because Hydra reads every folder beside an app's config as a config group: in
+``conf/``, the run app's ``conf/planner/`` variants would turn this app's plain
+``planner=rl_ours`` key into a group choice. Bad values print ``ippbench: error: …`` and
+exit with status 2.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ from pathlib import Path
 
 from ippbench.errors import IppbenchError
 
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf"
+CONF_DIR = Path(__file__).resolve().parents[2] / "conf" / "train"
 
 
 def _task(cfg) -> None:
@@ -35,6 +39,10 @@ def _task(cfg) -> None:
     created = is_empty_dir(run_dir)
     try:
         obj = OmegaConf.to_object(cfg)
+        # hydra.run.dir (default: ${out_dir}) decides where the training lives, so two
+        # trainings given different run directories never share a resume.zip
+        if Path(obj.out_dir).expanduser().resolve() != run_dir.resolve():
+            obj.out_dir = str(run_dir)
         path = train(obj)
     except IppbenchError as exc:
         if created:
@@ -45,19 +53,23 @@ def _task(cfg) -> None:
 
 
 def train_app(args: list[str]) -> None:
-    """Compose ``conf/train.yaml`` with Hydra overrides ``args`` and train."""
+    """Compose ``conf/train/train.yaml`` with Hydra overrides ``args`` and train."""
     import hydra
     from hydra.core.config_store import ConfigStore
 
+    from ippbench.cli import check_hydra_args, hydra_errors_raised
     from planners.ppo.train import TrainConfig
 
     if not (CONF_DIR / "train.yaml").is_file():
         raise IppbenchError(f"config file {CONF_DIR / 'train.yaml'} is missing; install "
                             "ippbench from its source tree with `pip install -e .`")
+    check_hydra_args(args, "train")
     ConfigStore.instance().store(name="train_schema", node=TrainConfig)
     argv = sys.argv
     sys.argv = ["ippbench train", *args]
     try:
-        hydra.main(config_path=str(CONF_DIR), config_name="train", version_base="1.3")(_task)()
+        with hydra_errors_raised():
+            hydra.main(config_path=str(CONF_DIR), config_name="train",
+                       version_base="1.3")(_task)()
     finally:
         sys.argv = argv
