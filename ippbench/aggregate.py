@@ -146,7 +146,9 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
 
     ``a`` and ``b`` select rows by column values (e.g. ``{"planner": "greedy"}``). Returns
     the mean difference ``a − b``, a 95 % bootstrap confidence interval over missions
-    (``lo``, ``hi``), the number of pairs ``n``, the number of root seeds ``n_seeds`` and
+    (``lo``, ``hi``), the number of pairs ``n`` (pairs whose metric is NaN on either side,
+    e.g. an empty ROI, are left out and counted as ``n_unscored``), the number of root seeds
+    ``n_seeds`` and
     ``seed_std``, the standard deviation over seeds (ddof 1; NaN below two seeds) of each
     seed's mean difference — the paired counterpart of the paper's "std over three seeds".
     Missions are paired by :data:`PAIR_KEYS` (mission name and config hash, protocol, seed,
@@ -171,15 +173,20 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
         return rows[[*keys, metric]]
 
     m = select(a).merge(select(b), on=keys, suffixes=("_a", "_b"))
+    # a mission whose metric is NaN on either side (an empty ROI scores nothing) has no
+    # difference to average; it is left out and counted, never averaged in as NaN
+    scored = m[f"{metric}_a"].notna() & m[f"{metric}_b"].notna()
+    n_unscored = int((~scored).sum())
+    m = m[scored]
     d = (m[f"{metric}_a"] - m[f"{metric}_b"]).to_numpy()
     if len(d) == 0:
         return {"mean": float("nan"), "lo": float("nan"), "hi": float("nan"), "n": 0,
-                "n_seeds": 0, "seed_std": float("nan")}
+                "n_seeds": 0, "seed_std": float("nan"), "n_unscored": n_unscored}
     lo, hi = bootstrap_mean_ci(d, n_boot, seed)
     per_seed = pd.Series(d).groupby(m["seed"].to_numpy()).mean()
     seed_std = float(per_seed.std(ddof=1)) if len(per_seed) > 1 else float("nan")
     return {"mean": float(d.mean()), "lo": float(lo), "hi": float(hi), "n": len(d),
-            "n_seeds": len(per_seed), "seed_std": seed_std}
+            "n_seeds": len(per_seed), "seed_std": seed_std, "n_unscored": n_unscored}
 
 
 def bootstrap_mean_ci(d: np.ndarray, n_boot: int = 2000, seed: int = 0) -> tuple[float, float]:
@@ -205,7 +212,7 @@ def format_summary(agg: pd.DataFrame) -> str:
         row["seeds"] = int(r["n_seeds"])
         row["missions"] = int(r["n_missions"])
         if r.get("n_empty_roi", 0) > 0:
-            row["empty_roi"] = int(r["n_empty_roi"])  # excluded from the accuracy means
+            row["empty_roi"] = str(int(r["n_empty_roi"]))  # excluded from the accuracy means
         rows.append(row)
     df = pd.DataFrame(rows)
     order = [c for c in [*GROUP, *(m for m, sc in METRICS.items() if sc), "replan_s", "seeds",

@@ -306,8 +306,10 @@ def paired_markdown(episodes: pd.DataFrame, metric: str = "ii") -> str:
                 sb = _lookup(agg, **cell_, label=pb, formulation=fb)
                 side = [f"{s[f'{metric}_mean'] * 100:.2f} ({s[f'{metric}_std'] * 100:.2f})"
                         for s in (sa, sb)]
+                pairs = f"{res['n']}" + (f" (+{res['n_unscored']} empty ROI)"
+                                         if res.get("n_unscored") else "")
                 out.append(f"| {pa} ({fa}) − {pb} ({fb}) | {mission} | {protocol} | "
-                           f"{res['n']} | {res['n_seeds']} | {side[0]} | {side[1]} | "
+                           f"{pairs} | {res['n_seeds']} | {side[0]} | {side[1]} | "
                            f"{res['mean'] * 100:+.2f} [{res['lo'] * 100:+.2f}, "
                            f"{res['hi'] * 100:+.2f}] | {res['seed_std'] * 100:.2f} |")
     return "\n".join(out) + "\n"

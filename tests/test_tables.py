@@ -121,3 +121,18 @@ def test_paired_markdown_by_hand():
                                  {"planner": "greedy", "formulation": "ours",
                                   "feature": "continuous"})
     assert one_seed["n_seeds"] == 1 and np.isnan(one_seed["seed_std"])
+
+
+def test_paired_difference_leaves_out_and_counts_unscored_missions():
+    # two planners on 3 paired missions; mission 2 has an empty ROI (NaN on both sides):
+    # differences 0.1 and 0.3 -> mean 0.2, n = 2, one unscored pair
+    from ippbench.aggregate import PAIR_KEYS, paired_difference
+
+    base = {k: 0 for k in PAIR_KEYS}
+    rows = []
+    for lab, iis in (("a", [0.5, 0.6, np.nan]), ("b", [0.4, 0.3, np.nan])):
+        for i, v in enumerate(iis):
+            rows.append({**base, "mission": "m", "mission_index": i, "label": lab, "ii": v})
+    res = paired_difference(pd.DataFrame(rows), "ii", {"label": "a"}, {"label": "b"})
+    assert res["n"] == 2 and res["n_unscored"] == 1
+    assert res["mean"] == pytest.approx(0.2)
