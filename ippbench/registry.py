@@ -49,12 +49,30 @@ class PlannerRegistry:
         self._loaded_entry_points = group is None
 
     def _ensure_entry_points(self) -> None:
+        """Read every entry point of the group, then register them all at once.
+
+        Every name conflict (between entry points, or with a :func:`register` call) is
+        reported in one error, and the registry then stays unloaded, so every later call
+        raises the same error instead of answering from a partial list.
+        """
         if self._loaded_entry_points:
             return
-        self._loaded_entry_points = True
+        found: dict[str, PlannerEntry] = {}
+        conflicts: list[str] = []
         for ep in entry_points(group=self._group):
             dist = ep.dist.name if ep.dist is not None else "unknown distribution"
-            self.register(ep.name, ep.value, source=f"entry point of {dist}")
+            new = PlannerEntry(ep.name, ep.value, f"entry point of {dist}")
+            old = found.get(ep.name) or self._entries.get(ep.name)
+            if old is not None:
+                conflicts.append(f"{ep.name!r}: {old.target} ({old.source}) and {new.target} "
+                                 f"({new.source})")
+                continue
+            found[ep.name] = new
+        if conflicts:
+            raise IppbenchError(f"planner names registered twice: {'; '.join(conflicts)}; "
+                                "uninstall or rename one of each pair")
+        self._entries.update(found)
+        self._loaded_entry_points = True
 
     def register(self, name: str, target: str | type, *, source: str = "register()") -> None:
         """Register ``target`` (a class or ``"module:Class"``) under ``name``.

@@ -209,3 +209,25 @@ def test_registry_checks_declared_name_and_targets():
 def test_unknown_parameter_suggests():
     with pytest.raises(IppbenchError, match=r"no parameter 'per_cots'.*Did you mean 'per_cost'"):
         registry.make("greedy", per_cots=True)
+
+
+def test_registry_reports_every_entry_point_conflict_and_never_answers_partially(monkeypatch):
+    # two distributions both claim "dup", a third claims "greedy" twice: one error naming
+    # both conflicts, on every call (a partial list after the first error would hide them)
+    from types import SimpleNamespace
+
+    import ippbench.registry as reg_mod
+
+    def ep(name, value, dist):
+        return SimpleNamespace(name=name, value=value, dist=SimpleNamespace(name=dist))
+
+    eps = [ep("dup", "a:A", "pkg-a"), ep("ok", "c:C", "pkg-c"), ep("dup", "b:B", "pkg-b"),
+           ep("greedy", "d:D", "pkg-d"), ep("greedy", "e:E", "pkg-e")]
+    monkeypatch.setattr(reg_mod, "entry_points", lambda group: eps)
+    reg = PlannerRegistry(group="test.group")
+    for _ in range(2):
+        with pytest.raises(IppbenchError) as err:
+            reg.names()
+        msg = str(err.value)
+        assert "'dup': a:A (entry point of pkg-a) and b:B (entry point of pkg-b)" in msg
+        assert "'greedy': d:D (entry point of pkg-d) and e:E (entry point of pkg-e)" in msg
