@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import sys
 
 import pytest
 
@@ -26,3 +27,16 @@ def _no_leaked_config_groups():
     yield
     for key in set(repo) - before - {"hydra"}:
         del repo[key]
+
+
+@pytest.fixture
+def isolate_cli(monkeypatch):
+    """For tests that drive ``ippbench`` in-process (``pytest.mark.usefixtures``): the CLI
+    rewrites ``sys.argv`` for Hydra, so keep the test process's argv intact, and start and end
+    with no global Hydra state."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    monkeypatch.setattr(sys, "argv", ["ippbench"])
+    GlobalHydra.instance().clear()
+    yield
+    GlobalHydra.instance().clear()

@@ -6,12 +6,10 @@ from __future__ import annotations
 
 import errno
 import pathlib
-import sys
 from pathlib import Path
 
 import pandas as pd
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 
 from ippbench.config import MissionConfig
 from ippbench.errors import IppbenchError
@@ -19,15 +17,8 @@ from missions import builders
 
 from cli_helpers import SMALL, assert_user_error, cli, run_dirs
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 
-
-@pytest.fixture(autouse=True)
-def _isolate_cli(monkeypatch):
-    monkeypatch.setattr(sys, "argv", ["ippbench"])
-    GlobalHydra.instance().clear()
-    yield
-    GlobalHydra.instance().clear()
 
 
 def nothing_written(results: Path) -> bool:

@@ -4,13 +4,11 @@ one label, and a swapped policy file is a different run (issue #13, item 1)."""
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 
 from ippbench.aggregate import aggregate, paired_difference
 from ippbench.errors import IppbenchError
@@ -20,15 +18,8 @@ from ippbench.tables import render_table1, render_table3, tex_escape
 
 from cli_helpers import SMALL, assert_user_error, cli, run_dirs
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 
-
-@pytest.fixture(autouse=True)
-def _isolate_cli(monkeypatch):
-    monkeypatch.setattr(sys, "argv", ["ippbench"])
-    GlobalHydra.instance().clear()
-    yield
-    GlobalHydra.instance().clear()
 
 
 def run(capsys, results: Path, *extra: str) -> tuple[int, str, str]:

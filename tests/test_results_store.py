@@ -21,15 +21,8 @@ from ippbench.results import LOCK_NAME, RunStore, atomic_write_bytes
 
 from cli_helpers import SMALL, assert_user_error, cli, files_of
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 
-
-@pytest.fixture(autouse=True)
-def _isolate_cli(monkeypatch):
-    monkeypatch.setattr(sys, "argv", ["ippbench"])
-    GlobalHydra.instance().clear()
-    yield
-    GlobalHydra.instance().clear()
 
 
 def run_in(capsys, run_dir: Path, *extra: str) -> tuple[int, str, str]:

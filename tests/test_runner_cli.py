@@ -2,27 +2,17 @@
 
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 
 from ippbench.results import EPISODE_COLUMNS, STEP_COLUMNS
 
 from cli_helpers import SMALL, assert_user_error, cli, run_dirs
 
-pytestmark = pytest.mark.unit
-
-@pytest.fixture(autouse=True)
-def _isolate_cli(monkeypatch):
-    # ``ippbench run`` rewrites sys.argv for Hydra; keep the test process's argv intact.
-    monkeypatch.setattr(sys, "argv", ["ippbench"])
-    GlobalHydra.instance().clear()
-    yield
-    GlobalHydra.instance().clear()
+pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 
 
 def run_ok(capsys, results: Path, *extra: str) -> tuple[Path, str]:

@@ -5,26 +5,17 @@ status (issue #13, item 3)."""
 from __future__ import annotations
 
 import json
-import sys
 from dataclasses import dataclass
 
 import pytest
-from hydra.core.global_hydra import GlobalHydra
 
 from ippbench.planner import Planner
 from ippbench.registry import PlannerEntry, registry
 
 from cli_helpers import SMALL, assert_user_error, cli, run_dirs
 
-pytestmark = pytest.mark.unit
+pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 
-
-@pytest.fixture(autouse=True)
-def _isolate_cli(monkeypatch):
-    monkeypatch.setattr(sys, "argv", ["ippbench"])
-    GlobalHydra.instance().clear()
-    yield
-    GlobalHydra.instance().clear()
 
 
 class CrashingPlanner(Planner):
