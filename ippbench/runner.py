@@ -25,7 +25,7 @@ from ippbench.mission import Mission
 from ippbench.registry import registry
 from ippbench.results import RunStore
 from ippbench.seeding import mission_seed
-from missions.builders import build_mission, check_mission_size
+from missions.builders import build_mission, check_mission_size, check_raster_run
 from missions.protocols import check_protocol
 
 
@@ -60,8 +60,7 @@ def validate_run(cfg: RunConfig) -> Mission:
     check_protocol(cfg.protocol)
     check_mission_size(cfg.mission)
     mission = build_mission(cfg.mission, cfg.protocol, cfg.seed, 0)
-    from missions.builders import check_raster_run  # raster: own name, reachable ROI
-    check_raster_run(cfg.mission, cfg.protocol)
+    check_raster_run(cfg.mission, cfg.protocol)  # raster: own name, reachable ROI
     planner_cls = registry.get(cfg.planner.name)
     planner_cls.check_supports(mission.spec, cfg.formulation.name)
     planner = make_run_planner(cfg)
@@ -90,15 +89,20 @@ def run_keys(cfg: RunConfig, planner, formulation, spec) -> dict[str, Any]:
 
 
 def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
-                 progress: bool = False) -> list[dict[str, Any]]:
-    """Run the missions ``indices`` and (if ``store``) append each to the store."""
+                 progress: bool = False, keys: dict[str, Any] | None = None
+                 ) -> list[dict[str, Any]]:
+    """Run the missions ``indices`` and (if ``store``) append each to the store.
+
+    ``keys`` are the run's identifying columns (:func:`run_keys`), the ones the store was
+    opened with; ``None`` derives them from the first mission.
+    """
     from tqdm import tqdm
 
     rows: list[dict[str, Any]] = []
     it = tqdm(indices, desc=f"{cfg.planner.name}/{cfg.formulation.name} {cfg.mission.name}",
               unit="mission", disable=not progress, file=sys.stderr)
     planner = make_run_planner(cfg)
-    keys: dict[str, Any] = {}
+    keys = dict(keys or {})
     # Small-matrix linear algebra is slower with BLAS threads than without on few cores.
     with threadpool_limits(1):
         for i in it:
@@ -141,7 +145,7 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
         if done:
             print(f"resuming {run_dir}: {len(done)} missions done, {len(todo)} to run",
                   file=sys.stderr)
-        run_missions(cfg, store, todo, progress=cfg.progress)
+        run_missions(cfg, store, todo, progress=cfg.progress, keys=keys)
         episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
     table = format_summary(aggregate(episodes, std_over="missions"))
     print("mean (std over missions); accuracy metrics x100, replanning time in s")
