@@ -154,6 +154,15 @@ def available_memory_bytes() -> int | None:
         return None
 
 
+def sensor_spacing_m(cfg: MissionConfig) -> float:
+    """Capture spacing in metres: ``sensor.spacing_m``, or by default a quarter of the
+    lattice spacing for point samples and one lattice spacing for camera images."""
+    s = cfg.sensor
+    if s.spacing_m is not None:
+        return float(s.spacing_m)
+    return float(cfg.lattice_spacing_m) / (4.0 if s.kind == "point" else 1.0)
+
+
 def max_steps(cfg: MissionConfig) -> tuple[int, float]:
     """The most steps a mission of ``cfg`` can take, and the shortest move's flight time in
     seconds: ``floor(budget_s / t_min)``, since every step flies at least one move."""
@@ -180,7 +189,7 @@ def memory_estimate_bytes(cfg: MissionConfig, steps: int) -> int:
     if cfg.map == "kf":
         need = max(need, _DENSE_COPIES * _F8 * n * n)
     elif cfg.map == "gp":
-        spacing = cfg.sensor.spacing_m or float(cfg.lattice_spacing_m) / 4.0
+        spacing = sensor_spacing_m(cfg)
         n_meas = float(cfg.v_max) * float(cfg.budget_s) / max(float(spacing), 1e-9) + steps
         need = max(need, _DENSE_COPIES * _F8 * int(n_meas) * (n + int(n_meas)))
     else:
@@ -236,8 +245,7 @@ def build_mission(cfg: MissionConfig, protocol: ProtocolConfig, root_seed: int,
     field, desc, valid = terrain_field(cfg, stream("terrain"), hyper.l_gp)
     start = tuple(int(v) for v in stream("start").integers(0, lattice.n, size=2))
     s = cfg.sensor
-    spacing = s.spacing_m if s.spacing_m is not None else \
-        float(cfg.lattice_spacing_m) / (4.0 if s.kind == "point" else 1.0)
+    spacing = sensor_spacing_m(cfg)
     spec = MissionSpec(
         feature=cfg.feature, grid=grid, lattice=lattice,
         actions=ActionSet(float(cfg.move_radius_steps)),
