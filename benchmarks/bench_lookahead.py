@@ -3,7 +3,7 @@
 For each grid size G, a Kalman belief with a few real measurements simulates a depth-5
 rollout of point-sensor moves (one batch per move), first with the low-rank
 :class:`~ippbench.maps.gaussian.GaussianView` chain, then with the dense reference
-:func:`~ippbench.maps.gaussian.dense_lookahead_variance` (``O(n²)`` per measurement). Both
+:func:`tests/oracles.py::dense_lookahead_variance` (``O(n²)`` per measurement). Both
 give the same variances (checked to 1e-10); the table reports the time per rollout and the
 speed-up. A second table does the same for the categorical map: footprint-only look-ahead
 vs a full-map copy-and-update reference.
@@ -14,7 +14,9 @@ Usage: python benchmarks/bench_lookahead.py [--quick]
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from scipy.special import logsumexp
@@ -22,8 +24,10 @@ from threadpoolctl import threadpool_limits
 
 from ippbench.geometry import Grid
 from ippbench.maps import CategoricalBelief, KalmanBelief
-from ippbench.maps.gaussian import dense_lookahead_variance
 from ippbench.sensors import CameraSensor, Measurement, PointSensor, confusion_matrix
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from oracles import dense_lookahead_variance
 
 
 def best_of(fn, repeats: int) -> float:
@@ -77,8 +81,8 @@ def categorical_rows(sizes: list[int], repeats: int) -> list[tuple]:
     rng = np.random.default_rng(1)
     for g in sizes:
         grid = Grid(50.0, g)
-        cam = CameraSensor(grid, "discrete", altitude_m=10.0, fov_deg=60.0, noise_std=0.1,
-                           flip_prob=None, n_classes=3)
+        cam = CameraSensor(grid, "discrete", spacing_m=5.0, altitude_m=10.0, fov_deg=60.0,
+                           noise_std=0.1, flip_prob=None, n_classes=3)
         bel = CategoricalBelief(grid.n_cells, 3, np.array([0]), confusion_matrix(3, 0.27))
         batches = rollout_sites(cam, 50.0, rng)
         labels = [rng.integers(0, 3, len(b)) for b in batches]

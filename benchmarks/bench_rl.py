@@ -2,9 +2,9 @@
 
 Tables:
 
-1. ``IPPEnv`` steps/s per training distribution (masked random actions, resets included),
-   with the low-rank Kalman filter the env installs (``fast_kf``) and, for continuous
-   missions, the mission's own dense ``kf`` update side by side (speed-up = ratio).
+1. ``IPPEnv`` steps/s per training distribution (masked random actions, resets included).
+   The filter's side-by-side against the dense textbook update is in
+   ``benchmarks/bench_protocol.py``.
 2. SB3 ``DummyVecEnv`` steps/s for ``n_envs`` in {1, 4, 8} (plus the ``action_masks`` call
    MaskablePPO makes every step).
 3. Median / p90 wall time of ``plan()`` per RL planner over 200 calls on 32×32 missions
@@ -134,19 +134,11 @@ def main() -> None:
     with threadpool_limits(1, user_api="blas"), tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         print("1. IPPEnv steps/s (masked random actions, resets included)")
-        print(f"{'planner':<10} {'missions':<44} {'fast_kf':>9} {'dense kf':>9} {'ratio':>6}")
+        print(f"{'planner':<10} {'missions':<44} {'steps/s':>9}")
         for name, (form, pairs, _) in TRAINING_DISTRIBUTIONS.items():
-            cfg = TrainConfig(planner=name)
-            fast = env_rate(make_env(cfg), n_env)
-            if any(m == "continuous" for m, _ in pairs):
-                env = make_env(cfg)
-                env.fast_kf = False
-                dense = env_rate(env, max(n_env // 5, 50))
-                extra = f"{dense:9.0f} {fast / dense:6.1f}"
-            else:
-                extra = f"{'-':>9} {'-':>6}"
+            rate = env_rate(make_env(TrainConfig(planner=name)), n_env)
             label = "+".join(f"{m}/{p}" for m, p in pairs) + f" ({form})"
-            print(f"{name:<10} {label:<44} {fast:9.0f} {extra}")
+            print(f"{name:<10} {label:<44} {rate:9.0f}")
 
         print("\n2. DummyVecEnv steps/s (with action_masks every step)")
         print(f"{'planner':<10} " + " ".join(f"{f'n_envs={n}':>10}" for n in (1, 4, 8)))

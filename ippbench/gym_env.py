@@ -34,12 +34,6 @@ normalised, one policy serves missions of any grid size with the same action set
 observation *signature* (:func:`observation_signature`) names everything a policy's input
 and output layer depend on.
 
-Speed: the ``kf`` map's dense covariance update (``O(n²)`` per step, 8 MB temporaries at
-``G = 32``) dominates a continuous step. With ``fast_kf=True`` (default) the env installs a
-:class:`LowRankKalmanBelief`, the same Kalman filter in the form ``P = P_0 − U Uᵀ``, whose
-mean and variance agree with :class:`~ippbench.maps.KalmanBelief` to round-off (tested);
-evaluation through :func:`ippbench.episode.run_episode` always uses the mission's own belief.
-
 Registered as the Gymnasium id ``ippbench/IPP-v0`` (``gymnasium.make("ippbench/IPP-v0",
 sampler=…)`` after ``import ippbench.gym_env``). Nothing here imports torch.
 """
@@ -60,16 +54,7 @@ from gymnasium import spaces
 from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.errors import IppbenchError
 from ippbench.formulations import Formulation, make_formulation
-from ippbench.maps import KalmanBelief
 from ippbench.maps.categorical import uncertainty_of
-from ippbench.maps.gaussian import (
-    JITTER,
-    MIN_VAR,
-    GaussianBelief,
-    cholesky,
-    matern32,
-    solve_triangular,
-)
 from ippbench.mission import FEATURES, Mission, MissionSpec
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
@@ -83,7 +68,7 @@ MEAN_BOUND = 5.0
 #: Clip bound of the ``l_GP`` entry (normalised units; the Varying range is [0.15, 0.55]).
 MAX_LENGTHSCALE = 5.0
 
-__all__ = ["ENV_ID", "BeliefSnapshot", "IPPEnv", "LowRankKalmanBelief", "MissionSampler",
+__all__ = ["ENV_ID", "BeliefSnapshot", "IPPEnv", "MissionSampler",
            "build_observation", "default_reward_scale", "grid_side", "load_mission_config",
            "load_protocol_config", "observation_signature", "observation_space"]
 
@@ -354,78 +339,6 @@ class BeliefSnapshot:
         return self._p_i
 
 
-@lru_cache(maxsize=4)
-def _prior_covariance(centres_bytes: bytes, n: int, lengthscale: float,
-                      signal_var: float) -> np.ndarray:
-    centres = np.frombuffer(centres_bytes).reshape(n, 2)
-    p0 = matern32(centres, centres, lengthscale, signal_var)
-    p0.flags.writeable = False
-    return p0
-
-
-class LowRankKalmanBelief(KalmanBelief):
-    """The grid Kalman filter of :class:`~ippbench.maps.KalmanBelief` as ``P = P_0 − U Uᵀ``.
-
-    Same model and the same update equations, but the covariance is never formed: each
-    measurement batch of ``m`` sites appends ``m`` rows to ``Uᵀ`` (``W = P[:, idx] L⁻ᵀ``) and
-    subtracts their squares from the maintained variance. A step costs ``O(n·m·k)`` (``k``
-    sites so far) instead of the dense ``O(n²·m)`` plus two ``n×n`` temporaries. The prior
-    ``P_0`` is cached per lengthscale. Look-ahead works unchanged through the covariance
-    oracle (:meth:`cov_grid_sites`, :meth:`cov_sites`).
-    """
-
-    def __init__(self, centres: np.ndarray, lengthscale: float, signal_var: float = 1.0,
-                 prior_mean: float = 0.5, f_th: float = 0.5) -> None:
-        GaussianBelief.__init__(self, centres, lengthscale, signal_var, prior_mean, f_th)
-        c = np.ascontiguousarray(self.centres, dtype=float)
-        self._P0 = _prior_covariance(c.tobytes(), self.n, self.lengthscale, self.signal_var)
-        self._mu = np.full(self.n, self.prior_mean)
-        self._var = np.diag(self._P0).copy()
-        self._Ut = np.empty((64, self.n))  # rows 0..k-1 hold Uᵀ
-        self._k = 0
-
-    @property
-    def variance(self) -> np.ndarray:
-        return np.maximum(self._var, MIN_VAR)
-
-    @property
-    def covariance(self) -> np.ndarray:
-        u = self._Ut[:self._k]
-        p = self._P0 - u.T @ u
-        p.flags.writeable = False
-        return p
-
-    def _rows(self, cells: np.ndarray) -> np.ndarray:
-        """``P[cells, :]``, shape ``(m, n)``."""
-        u = self._Ut[:self._k]
-        return self._P0[cells] - u[:, cells].T @ u
-
-    def cov_grid_sites(self, sites) -> np.ndarray:
-        return self._rows(sites.cells).T
-
-    def cov_sites(self, sa, sb) -> np.ndarray:
-        u = self._Ut[:self._k]
-        return self._P0[np.ix_(sa.cells, sb.cells)] - u[:, sa.cells].T @ u[:, sb.cells]
-
-    def update(self, measurement) -> None:
-        idx = measurement.sites.cells
-        m = len(idx)
-        rows = self._rows(idx)  # P[idx, :]
-        S = rows[:, idx] + np.diag(measurement.sites.noise_var + JITTER)
-        L = cholesky(0.5 * (S + S.T), lower=True)
-        Wt = solve_triangular(L, rows, lower=True)  # (P[:, idx] L⁻ᵀ)ᵀ, (m, n)
-        innov = solve_triangular(L, measurement.values - self._mu[idx], lower=True)
-        self._mu = self._mu + Wt.T @ innov
-        if self._k + m > len(self._Ut):
-            grown = np.empty((max(2 * len(self._Ut), self._k + m), self.n))
-            grown[:self._k] = self._Ut[:self._k]
-            self._Ut = grown
-        self._Ut[self._k:self._k + m] = Wt
-        self._k += m
-        self._var = self._var - np.einsum("ij,ij->j", Wt, Wt)
-        self.version += 1
-
-
 _BLAS = None
 
 
@@ -479,7 +392,6 @@ class IPPEnv(gym.Env):
             information early; a plain sum of step rewards pays only for the final map.
         formulation_params: Extra formulation arguments (``normalise`` for ours; ``beta``,
             ``undecided_margin`` for prev).
-        fast_kf: Replace ``kf`` beliefs by the equivalent :class:`LowRankKalmanBelief`.
         probe_seed: Seed of the probe mission that fixes the spaces.
 
     Raises:
@@ -496,7 +408,7 @@ class IPPEnv(gym.Env):
                  reward_scale: float | None = None,
                  feature_weights: dict[str, float] | None = None,
                  reward_objective: str = "step",
-                 formulation_params: dict[str, Any] | None = None, fast_kf: bool = True,
+                 formulation_params: dict[str, Any] | None = None,
                  probe_seed: int = 0) -> None:
         if formulation not in ("ours", "prev"):
             raise IppbenchError(f"formulation must be 'ours' or 'prev', got {formulation!r}")
@@ -509,7 +421,6 @@ class IPPEnv(gym.Env):
         self.obs_size = int(obs_size)
         self.pose_channel = bool(pose_channel)
         self.egocentric = bool(egocentric)
-        self.fast_kf = bool(fast_kf)
         probe = self.sampler(np.random.default_rng(probe_seed))
         self.signature = observation_signature(probe.spec, formulation, self.obs_size,
                                                self.pose_channel, self.egocentric)
@@ -559,9 +470,6 @@ class IPPEnv(gym.Env):
             sensor_seed = int(self.np_random.integers(0, 2**63 - 1))
             mission.reset(seed=sensor_seed)
             spec = mission.spec
-            if self.fast_kf and spec.map_kind == "kf":
-                mission.belief = LowRankKalmanBelief(spec.grid.centres, spec.l_gp,
-                                                     spec.signal_var, spec.prior_mean, spec.f_th)
             self.mission = mission
             self.formulation = make_formulation(self.formulation_name, spec,
                                                 **self.formulation_params)

@@ -16,14 +16,11 @@ from ippbench.gym_env import (
     ENV_ID,
     BeliefSnapshot,
     IPPEnv,
-    LowRankKalmanBelief,
     MissionSampler,
     _resample_matrix,
     build_observation,
 )
-from ippbench.maps import KalmanBelief
 from ippbench.mission import Mission
-from ippbench.sensors import Measurement
 from ippbench.testing import small_mission
 
 pytestmark = pytest.mark.unit
@@ -130,7 +127,7 @@ def test_reward_from_snapshot_equals_deepcopy_and_formulation():
     """The snapshot reward is the formulation's reward between the beliefs before/after."""
     for feature, form in (("continuous", "ours"), ("discrete", "ours"),
                           ("continuous", "prev"), ("discrete", "prev")):
-        env = IPPEnv(sampler(feature), form, fast_kf=False)
+        env = IPPEnv(sampler(feature), form)
         env.reset(seed=0)
         for _ in range(3):
             before = copy.deepcopy(env.mission.belief)
@@ -150,44 +147,6 @@ def test_reward_from_snapshot_equals_deepcopy_and_formulation():
                                           if form == "ours" else
                                           ("variance" if feature == "continuous"
                                            else "entropy")))
-
-
-def test_low_rank_kalman_matches_dense():
-    m = small_mission("continuous", 0, grid_size=16)
-    spec = m.spec
-    dense = KalmanBelief(spec.grid.centres, spec.l_gp, spec.signal_var, spec.prior_mean,
-                         spec.f_th)
-    fast = LowRankKalmanBelief(spec.grid.centres, spec.l_gp, spec.signal_var,
-                               spec.prior_mean, spec.f_th)
-    rng = np.random.default_rng(0)
-    lat = spec.lattice
-    pos = np.array(spec.start)
-    for _ in range(12):  # more sites than the preallocated 64 rows: exercises growth
-        valid = np.flatnonzero(spec.valid_mask(pos, 1e9))
-        dest = spec.destination(pos, int(rng.choice(valid)))
-        sites = m.sensor.sites(lat.position_m(pos), lat.position_m(dest))
-        meas = Measurement(sites, rng.random(len(sites)))
-        dense.update(meas)
-        fast.update(meas)
-        pos = dest
-    np.testing.assert_allclose(fast.mean, dense.mean, atol=1e-10)
-    np.testing.assert_allclose(fast.variance, dense.variance, atol=1e-10)
-    np.testing.assert_allclose(fast.covariance, dense.covariance, atol=1e-10)
-    np.testing.assert_allclose(fast.interest_probability(), dense.interest_probability(),
-                               atol=1e-8)
-    sites = m.sensor.sites(lat.position_m(pos), lat.position_m(spec.destination(pos, 0)))
-    np.testing.assert_allclose(fast.simulate(sites).variance, dense.simulate(sites).variance,
-                               atol=1e-10)
-    np.testing.assert_allclose(fast.cov_sites(sites, sites), dense.cov_sites(sites, sites),
-                               atol=1e-10)
-
-
-def test_fast_kf_env_matches_mission_belief():
-    a = rollout(IPPEnv(sampler("continuous", "varying"), "ours", fast_kf=True), 2, n=25)
-    b = rollout(IPPEnv(sampler("continuous", "varying"), "ours", fast_kf=False), 2, n=25)
-    np.testing.assert_allclose(a[1], b[1], rtol=1e-7, atol=1e-9)
-    for x, y in zip(a[0], b[0], strict=True):
-        np.testing.assert_allclose(x["grid"], y["grid"], atol=1e-5)
 
 
 def test_resample_matrix():

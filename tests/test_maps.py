@@ -20,8 +20,9 @@ from sklearn.gaussian_process.kernels import ConstantKernel, Matern
 
 from ippbench.geometry import Grid
 from ippbench.maps import CategoricalBelief, CategoricalView, GPBelief, KalmanBelief, matern32
-from ippbench.maps.gaussian import dense_lookahead_variance
 from ippbench.sensors import CameraSensor, Measurement, Sites, confusion_matrix
+
+from oracles import DenseKalmanBelief, dense_lookahead_variance
 
 pytestmark = pytest.mark.unit
 
@@ -98,6 +99,27 @@ def test_kalman_equals_sklearn_with_repeated_cells():
     np.testing.assert_allclose(belief.mean, mean + PRIOR_MEAN, rtol=0, atol=1e-8)
     np.testing.assert_allclose(belief.covariance, cov, rtol=0, atol=1e-8)
     np.testing.assert_allclose(belief.variance, np.diag(cov), rtol=0, atol=1e-8)
+
+
+def test_kalman_in_place_update_equals_dense_textbook_update():
+    """Over a whole mission's worth of batches (repeats within a batch, camera-sized and
+    point-sized), the in-place filter equals the textbook dense update to 1e-10."""
+    grid = Grid(50.0, 32)
+    rng = np.random.default_rng(11)
+    fast = KalmanBelief(grid.centres, 0.35, 1 / 12, 0.5, 0.4)
+    dense = DenseKalmanBelief(grid.centres, 0.35, 1 / 12, 0.5, 0.4)
+    for _ in range(60):
+        m = int(rng.choice([1, 4, 8, 49]))
+        cells = rng.integers(0, grid.n_cells, m)
+        meas = Measurement(Sites(cells, grid.centres[cells], np.full(m, 0.05**2)), rng.random(m))
+        fast.update(meas)
+        dense.update(meas)
+    np.testing.assert_allclose(fast.mean, dense.mean, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(fast.covariance, dense.covariance, rtol=0, atol=1e-10)
+    assert np.abs(fast.covariance - fast.covariance.T).max() <= 1e-12
+    sites = Sites(np.array([5, 6, 6]), grid.centres[[5, 6, 6]], np.full(3, 0.01))
+    np.testing.assert_allclose(fast.simulate(sites).variance, dense.simulate(sites).variance,
+                               rtol=0, atol=1e-10)
 
 
 def test_kalman_prior_is_gp_prior():

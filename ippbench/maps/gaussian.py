@@ -3,9 +3,9 @@
 Two representations of the same posterior over the ``n = G*G`` cell centres:
 
 * :class:`KalmanBelief` (``kf``): a grid Kalman filter whose state is the dense mean ``μ``
-  (n,) and covariance ``P`` (n, n), initialised with the GP prior. A measurement of cells
-  ``idx`` (H = one-hot rows) with noise ``R`` applies ``S = P[idx, idx] + R = L Lᵀ``,
-  ``W = P[:, idx] L⁻ᵀ``, ``P ← P − W Wᵀ``, ``μ ← μ + W L⁻¹ (z − μ[idx])``.
+  (n,) and covariance ``P`` (n, n), initialised with the GP prior and updated in place (one
+  BLAS rank-``m`` update per batch of ``m`` sites). It is the one Kalman filter: evaluation,
+  look-ahead and RL training all use it.
 * :class:`GPBelief` (``gp``): exact GP regression on the raw measurement locations (which
   need not be cell centres), with an incremental (rank-append) Cholesky factor.
 
@@ -17,10 +17,12 @@ simulated variance is exact; the simulated mean is the current mean (its expecta
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
-from scipy.linalg import cho_solve
 from scipy.linalg import cholesky as _cholesky
 from scipy.linalg import solve_triangular as _solve_triangular
+from scipy.linalg.blas import dgemm
 from scipy.spatial.distance import cdist
 from scipy.special import ndtr
 
@@ -143,17 +145,50 @@ class GaussianBelief(GaussianBase):
         raise NotImplementedError
 
 
+@lru_cache(maxsize=4)
+def _cell_distances(centres_bytes: bytes, n: int) -> np.ndarray:
+    """Pairwise distances between ``n`` cell centres, shape ``(n, n)``, cached per grid."""
+    c = np.frombuffer(centres_bytes).reshape(n, 2)
+    d = cdist(c, c)
+    d.flags.writeable = False
+    return d
+
+
+def prior_covariance(centres: np.ndarray, lengthscale: float, signal_var: float) -> np.ndarray:
+    """The Matérn-3/2 prior covariance of the cell centres, a fresh ``(n, n)`` array.
+
+    Equal to ``matern32(centres, centres, …)``; the distance matrix is cached per grid, so a
+    mission with a new ``l_GP`` (Varying protocol) pays only for the exponential.
+    """
+    c = np.ascontiguousarray(centres, dtype=float)
+    s = _cell_distances(c.tobytes(), len(c)) * (np.sqrt(3.0) / lengthscale)
+    p = np.exp(-s)
+    s += 1.0
+    p *= s
+    p *= signal_var
+    return p
+
+
 class KalmanBelief(GaussianBelief):
     """Grid Kalman filter with the Matérn-3/2 GP prior as initial covariance (``kf``).
 
-    A site measures the cell that contains it (H has one-hot rows).
+    A site measures the cell that contains it (H has one-hot rows). The state is the dense
+    mean ``μ`` (n,) and covariance ``P`` (n, n). A batch of ``m`` sites at cells ``idx``
+    with noise ``R`` applies ``S = P[idx, idx] + R = L Lᵀ``, ``Wᵀ = L⁻¹ P[idx, :]``,
+    ``μ ← μ + W L⁻¹ (z − μ[idx])`` and ``P ← P − W Wᵀ``.
+
+    Cost per update: ``O(m² n)`` for ``Wᵀ`` plus one in-place BLAS rank-``m`` update of
+    ``P`` (``n² m`` multiply-adds, no ``n×n`` temporary); memory ``n²`` floats (8 MiB at
+    ``G = 32``). Look-ahead reads rows of ``P`` (``O(m n)``, no arithmetic). The rank-``m``
+    update runs ``dgemm`` on ``P`` itself; ``P`` stays symmetric to round-off (tested to 1e-12
+    over a full mission) and the Cholesky factorisation reads one triangle of ``S`` only.
     """
 
     def __init__(self, centres: np.ndarray, lengthscale: float, signal_var: float = 1.0,
                  prior_mean: float = 0.5, f_th: float = 0.5) -> None:
         super().__init__(centres, lengthscale, signal_var, prior_mean, f_th)
         self._mu = np.full(self.n, self.prior_mean)
-        self._P = matern32(self.centres, self.centres, self.lengthscale, self.signal_var)
+        self._P = prior_covariance(self.centres, self.lengthscale, self.signal_var)
 
     @property
     def mean(self) -> np.ndarray:
@@ -163,7 +198,7 @@ class KalmanBelief(GaussianBelief):
 
     @property
     def variance(self) -> np.ndarray:
-        return np.maximum(np.diag(self._P).copy(), MIN_VAR)
+        return np.maximum(np.diag(self._P), MIN_VAR)
 
     @property
     def covariance(self) -> np.ndarray:
@@ -180,13 +215,18 @@ class KalmanBelief(GaussianBelief):
 
     def update(self, measurement: Measurement) -> None:
         idx = measurement.sites.cells
-        S = self._P[np.ix_(idx, idx)] + np.diag(measurement.sites.noise_var + JITTER)
+        rows = self._P[idx]  # P[idx, :], (m, n)
+        S = rows[:, idx] + np.diag(measurement.sites.noise_var + JITTER)
         L = cholesky(S, lower=True)
-        W = solve_triangular(L, self._P[idx, :], lower=True).T  # P[:, idx] L⁻ᵀ, (n, m)
+        Wt = solve_triangular(L, rows, lower=True)  # (P[:, idx] L⁻ᵀ)ᵀ, (m, n)
         innov = solve_triangular(L, measurement.values - self._mu[idx], lower=True)
-        self._mu = self._mu + W @ innov
-        self._P = self._P - W @ W.T
-        self._P = 0.5 * (self._P + self._P.T)  # keep exact symmetry against round-off
+        self._mu = self._mu + Wt.T @ innov
+        # P ← P − Wᵀᵀ Wᵀ in place: P is C-contiguous and symmetric, so its transpose is the
+        # Fortran-ordered array BLAS overwrites
+        out = dgemm(alpha=-1.0, a=Wt, b=Wt, trans_a=True, beta=1.0, c=self._P.T,
+                    overwrite_c=True)
+        if not np.shares_memory(out, self._P):  # a BLAS build that copied: keep its result
+            self._P = np.ascontiguousarray(out.T)
         self.version += 1
 
 
@@ -384,17 +424,3 @@ class GaussianView(ViewOfBelief, GaussianBase):
                                       Ux_all[sl[j]] if k else np.zeros((m, 0)), Lx[j],
                                       Unew[j].T, var)
         return out  # type: ignore[return-value]
-
-
-def dense_lookahead_variance(P: np.ndarray, batches: list[Sites]) -> np.ndarray:
-    """Reference look-ahead: sequential dense Kalman covariance updates, shape ``(n,)``.
-
-    ``O(n² m)`` per batch; used by tests and benchmarks to check :class:`GaussianView`.
-    """
-    P = np.array(P, dtype=float, copy=True)
-    for s in batches:
-        idx = s.cells
-        S = P[np.ix_(idx, idx)] + np.diag(s.noise_var + JITTER)
-        PH = P[:, idx]
-        P = P - PH @ cho_solve((cholesky(S, lower=True), True), PH.T)
-    return np.maximum(np.diag(P), MIN_VAR)
