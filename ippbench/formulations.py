@@ -66,6 +66,24 @@ class Formulation:
 
     def rewards(self, before, afters: list) -> np.ndarray:
         """Rewards from ``before`` to each look-ahead in ``afters``, shape ``(len(afters),)``."""
+        measure, weights = self.reward_terms(before)
+        h_a = np.stack([a.uncertainty(measure) for a in afters])  # (g, n)
+        return (before.uncertainty(measure) - h_a) @ weights
+
+    def pair_rewards(self, before, after) -> np.ndarray:
+        """Rewards from each state of ``before`` to the matching state of ``after``.
+
+        Both are batches of states (e.g. :class:`~ippbench.maps.arrays.BeliefArrays` of
+        shape ``(B, H, n)``: the states before and after every segment of ``B`` paths).
+        Returns shape ``(B, H)``, equal to :meth:`reward` per pair up to round-off.
+        """
+        measure, weights = self.reward_terms(before)
+        return np.einsum("...n,...n->...",
+                         before.uncertainty(measure) - after.uncertainty(measure), weights)
+
+    def reward_terms(self, before) -> tuple[str, np.ndarray]:
+        """The uncertainty measure ``H`` and the per-cell weights ``w`` (shape ``(..., n)``)
+        of the reward ``Σ_x (H_before(x) − H_after(x)) · w(x)``."""
         raise NotImplementedError
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
@@ -128,12 +146,10 @@ class OursFormulation(Formulation):
         """``(l_GP, f_th)`` as the policy sees them."""
         return self.spec.l_gp_encoded, self.spec.f_th_encoded
 
-    def rewards(self, before, afters: list) -> np.ndarray:
+    def reward_terms(self, before) -> tuple[str, np.ndarray]:
         m = self.reward_measure
-        h_b = before.uncertainty(m)
-        h_a = np.stack([a.uncertainty(m) for a in afters])  # (g, n)
-        scale = h_b if self.normalise == "step" else self.prior_uncertainty
-        return (h_b - h_a) @ (before.interest_probability() / scale)
+        scale = before.uncertainty(m) if self.normalise == "step" else self.prior_uncertainty
+        return m, before.interest_probability() / scale
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
         grid = self._grid(belief.interest_probability(), belief.uncertainty(self.state_measure))
@@ -173,10 +189,9 @@ class PrevFormulation(Formulation):
         w[p_i < prior - self.undecided_margin] = 0.0
         return w
 
-    def rewards(self, before, afters: list) -> np.ndarray:
+    def reward_terms(self, before) -> tuple[str, np.ndarray]:
         m = "variance" if self.spec.feature == "continuous" else "entropy"
-        h_a = np.stack([a.uncertainty(m) for a in afters])  # (g, n)
-        return (before.uncertainty(m) - h_a) @ self.interest_weights(before)
+        return m, self.interest_weights(before)
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
         if self.spec.feature == "continuous":

@@ -84,6 +84,25 @@ class Sites:
 
 
 @dataclass(frozen=True)
+class PathSites:
+    """The sites of ``n_paths`` alternative paths of up to ``n_steps`` segments each.
+
+    Attributes:
+        sites: All sites, path-major (a path's sites in flight order), shape ``(T,)``.
+        path: Path index of every site, shape ``(T,)``, non-decreasing.
+        step: Segment index of every site within its path, in ``[0, n_steps)``.
+        n_paths: ``B``.
+        n_steps: ``H``.
+    """
+
+    sites: Sites
+    path: np.ndarray
+    step: np.ndarray
+    n_paths: int
+    n_steps: int
+
+
+@dataclass(frozen=True)
 class Measurement:
     """Sites plus what was read there: float values (continuous) or int labels (discrete)."""
 
@@ -134,15 +153,34 @@ class Sensor:
         key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist())
         hit = self._cache.get(key)
         if hit is None:
-            a, b = np.asarray(from_m, float), np.asarray(to_m, float)
-            frac = capture_fractions(float(np.hypot(*(b - a))), self.spacing_m)
-            hit = self._captures(a + frac[:, None] * (b - a), frac)
+            hit, _ = self.segments_sites(np.asarray(from_m, float)[None],
+                                         np.asarray(to_m, float)[None])
             if len(self._cache) < 65536:  # lattice moves repeat; arbitrary waypoints do not
                 self._cache[key] = hit
         return hit
 
-    def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> Sites:
-        """Sites of captures at ``points_m`` (shape ``(c, 2)``, metres) flown at ``frac``."""
+    def segments_sites(self, from_m: np.ndarray, to_m: np.ndarray) -> tuple[Sites, np.ndarray]:
+        """Sites of ``S`` segments at once, as :meth:`sites` would give each of them.
+
+        Args:
+            from_m: Segment starts in metres, shape ``(S, 2)``.
+            to_m: Segment ends in metres, shape ``(S, 2)``.
+
+        Returns:
+            The sites of all segments concatenated in segment order (each segment's sites
+            in :meth:`sites` order), and the segment index of every site, shape ``(T,)``.
+        """
+        a, b = np.asarray(from_m, float), np.asarray(to_m, float)
+        d = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
+        n = np.maximum(1, np.rint(d / self.spacing_m + 1e-9)).astype(np.int64)  # as
+        seg = np.repeat(np.arange(len(n)), n)  # capture_fractions, for every segment at once
+        frac = (np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n) + 1) / n[seg]
+        sites, capture = self._captures(a[seg] + frac[:, None] * (b[seg] - a[seg]), frac)
+        return sites, seg[capture]
+
+    def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> tuple[Sites, np.ndarray]:
+        """Sites of captures at ``points_m`` (shape ``(c, 2)``, metres) flown at ``frac``,
+        and the capture index of every site, shape ``(m,)``."""
         raise NotImplementedError
 
     def read(self, sites: Sites, truth: np.ndarray, rng: np.random.Generator) -> Measurement:
@@ -177,9 +215,9 @@ class PointSensor(Sensor):
         super().__init__(grid, feature, spacing_m)
         self.noise_std = check_positive("sensor.noise_std", noise_std)
 
-    def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> Sites:
+    def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> tuple[Sites, np.ndarray]:
         return Sites(self.grid.cell_of(points_m), points_m / self.grid.side_m,
-                     np.full(len(frac), self.noise_std**2), frac)
+                     np.full(len(frac), self.noise_std**2), frac), np.arange(len(frac))
 
 
 class CameraSensor(Sensor):
@@ -210,17 +248,31 @@ class CameraSensor(Sensor):
 
     def footprint(self, centre_m: np.ndarray) -> np.ndarray:
         """Flat indices of the cells one image centred at ``centre_m`` (metres) covers."""
-        c = self.grid.centres_m
-        inside = np.all(np.abs(c - np.asarray(centre_m, float)) <= self.half_side_m + 1e-9,
-                        axis=1)
-        cells = np.flatnonzero(inside)
-        if len(cells) == 0:  # footprint smaller than a cell: the cell below the UAV
-            cells = self.grid.cell_of(np.asarray(centre_m, float)[None])
-        return cells
+        return self.footprints(np.asarray(centre_m, float)[None])[1]
 
-    def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> Sites:
-        per_image = [self.footprint(p) for p in points_m]
-        cells = np.concatenate(per_image)
+    def footprints(self, centres_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The cells of ``c`` images centred at ``centres_m`` (shape ``(c, 2)``, metres).
+
+        A cell is covered when its centre lies inside the square footprint (a footprint
+        smaller than a cell covers the cell below the UAV). Returns the image index and the
+        flat cell index of every (image, cell) pair, image-major with cells ascending,
+        shapes ``(m,)``.
+        """
+        p = np.asarray(centres_m, float).reshape(-1, 2)
+        g = self.grid
+        axis = (np.arange(g.size) + 0.5) * g.cell_m  # the coordinates of Grid.centres_m
+        tol = self.half_side_m + 1e-9
+        in_x = np.abs(axis[None, :] - p[:, :1]) <= tol  # (c, G) columns
+        in_y = np.abs(axis[None, :] - p[:, 1:]) <= tol  # (c, G) rows
+        inside = (in_y[:, :, None] & in_x[:, None, :]).reshape(len(p), -1)
+        empty = ~inside.any(axis=1)
+        if empty.any():
+            inside[np.flatnonzero(empty), g.cell_of(p[empty])] = True
+        image, cells = np.nonzero(inside)
+        return image, cells
+
+    def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> tuple[Sites, np.ndarray]:
+        image, cells = self.footprints(points_m)
         var = self.noise_std**2 if self.feature == "continuous" else 0.0
         return Sites(cells, self.grid.centres[cells], np.full(len(cells), var),
-                     np.repeat(frac, [len(c) for c in per_image]))
+                     frac[image]), image

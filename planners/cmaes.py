@@ -10,7 +10,10 @@ the ``cma`` package and executes the first one, snapped to the action set:
   deterministic), divided by the path's total flight time (trapezoidal profile between
   consecutive waypoints). Waypoints are box-bounded inside the terrain by CMA-ES's bound
   handling; a path longer than the remaining budget is *repaired* by truncation (only the
-  prefix that fits counts).
+  prefix that fits counts). A whole generation is scored at once
+  (:meth:`CMAESPlanner.path_values`: one batched sensor call and one batched look-ahead,
+  ``simulate_paths``); :meth:`CMAESPlanner.path_value` is the same objective for one path,
+  segment by segment, and the reference the tests hold the batch to.
 * **Execution**: the valid action whose destination lies nearest to the first optimised
   waypoint (ties: the cheaper move).
 * **Randomness**: CMA-ES samples from the planner's stream (``randn`` option) and is told
@@ -27,6 +30,7 @@ import numpy as np
 from ippbench.errors import IppbenchError, check_positive
 from ippbench.mission import PlanningContext
 from ippbench.planner import Planner
+from ippbench.sensors import PathSites
 from planners.greedy import one_step_scores
 
 
@@ -74,6 +78,32 @@ class CMAESPlanner(Planner):
             view, prev = nxt, wp
         return total_r / total_t if total_t > 0 else 0.0
 
+    def path_values(self, ctx: PlanningContext, paths_m: np.ndarray) -> np.ndarray:
+        """:meth:`path_value` of ``B`` paths at once, shape ``(B,)``.
+
+        Args:
+            ctx: The planning context.
+            paths_m: Waypoints in metres, shape ``(B, H, 2)``.
+        """
+        paths_m = np.asarray(paths_m, float)
+        B, H = paths_m.shape[:2]
+        starts = np.concatenate([np.broadcast_to(ctx.position_m, (B, 1, 2)), paths_m[:, :-1]],
+                                axis=1)
+        d = np.hypot(*np.moveaxis(paths_m - starts, -1, 0))
+        t = np.asarray(self.spec.kinematics.flight_time(d), float).reshape(B, H)
+        moving = t > 1e-9
+        # truncation: a segment counts while the counted time so far fits the budget
+        counted = moving & (np.cumsum(np.where(moving, t, 0.0), axis=1) <= ctx.budget_left_s)
+        path, step = np.nonzero(counted)
+        total_t = np.where(counted, t, 0.0).sum(axis=1)
+        if len(path) == 0:
+            return np.zeros(B)
+        sites, seg = ctx.sensor.segments_sites(starts[path, step], paths_m[path, step])
+        states = ctx.belief.simulate_paths(PathSites(sites, path[seg], step[seg], B, H))
+        r = self.formulation.pair_rewards(states.step(slice(None, -1)),
+                                          states.step(slice(1, None))).sum(axis=1)
+        return np.where(total_t > 0, r / np.where(total_t > 0, total_t, 1.0), 0.0)
+
     def greedy_path(self, ctx: PlanningContext) -> np.ndarray:
         """Sequential greedy lattice path of up to ``horizon`` waypoints, shape ``(H, 2)``."""
         spec, view = self.spec, ctx.belief
@@ -105,7 +135,7 @@ class CMAESPlanner(Planner):
         import cma
 
         init = self.greedy_path(ctx)
-        best_x, best_v = init, self.path_value(ctx, init)
+        best_x, best_v = init, float(self.path_values(ctx, init[None])[0])
         side = self.spec.grid.side_m
         opts = {"popsize": int(self.params.popsize), "maxiter": int(self.params.max_iter),
                 "bounds": [0.0, side], "seed": np.nan, "verbose": -9, "verb_log": 0,
@@ -116,8 +146,8 @@ class CMAESPlanner(Planner):
             es = cma.CMAEvolutionStrategy(init.ravel(), float(self.params.sigma0_m), opts)
             while not es.stop():
                 xs = es.ask()
-                values = [self.path_value(ctx, np.asarray(x).reshape(-1, 2)) for x in xs]
-                es.tell(xs, [-v for v in values])
+                values = self.path_values(ctx, np.reshape(xs, (len(xs), -1, 2)))
+                es.tell(xs, (-values).tolist())
                 i = int(np.argmax(values))
                 if values[i] > best_v:
                     best_v, best_x = values[i], np.asarray(xs[i]).reshape(-1, 2)

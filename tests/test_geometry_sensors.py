@@ -234,6 +234,32 @@ def test_two_short_moves_capture_as_often_as_one_long_move(make):
     np.testing.assert_allclose(both.xy, s_ac.xy, atol=1e-12)
 
 
+@pytest.mark.parametrize("make", [
+    lambda: PointSensor(Grid(50.0, 32), "continuous", spacing_m=1.25, noise_std=0.05),
+    lambda: _camera(altitude_m=10.0, grid=Grid(50.0, 32)),
+    lambda: _camera(altitude_m=0.5, grid=Grid(50.0, 32)),  # footprint smaller than a cell
+])
+def test_segments_sites_equal_sites_of_each_segment(make):
+    """The batched path (used by CMA-ES) gives every segment exactly what sites() gives."""
+    sensor = make()
+    rng = np.random.default_rng(3)
+    a = rng.uniform(0, 50, (40, 2))
+    b = np.where(rng.random((40, 1)) < 0.2, a, rng.uniform(0, 50, (40, 2)))  # some d = 0
+    b[:5] = a[:5] + np.array([[5.0, 0.0], [10.0, 0.0], [0.0, 6.25], [3.125, 0.0], [2.5, 2.5]])
+    sites, seg = sensor.segments_sites(a, b)
+    assert np.all(np.diff(seg) >= 0) and seg[-1] == 39
+    for i in range(40):
+        one = sensor.sites(a[i], b[i])
+        got = sites.select(seg == i)
+        np.testing.assert_array_equal(got.cells, one.cells)
+        np.testing.assert_array_equal(got.xy, one.xy)
+        np.testing.assert_array_equal(got.frac, one.frac)
+        np.testing.assert_array_equal(got.noise_var, one.noise_var)
+        # and the count rule of capture_fractions
+        assert len(np.unique(got.frac)) == len(capture_fractions(np.hypot(*(b[i] - a[i])),
+                                                                  sensor.spacing_m))
+
+
 def test_point_sensor_refuses_discrete():
     with pytest.raises(IppbenchError, match="camera"):
         PointSensor(Grid(20.0, 10), "discrete", spacing_m=2.0, noise_std=0.1)

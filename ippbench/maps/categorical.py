@@ -27,27 +27,13 @@ from math import factorial
 import numpy as np
 from scipy.special import logsumexp
 
+from ippbench.maps.arrays import BeliefArrays
 from ippbench.maps.base import ViewOfBelief
-from ippbench.sensors import Measurement, Sites
+from ippbench.maps.entropy import P_FLOOR, shannon_entropy, uncertainty_of
+from ippbench.sensors import Measurement, PathSites, Sites
 
-#: Probabilities are clipped to this floor before logs, so entropies stay finite.
-P_FLOOR = 1e-12
-
-
-def shannon_entropy(probs: np.ndarray) -> np.ndarray:
-    """Shannon entropy in nats of each row of ``probs`` (shape ``(..., K)``) -> ``(...)``."""
-    return -(probs * np.log(np.maximum(probs, P_FLOOR))).sum(axis=-1)
-
-
-def uncertainty_of(probs: np.ndarray, measure: str) -> np.ndarray:
-    """``entropy`` (nats) or ``exp_entropy`` (``exp`` of it, in ``[1, K]``) per row."""
-    h = shannon_entropy(probs)
-    if measure == "entropy":
-        return h
-    if measure == "exp_entropy":
-        return np.exp(h)
-    raise ValueError(f"categorical maps measure 'entropy' or 'exp_entropy', not {measure!r}")
-
+__all__ = ["P_FLOOR", "CategoricalBelief", "CategoricalView", "ExpectedCategoricalArrays",
+           "expected_uncertainty", "shannon_entropy", "uncertainty_of"]
 
 @lru_cache(maxsize=64)
 def _count_vectors(n_obs: int, k: int) -> tuple[np.ndarray, np.ndarray]:
@@ -150,6 +136,25 @@ class CategoricalBase:
             probs[c] = post / post.sum(axis=1, keepdims=True)
         probs.flags.writeable = False
         return CategoricalView(self._root(), self, cells, probs=probs, counts=None)
+
+    def simulate_paths(self, paths: PathSites) -> ExpectedCategoricalArrays:
+        """Expected look-ahead along a batch of alternative paths at once.
+
+        Returns the states of shape ``(B, H + 1, n)`` (``[:, 0]`` now, ``[:, j]`` after a
+        path's first ``j`` segments), equal to chaining expected :meth:`simulate` calls
+        over each path's segments; only the observation counts per cell are built here,
+        the expected uncertainty is computed once per distinct (cell, count).
+        """
+        base, counts = self._base_and_counts()
+        if counts is None:
+            raise ValueError("cannot take an expected look-ahead from a sampled view")
+        B, H = paths.n_paths, paths.n_steps
+        added = np.zeros((B, H, base.n), np.int64)
+        np.add.at(added, (paths.path, paths.step, paths.sites.cells), 1)
+        out = np.empty((B, H + 1, base.n), np.int64)
+        out[:, 0] = counts
+        out[:, 1:] = counts + np.cumsum(added, axis=1)
+        return ExpectedCategoricalArrays(base, out)
 
     def simulate_many(self, sites_list: list[Sites], rng: np.random.Generator | None = None
                       ) -> list[CategoricalView]:
@@ -282,3 +287,52 @@ class CategoricalView(ViewOfBelief, CategoricalBase):
             h.flags.writeable = False
             self._cache[measure] = h
         return self._cache[measure]
+
+
+class ExpectedCategoricalArrays(BeliefArrays):
+    """Expected-observation look-ahead states of a categorical map along paths.
+
+    The class probabilities and ``p_I`` stay the belief's (the expectation of the
+    posterior is the prior); the uncertainty of a cell observed ``c`` times is the exact
+    expectation :func:`~ippbench.maps.categorical.expected_uncertainty`, as in an expected
+    :class:`~ippbench.maps.categorical.CategoricalView`.
+
+    Args:
+        base: The live :class:`~ippbench.maps.categorical.CategoricalBelief`.
+        counts: Simulated observations per cell, shape ``(..., n)``, int.
+    """
+
+    def __init__(self, base, counts: np.ndarray) -> None:
+        super().__init__("discrete", probs=base.probs, interesting=base.interesting)
+        self.base = base
+        self.counts = counts
+        self._p_i = base.interest_probability()
+        self._unc: dict[str, np.ndarray] = {}
+        self._parent: ExpectedCategoricalArrays | None = None
+        self._j: slice | int = slice(None)
+
+    def uncertainty(self, measure: str | None = None) -> np.ndarray:
+        measure = measure or "entropy"
+        if self._parent is not None:  # a slice of a batch: share the batch's computation
+            return self._parent.uncertainty(measure)[:, self._j]
+        if measure not in self._unc:
+            h = np.array(np.broadcast_to(self.base.uncertainty(measure), self.counts.shape))
+            seen = np.nonzero(self.counts)
+            # the paths of a batch overlap heavily: one expectation per distinct
+            # (count, cell) pair
+            n = self.base.n
+            pairs, inverse = np.unique(self.counts[seen] * n + seen[-1], return_inverse=True)
+            counts, cells = np.divmod(pairs, n)
+            values = np.empty(len(pairs))
+            for c in np.unique(counts):
+                sel = counts == c
+                values[sel] = expected_uncertainty(self.base.probs[cells[sel]], int(c),
+                                                   self.base.confusion, measure)
+            h[seen] = values[inverse]
+            self._unc[measure] = h
+        return self._unc[measure]
+
+    def step(self, j: slice | int) -> ExpectedCategoricalArrays:
+        out = ExpectedCategoricalArrays(self.base, self.counts[:, j])
+        out._parent, out._j = self, j
+        return out

@@ -26,8 +26,9 @@ from scipy.linalg.blas import dgemm
 from scipy.spatial.distance import cdist
 from scipy.special import ndtr
 
+from ippbench.maps.arrays import BeliefArrays
 from ippbench.maps.base import ViewOfBelief
-from ippbench.sensors import Measurement, Sites
+from ippbench.sensors import Measurement, PathSites, Sites
 
 #: Smallest variance a view or belief reports, so that σ and ratios stay finite.
 MIN_VAR = 1e-12
@@ -102,6 +103,17 @@ class GaussianBase:
         """
         return GaussianView.root(self._root()).simulate_many(sites_list)
 
+    def simulate_paths(self, paths: PathSites) -> BeliefArrays:
+        """Look ahead along a batch of alternative paths at once.
+
+        Returns the states of shape ``(B, H + 1, n)`` (``[:, 0]`` now, ``[:, j]`` after a
+        path's first ``j`` segments), equal to chaining :meth:`simulate` over each path's
+        segments up to round-off. One Cholesky factor per path of all its sites gives every
+        prefix (a prefix's factor is the leading block), so the batch costs ``O(B K² n)``
+        for ``K`` sites per path, in a few batched array operations.
+        """
+        return GaussianView.root(self._root()).simulate_paths(paths)
+
     def simulate(self, sites: Sites, rng: np.random.Generator | None = None) -> GaussianView:
         """Look ahead: the posterior after measuring ``sites`` (values not needed).
 
@@ -139,6 +151,16 @@ class GaussianBelief(GaussianBase):
     def cov_sites(self, sa: Sites, sb: Sites) -> np.ndarray:
         """Posterior covariance between two site sets, shape ``(ma, mb)``."""
         raise NotImplementedError
+
+    def path_covariances(self, sites: Sites, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Posterior covariances of path site sets ``sites[idx[b]]`` (``idx`` shape ``(B, K)``).
+
+        Returns:
+            Site-to-cell rows, shape ``(B, K, n)``, and site-to-site blocks ``(B, K, K)``.
+        """
+        rows = self.cov_grid_sites(sites).T[idx]
+        full = self.cov_sites(sites, sites)
+        return rows, full[idx[:, :, None], idx[:, None, :]]
 
     def update(self, measurement: Measurement) -> None:
         """Condition the belief on a real measurement (values and noise)."""
@@ -212,6 +234,11 @@ class KalmanBelief(GaussianBelief):
 
     def cov_sites(self, sa: Sites, sb: Sites) -> np.ndarray:
         return self._P[np.ix_(sa.cells, sb.cells)]
+
+    def path_covariances(self, sites: Sites, idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        cells = sites.cells[idx]  # one gather of rows; the blocks are columns of them
+        rows = self._P[cells]
+        return rows, np.take_along_axis(rows, cells[:, None, :], axis=2)
 
     def update(self, measurement: Measurement) -> None:
         idx = measurement.sites.cells
@@ -390,6 +417,41 @@ class GaussianView(ViewOfBelief, GaussianBase):
 
     def simulate_many(self, sites_list: list[Sites]) -> list[GaussianView]:
         return self._simulate_many(sites_list)
+
+    def simulate_paths(self, paths: PathSites) -> BeliefArrays:
+        self._check()
+        base, k, sites = self.base, self.n_simulated, paths.sites
+        B, H = paths.n_paths, paths.n_steps
+        per_path = np.bincount(paths.path, minlength=B)
+        K = int(per_path.max(initial=0))
+        # pad every path to K sites; a padded slot gets unit innovation variance, no
+        # covariance with anything and a zero row of L⁻¹, so it adds nothing
+        slot = np.arange(len(sites)) - np.repeat(np.cumsum(per_path) - per_path, per_path)
+        idx = np.zeros((B, K), np.int64)
+        real = np.zeros((B, K), bool)
+        idx[paths.path, slot] = np.arange(len(sites))
+        real[paths.path, slot] = True
+        rows, S = base.path_covariances(sites, idx)  # (B, K, n), (B, K, K)
+        if k:  # condition on what this view has simulated already
+            Ux = solve_triangular(self.L, base.cov_sites(self.Z, sites)).T[idx]  # (B, K, k)
+            rows -= Ux @ self.U.T
+            S -= Ux @ Ux.transpose(0, 2, 1)
+        S = np.where(real[:, :, None] & real[:, None, :], S, 0.0)
+        diag = np.arange(K)
+        S[:, diag, diag] += np.where(real, sites.noise_var[idx] + JITTER, 1.0)
+        Linv = np.linalg.inv(np.linalg.cholesky(S))  # (B, K, K); K×K inverses are tiny
+        Linv *= real[:, :, None]
+        U = Linv @ rows  # (B, K, n)
+        step = np.full((B, K), H)
+        step[paths.path, slot] = paths.step
+        # (B, H, K) selects each segment's slots; the sum over prefixes gives every state
+        within = (step[:, None, :] == np.arange(H)[None, :, None]).astype(float)
+        reduction = np.cumsum(within @ (U * U), axis=1)  # (B, H, n)
+        var = np.empty((B, H + 1, base.n))
+        var[:, 0] = self._var
+        var[:, 1:] = np.maximum(self._var - reduction, MIN_VAR)
+        return BeliefArrays("continuous", f_th=self.f_th, mean=np.asarray(self.base.mean),
+                            variance=var)
 
     def _simulate_many(self, sites_list: list[Sites]) -> list[GaussianView]:
         self._check()
