@@ -3,7 +3,11 @@
 The core package knows nothing of particular planners or missions: planners live in the
 ``planners`` package (and in third-party packages) and are found through the
 ``ippbench.planners`` entry-point group; mission builders live in ``missions``.
-Importing ``ippbench`` never imports torch.
+
+Importing ``ippbench`` registers the Gymnasium env id :data:`ENV_ID` (``ippbench/IPP-v0``,
+:class:`ippbench.gym_env.IPPEnv`) under a lazy ``"module:Class"`` entry point, so
+``import ippbench; gymnasium.make("ippbench/IPP-v0")`` works. It imports ``gymnasium``
+(and so numpy: about 0.1 s per process) but not :mod:`ippbench.gym_env`, and never torch.
 """
 
 from __future__ import annotations
@@ -17,4 +21,26 @@ try:
 except PackageNotFoundError:  # running from a source tree that was never installed
     __version__ = "0+unknown"
 
-__all__ = ["IppbenchError", "__version__"]
+#: Gymnasium id of :class:`ippbench.gym_env.IPPEnv`.
+ENV_ID = "ippbench/IPP-v0"
+
+__all__ = ["ENV_ID", "IppbenchError", "__version__"]
+
+
+def _register_gym_env() -> None:
+    """Register :data:`ENV_ID` with Gymnasium unless it is registered already.
+
+    The entry point is a string, so the env module (and what it imports) loads only at
+    ``gymnasium.make``. The membership check keeps a second call (e.g. after
+    ``importlib.reload``) from re-registering, which Gymnasium would warn about.
+    """
+    try:
+        import gymnasium
+    except ImportError:  # a core dependency; without it only the env is unavailable
+        return
+    if ENV_ID not in gymnasium.registry:
+        gymnasium.register(id=ENV_ID, entry_point="ippbench.gym_env:IPPEnv",
+                           disable_env_checker=True)
+
+
+_register_gym_env()

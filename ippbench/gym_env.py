@@ -40,8 +40,8 @@ Speed: the ``kf`` map's dense covariance update (``O(n²)`` per step, 8 MB tempo
 mean and variance agree with :class:`~ippbench.maps.KalmanBelief` to round-off (tested);
 evaluation through :func:`ippbench.episode.run_episode` always uses the mission's own belief.
 
-Registered as the Gymnasium id ``ippbench/IPP-v0`` (``gymnasium.make("ippbench/IPP-v0",
-sampler=…)`` after ``import ippbench.gym_env``). Nothing here imports torch.
+Registered as the Gymnasium id ``ippbench/IPP-v0`` by ``import ippbench``
+(``gymnasium.make("ippbench/IPP-v0", sampler=…)``). Nothing here imports torch.
 """
 
 from __future__ import annotations
@@ -57,6 +57,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from ippbench import ENV_ID
 from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.errors import IppbenchError
 from ippbench.formulations import Formulation, make_formulation
@@ -73,7 +74,6 @@ from ippbench.maps.gaussian import (
 from ippbench.mission import FEATURES, Mission, MissionSpec
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
-ENV_ID = "ippbench/IPP-v0"
 #: Version of the observation encoding; bump when :func:`build_observation` changes meaning.
 OBS_FORMAT = "ippbench-obs-v1"
 #: Training rewards :class:`IPPEnv` can pay (see its ``reward_objective``).
@@ -621,12 +621,3 @@ class IPPEnv(gym.Env):
 def _diff(a: dict, b: dict) -> str:
     keys = [k for k in a if a.get(k) != b.get(k)]
     return "{" + ", ".join(f"{k}={a[k]!r}" for k in keys) + "}"
-
-
-def _register() -> None:
-    if ENV_ID not in gym.registry:
-        gym.register(id=ENV_ID, entry_point="ippbench.gym_env:IPPEnv",
-                     disable_env_checker=True)
-
-
-_register()

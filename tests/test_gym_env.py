@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import subprocess
+import sys
 
 import gymnasium
 import numpy as np
@@ -313,3 +315,22 @@ def test_gymnasium_make():
     obs, _ = env.reset(seed=0)
     assert env.observation_space.contains(obs)
     assert env.unwrapped.signature["variant"] == "prev-D"
+
+
+def test_import_ippbench_registers_the_env_lazily():
+    """A new user's first lines, in a fresh interpreter: ``import ippbench`` registers the id
+    without importing the env module (or torch), and ``gymnasium.make`` then loads it."""
+    code = ("import importlib, sys, warnings\n"
+            "warnings.simplefilter('error')\n"  # gymnasium warns when an id is re-registered
+            "import ippbench\n"
+            "heavy = sorted(m for m in sys.modules if m == 'ippbench.gym_env' "
+            "or m.split('.')[0] in ('torch', 'scipy', 'stable_baselines3'))\n"
+            "assert not heavy, heavy\n"
+            "import gymnasium as gym\n"
+            "env = gym.make('ippbench/IPP-v0')\n"
+            "import ippbench.gym_env\n"
+            "importlib.reload(ippbench)\n"  # registers again only if the id were missing
+            "assert type(env.unwrapped) is ippbench.gym_env.IPPEnv\n"
+            "obs, _ = env.reset(seed=0)\n"
+            "assert env.observation_space.contains(obs)\n")
+    subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
