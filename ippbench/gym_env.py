@@ -9,9 +9,10 @@
 * ``step(action)`` flies the action with :meth:`Mission.step`; the reward is the
   formulation's reward between a read-only snapshot of the belief before the step and the
   updated belief, times :attr:`IPPEnv.reward_scale` (see :func:`default_reward_scale`).
-  Invalid actions raise :class:`~ippbench.errors.IppbenchError`; use :meth:`action_masks`
-  (the sb3-contrib ``MaskablePPO`` convention). The episode terminates when no action fits
-  the remaining budget (:attr:`Mission.done`); it is never truncated.
+  :meth:`action_masks` gives the valid actions (the sb3-contrib ``MaskablePPO``
+  convention); an agent without masking may still play a masked action, which the env
+  *refuses* (see *Invalid actions* below). The episode terminates when no action fits the
+  remaining budget (:attr:`Mission.done`); it is never truncated.
 * Observations are ``Dict(grid=Box(C, S, S), vector=Box(d,))`` built by
   :func:`build_observation`, the one function the RL planners also use at inference time.
 
@@ -28,6 +29,30 @@ Observation (``S = obs_size``):
 
     ``vector``: the formulation's state vector: ``(x/L, y/L, B_t/B)`` and for ``ours`` the
     hyperparameters ``(l_GP, f_th)`` as the unified state encodes them. float32.
+
+Invalid actions (actions of the action space that :meth:`IPPEnv.action_masks` rules out:
+the move leaves the waypoint lattice or does not fit the remaining budget):
+    ``invalid_action="refuse"`` (default): the UAV stays where it is and measures nothing
+    (the belief is unchanged), the step charges the shortest move's flight time
+    (``min(spec.action_costs_s)``) to the budget, and its formulation reward is
+    ``-invalid_action_penalty`` (:data:`INVALID_ACTION_PENALTY`), scaled like any reward
+    (``reward_scale``, ``feature_weights``, the ``integral`` budget share);
+    ``info["invalid_action"]`` is True. Why this rule:
+
+    * The budget still binds: every step, refused or flown, costs at least the shortest
+      move's time, so any action sequence terminates within ``floor(B / min cost)`` steps,
+      the bound of masked play (38 for the shipped missions: 100 s, 2.58 s).
+    * Nothing to exploit: a refusal gains no information, buys no extra steps and pays a
+      penalty larger than any valid step was seen to lose.
+    * Action ``k`` is the same move at every pose; mapping a masked action to a "nearest"
+      valid one would make it a different, pose-dependent move.
+    * Masked play never meets the rule, so MaskablePPO training is unchanged.
+
+    ``invalid_action="raise"``: a masked action raises
+    :class:`~ippbench.errors.IppbenchError`; meant for callers that must only play masked
+    actions (MaskablePPO, a search-planner teacher), so that a masking bug fails at once
+    instead of training on penalties. Actions outside the action space and steps after the episode
+    has ended raise in both modes.
 
 Because the map is resampled to a fixed observation resolution and positions are
 normalised, one policy serves missions of any grid size with the same action set; the
@@ -82,9 +107,19 @@ REWARD_OBJECTIVES = ("step", "integral")
 MEAN_BOUND = 5.0
 #: Clip bound of the ``l_GP`` entry (normalised units; the Varying range is [0.15, 0.55]).
 MAX_LENGTHSCALE = 5.0
+#: What :meth:`IPPEnv.step` does with a masked action (see the module docstring). A refusal
+#: costs the shortest move's flight time: then no step is cheaper than a move, so the
+#: budget bounds the episode length whatever the agent plays.
+INVALID_ACTION_RULES = ("refuse", "raise")
+#: Formulation reward of a refused action, negated (``ours`` pays at most 1 per cell): below
+#: every valid step seen under a random policy (worst -1.4, discrete; 20 episodes per variant),
+#: so refusing is never the better step, yet only about a random step's mean gain on prev-C
+#: (1.7) and well below it elsewhere (4.6 to 29), so it does not swamp the return.
+INVALID_ACTION_PENALTY = 2.0
 
-__all__ = ["ENV_ID", "BeliefSnapshot", "IPPEnv", "LowRankKalmanBelief", "MissionSampler",
-           "build_observation", "default_reward_scale", "grid_side", "load_mission_config",
+__all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES", "BeliefSnapshot",
+           "IPPEnv", "LowRankKalmanBelief", "MissionSampler", "build_observation",
+           "default_reward_scale", "grid_side", "load_mission_config",
            "load_protocol_config", "observation_signature", "observation_space"]
 
 
@@ -481,11 +516,18 @@ class IPPEnv(gym.Env):
             ``undecided_margin`` for prev).
         fast_kf: Replace ``kf`` beliefs by the equivalent :class:`LowRankKalmanBelief`.
         probe_seed: Seed of the probe mission that fixes the spaces.
+        invalid_action: ``"refuse"`` (a masked action is refused: the UAV stays, the step
+            costs the shortest move's flight time and pays ``-invalid_action_penalty``) or
+            ``"raise"`` (it raises, for agents that must only play masked actions); see the
+            module docstring.
+        invalid_action_penalty: Formulation reward of a refused action, negated, >= 0
+            (default :data:`INVALID_ACTION_PENALTY`).
 
     Raises:
-        IppbenchError: For an unknown formulation, or (at ``reset``) a drawn mission whose
-            observation signature differs from the env's (e.g. ``prev`` over mixed feature
-            types, whose channel counts differ).
+        IppbenchError: For an unknown formulation or invalid-action rule, a negative
+            penalty, or (at ``reset``) a drawn mission whose observation signature differs
+            from the env's (e.g. ``prev`` over mixed feature types, whose channel counts
+            differ).
     """
 
     metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 - gymnasium convention
@@ -497,11 +539,20 @@ class IPPEnv(gym.Env):
                  feature_weights: dict[str, float] | None = None,
                  reward_objective: str = "step",
                  formulation_params: dict[str, Any] | None = None, fast_kf: bool = True,
-                 probe_seed: int = 0) -> None:
+                 probe_seed: int = 0, invalid_action: str = "refuse",
+                 invalid_action_penalty: float = INVALID_ACTION_PENALTY) -> None:
         if formulation not in ("ours", "prev"):
             raise IppbenchError(f"formulation must be 'ours' or 'prev', got {formulation!r}")
         if int(obs_size) != obs_size or obs_size < 2:
             raise IppbenchError(f"obs_size must be an integer >= 2, got {obs_size!r}")
+        if invalid_action not in INVALID_ACTION_RULES:
+            raise IppbenchError(f"invalid_action must be one of {list(INVALID_ACTION_RULES)}, "
+                                f"got {invalid_action!r}")
+        if not (math.isfinite(invalid_action_penalty) and invalid_action_penalty >= 0):
+            raise IppbenchError(f"invalid_action_penalty must be a finite number >= 0, "
+                                f"got {invalid_action_penalty!r}")
+        self.invalid_action = invalid_action
+        self.invalid_action_penalty = float(invalid_action_penalty)
         self.sampler = sampler if sampler is not None else \
             MissionSampler.from_names([("continuous", "static")])
         self.formulation_name = formulation
@@ -569,7 +620,17 @@ class IPPEnv(gym.Env):
         return obs, self._info()
 
     def step(self, action):
-        """Fly ``action``; returns ``(obs, reward, terminated, truncated, info)``."""
+        """Fly ``action``; returns ``(obs, reward, terminated, truncated, info)``.
+
+        A masked action (see :meth:`action_masks`) is refused or raises, by
+        ``invalid_action`` (module docstring). ``info`` holds ``feature``,
+        ``budget_left_s``, ``steps`` (moves flown), ``raw_reward`` (the formulation
+        reward before scaling) and ``invalid_action``.
+
+        Raises:
+            IppbenchError: Before :meth:`reset`, after the episode has ended, for an action
+                outside the action space, or for a masked one with ``invalid_action="raise"``.
+        """
         if self.mission is None:
             raise IppbenchError("call reset() before step()")
         m = self.mission
@@ -578,11 +639,21 @@ class IPPEnv(gym.Env):
             a = int(action)
         except (TypeError, ValueError):
             raise IppbenchError(f"action must be an integer index, got {action!r}") from None
-        if a != action or not (0 <= a < len(mask)) or not mask[a]:
-            raise IppbenchError(
-                f"invalid action {action!r} at lattice pose {m.position} with "
-                f"{m.budget_left_s:.2f} s of budget left; valid actions: "
-                f"{np.flatnonzero(mask).tolist()} (use action_masks())")
+        if a != action or not (0 <= a < len(mask)):
+            raise IppbenchError(f"action {action!r} is outside the action space "
+                                f"Discrete({len(mask)})")
+        if not mask.any():
+            raise IppbenchError(f"the episode has ended (no move fits at lattice pose "
+                                f"{m.position} with {m.budget_left_s:.2f} s of budget left); "
+                                f"call reset() before step()")
+        if not mask[a]:
+            if self.invalid_action == "raise":
+                raise IppbenchError(
+                    f"invalid action {action!r} at lattice pose {m.position} with "
+                    f"{m.budget_left_s:.2f} s of budget left; valid actions: "
+                    f"{np.flatnonzero(mask).tolist()} (use action_masks(), or "
+                    f"invalid_action='refuse')")
+            return self._refuse()
         with _blas_one_thread():
             before = self._before
             budget_before = m.budget_left_s
@@ -590,10 +661,8 @@ class IPPEnv(gym.Env):
             raw = float(self.formulation.reward(before, m.belief))
             obs = self._observe()
         terminated = m.done
-        scale = self.reward_scale * self.feature_weights.get(m.spec.feature, 1.0)
-        if self.reward_objective == "integral":  # (b − c/2)/B = mean of budget before/after
-            scale *= 0.5 * (budget_before + m.budget_left_s) / m.spec.budget_s
-        return obs, raw * scale, bool(terminated), False, self._info(raw)
+        return obs, raw * self._scale(budget_before), bool(terminated), False, \
+            self._info(raw, invalid=False)
 
     def action_masks(self) -> np.ndarray:
         """Valid actions now, shape ``(n_actions,)``, bool (all False once terminated)."""
@@ -602,6 +671,27 @@ class IPPEnv(gym.Env):
         return self.mission.valid_mask().copy()
 
     # --- internals ------------------------------------------------------------------------
+    def _refuse(self):
+        """The step of a refused action: hover for the shortest move's time, no measurement."""
+        m = self.mission
+        budget_before = m.budget_left_s
+        # Mission has no hover move, so the env charges the time. step() checked that some
+        # move fits, so the cheapest one does: the clip only absorbs valid_mask's 1e-9 slack.
+        m.budget_left_s = max(budget_before - float(m.spec.action_costs_s.min()), 0.0)
+        raw = -self.invalid_action_penalty
+        with _blas_one_thread():
+            obs = self._observe()
+        return obs, raw * self._scale(budget_before), bool(m.done), False, \
+            self._info(raw, invalid=True)
+
+    def _scale(self, budget_before: float) -> float:
+        """Multiplier of the formulation reward of the step that just ended."""
+        m = self.mission
+        scale = self.reward_scale * self.feature_weights.get(m.spec.feature, 1.0)
+        if self.reward_objective == "integral":  # (b − c/2)/B = mean of budget before/after
+            scale *= 0.5 * (budget_before + m.budget_left_s) / m.spec.budget_s
+        return scale
+
     def _observe(self) -> dict[str, np.ndarray]:
         m = self.mission
         obs = build_observation(self.formulation, m.belief, m.position, m.budget_left_s,
@@ -609,12 +699,14 @@ class IPPEnv(gym.Env):
         self._before = BeliefSnapshot(m.belief)
         return obs
 
-    def _info(self, raw_reward: float | None = None) -> dict[str, Any]:
+    def _info(self, raw_reward: float | None = None,
+              invalid: bool | None = None) -> dict[str, Any]:
         m = self.mission
         info: dict[str, Any] = {"feature": m.spec.feature, "budget_left_s": m.budget_left_s,
                                 "steps": m.steps}
         if raw_reward is not None:
             info["raw_reward"] = raw_reward
+            info["invalid_action"] = bool(invalid)
         return info
 
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import math
+import random
 import subprocess
 import sys
 
@@ -16,6 +18,7 @@ from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
 from ippbench.gym_env import (
     ENV_ID,
+    INVALID_ACTION_PENALTY,
     BeliefSnapshot,
     IPPEnv,
     LowRankKalmanBelief,
@@ -24,7 +27,7 @@ from ippbench.gym_env import (
     build_observation,
 )
 from ippbench.maps import KalmanBelief
-from ippbench.mission import Mission
+from ippbench.mission import FEATURES, Mission
 from ippbench.sensors import Measurement
 from ippbench.testing import small_mission
 
@@ -38,17 +41,24 @@ def sampler(feature: str, protocol: str = "static", root_seed: int = 0) -> Missi
     return MissionSampler.from_names([(feature, protocol)], root_seed)
 
 
+#: The shipped missions' shortest move: 5 m from rest to rest at a = 3 m/s² (v = 5 m/s is
+#: never reached), accelerating over half and braking over half: t = 2·sqrt(5/3) s.
+SHORTEST_MOVE_S = 2 * math.sqrt(5 / 3)  # 2.582 s
+#: Steps any action sequence can take within the 100 s budget: floor(100 / 2.582) = 38.
+MAX_STEPS = 38
+
+
 @dataclasses.dataclass(frozen=True)
-class CentredStart:
-    """Missions of ``inner`` started at the lattice centre, where any two moves are valid,
-    so ``check_env``'s unmasked random actions never hit the invalid-action error."""
+class StartAt:
+    """Missions of ``inner`` started at lattice index ``start``. At corner (0, 0) the 7 moves
+    with a negative component leave the lattice, so an agent can keep playing them."""
 
     inner: MissionSampler
+    start: tuple[int, int] = (0, 0)
 
     def __call__(self, key) -> Mission:
         m = self.inner(key)
-        c = m.spec.lattice.n // 2
-        return Mission(dataclasses.replace(m.spec, start=(c, c)), m.truth)
+        return Mission(dataclasses.replace(m.spec, start=self.start), m.truth)
 
 
 def rollout(env: IPPEnv, seed: int, n: int = 200, policy_seed: int = 0):
@@ -70,10 +80,65 @@ def rollout(env: IPPEnv, seed: int, n: int = 200, policy_seed: int = 0):
     return out, rewards, terms
 
 
+class RecordingEnv(IPPEnv):
+    """An :class:`IPPEnv` that keeps the ``info`` of every step."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.infos: list[dict] = []
+
+    def step(self, action):
+        out = super().step(action)
+        self.infos.append(out[4])
+        return out
+
+
+def unmasked_episode(env, seed: int) -> tuple[int, int]:
+    """Play ``action_space.sample()`` from a seeded reset to the end of the episode, checking
+    every observation; returns ``(steps, refused steps)``."""
+    env.action_space.seed(seed)
+    obs, _ = env.reset(seed=seed)
+    steps = refused = 0
+    while True:
+        assert env.observation_space.contains(obs)
+        obs, r, term, trunc, info = env.step(env.action_space.sample())
+        steps += 1
+        refused += info["invalid_action"]
+        assert np.isfinite(r) and not trunc and steps <= MAX_STEPS
+        if term:
+            assert env.observation_space.contains(obs)
+            return steps, refused
+
+
+@pytest.mark.parametrize("root_seed", [0, 1, 2])
 @pytest.mark.parametrize(("formulation", "feature", "protocol"), CASES)
-def test_check_env(formulation, feature, protocol):
-    env = IPPEnv(CentredStart(sampler(feature, protocol)), formulation)
+def test_check_env_and_unmasked_play_from_random_starts(formulation, feature, protocol,
+                                                        root_seed):
+    """gymnasium's own checker and unmasked random play, on the sampler's random starts."""
+    env = IPPEnv(sampler(feature, protocol, root_seed), formulation)
     check_env(env, skip_render_check=True)
+    steps, refused = unmasked_episode(env, seed=root_seed)
+    assert refused > 0  # the edge moves of random play were refused, not raised
+    assert env.mission.steps == steps - refused  # a refusal flies no move
+
+
+@pytest.mark.parametrize("feature", FEATURES)
+def test_check_env_steps_through_a_refusal(feature):
+    """check_env's steps play a masked action: started at the corner that the action
+    ``check_step_determinism`` draws (action space seeded 123) leads off the lattice."""
+    probe = IPPEnv(sampler(feature), "ours")
+    probe.action_space.seed(123)
+    a = int(probe.action_space.sample())  # what check_step_determinism plays (its seed=123)
+    di, dj = sampler(feature)(0).spec.actions.moves[a]
+    n = 10  # the shipped missions' lattice side
+    env = RecordingEnv(StartAt(sampler(feature), (0 if di < 0 else n - 1,
+                                                  0 if dj < 0 else n - 1)), "ours")
+    env.reset(seed=123)
+    assert env.mission.spec.lattice.n == n
+    assert not env.action_masks()[a], "premise: check_env's action is masked"
+    env.action_space.seed(123)  # the passive step check draws the same action
+    check_env(env, skip_render_check=True)
+    assert len(env.infos) >= 2 and all(i["invalid_action"] for i in env.infos)
 
 
 @pytest.mark.parametrize(("formulation", "feature", "protocol"), CASES)
@@ -94,6 +159,7 @@ def test_observations_in_space_and_masks(formulation, feature, protocol):
         assert np.array_equal(mask, env.mission.valid_mask())
         obs, r, term, _, info = env.step(int(rng.choice(np.flatnonzero(mask))))
         assert np.isfinite(r) and r == pytest.approx(info["raw_reward"] * env.reward_scale)
+        assert info["invalid_action"] is False
         if term:
             assert not env.action_masks().any()
             assert env.observation_space.contains(obs)
@@ -101,20 +167,72 @@ def test_observations_in_space_and_masks(formulation, feature, protocol):
             obs, _ = env.reset()
 
 
-def test_invalid_action_raises():
-    env = IPPEnv(sampler("discrete"), "ours")
-    env.reset(seed=0)
-    mask = env.action_masks()
-    if mask.all():  # move to a corner so some action is invalid
-        env.mission.position = (0, 0)
+@pytest.mark.parametrize("feature", FEATURES)
+def test_all_invalid_agent_terminates_with_the_documented_cost(feature):
+    """From a corner, an agent that only plays masked moves is refused every time: the UAV
+    stays, the map learns nothing, each step costs 2.582 s and pays -2 × 10/1024, and the
+    budget ends the episode after floor(100 / 2.582) = 38 steps."""
+    env = IPPEnv(StartAt(sampler(feature)), "ours")
+    obs0, _ = env.reset(seed=1)
+    assert env.mission.spec.budget_s == 100.0 and env.mission.spec.grid.n_cells == 1024
+    rng = np.random.default_rng(0)
+    for n in range(1, MAX_STEPS + 1):
         mask = env.action_masks()
-    bad = int(np.flatnonzero(~mask)[0])
-    with pytest.raises(IppbenchError, match=r"invalid action .* valid actions"):
-        env.step(bad)
-    with pytest.raises(IppbenchError, match="invalid action"):
-        env.step(env.action_space.n)
-    with pytest.raises(IppbenchError, match="integer"):
-        env.step("left")
+        assert (~mask).sum() == 7  # the corner's off-lattice moves stay masked
+        obs, r, term, trunc, info = env.step(int(rng.choice(np.flatnonzero(~mask))))
+        assert info["invalid_action"] is True and info["raw_reward"] == -2.0
+        assert r == pytest.approx(-2.0 * 10 / 1024, rel=1e-12)
+        assert info["budget_left_s"] == pytest.approx(100.0 - n * SHORTEST_MOVE_S, abs=1e-9)
+        assert env.mission.position == (0, 0) and info["steps"] == 0
+        np.testing.assert_array_equal(obs["grid"], obs0["grid"])  # same belief, same pose
+        assert obs["vector"][2] == pytest.approx(info["budget_left_s"] / 100.0, abs=1e-6)
+        assert not trunc
+        assert term == (n == MAX_STEPS)
+    assert env.mission.budget_left_s == pytest.approx(1.8844, abs=1e-4)  # 100 - 38 × 2.582
+    assert INVALID_ACTION_PENALTY == 2.0
+    with pytest.raises(IppbenchError, match=r"episode has ended.*call reset\(\)"):
+        env.step(0)
+
+
+def test_refusing_an_over_budget_move_charges_the_shortest_move():
+    """With 3.2 s left the 2-step moves (3.674 s) are masked, the 1-step ones (2.582 s) not:
+    refusing a 2-step move leaves 3.2 - 2.582 = 0.618 s, too little for any move. The
+    integral objective weighs the penalty by the budget share held, (3.2 + 0.618) / 2 / 100.
+    """
+    env = IPPEnv(sampler("discrete"), "ours", reward_objective="integral",
+                 invalid_action_penalty=0.5, feature_weights={"discrete": 4.0})
+    env.reset(seed=0)
+    env.mission.position = (5, 5)  # interior: every move stays on the lattice
+    env.mission.budget_left_s = 3.2
+    two_step = [i for i, mv in enumerate(env.mission.spec.actions.moves)
+                if abs(mv).sum() == 2 and 0 in mv]
+    assert env.action_masks().tolist() == [i < 8 for i in range(12)]
+    _, r, term, _, info = env.step(two_step[0])
+    assert info["invalid_action"] and term
+    assert info["budget_left_s"] == pytest.approx(3.2 - SHORTEST_MOVE_S, abs=1e-12)
+    assert r == pytest.approx(-0.5 * 4.0 * 10 / 1024 * (3.2 + 0.6180111) / 2 / 100, rel=1e-6)
+
+
+def test_raise_mode_and_actions_outside_the_space():
+    strict = IPPEnv(StartAt(sampler("discrete")), "ours", invalid_action="raise")
+    refuse = IPPEnv(StartAt(sampler("discrete")), "ours")
+    for env in (strict, refuse):
+        env.reset(seed=0)
+    bad = int(np.flatnonzero(~strict.action_masks())[0])
+    with pytest.raises(IppbenchError, match=r"invalid action .* valid actions: \[0, 1, 4, 8, 9\]"):
+        strict.step(bad)
+    assert strict.mission.budget_left_s == 100.0  # nothing was charged
+    for env in (strict, refuse):  # in both modes: caller bugs, not agent choices
+        with pytest.raises(IppbenchError, match=r"outside the action space Discrete\(12\)"):
+            env.step(env.action_space.n)
+        with pytest.raises(IppbenchError, match="outside the action space"):
+            env.step(1.5)
+        with pytest.raises(IppbenchError, match="integer"):
+            env.step("left")
+    with pytest.raises(IppbenchError, match="invalid_action must be one of"):
+        IPPEnv(sampler("discrete"), "ours", invalid_action="clip")
+    with pytest.raises(IppbenchError, match="invalid_action_penalty"):
+        IPPEnv(sampler("discrete"), "ours", invalid_action_penalty=-1.0)
 
 
 @pytest.mark.parametrize(("formulation", "feature", "protocol"), CASES)
@@ -265,7 +383,7 @@ def test_egocentric_observation_is_the_map_shifted_to_the_uav(feature):
     np.testing.assert_array_equal(ego["grid"][:2, r0:r0 + 8, c0:c0 + 8], plain["grid"][:2])
     assert np.all(inside[r0:r0 + 8, c0:c0 + 8] == 1.0)
     assert np.all(ego["grid"][:, inside == 0] == 0.0)
-    env = IPPEnv(CentredStart(sampler(feature)), "ours", egocentric=True)
+    env = IPPEnv(sampler(feature), "ours", egocentric=True)
     assert env.signature["channels"][-1] == "inside" and env.signature["egocentric"]
     assert env.observation_space["grid"].shape == (3, 31, 31)
     check_env(env, skip_render_check=True)
@@ -334,3 +452,42 @@ def test_import_ippbench_registers_the_env_lazily():
             "obs, _ = env.reset(seed=0)\n"
             "assert env.observation_space.contains(obs)\n")
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
+
+
+@pytest.fixture
+def global_state():
+    """Restore the global RNGs and torch's thread count that SB3 training changes."""
+    torch = pytest.importorskip("torch")
+    py, npy, th, threads = random.getstate(), np.random.get_state(), torch.get_rng_state(), \
+        torch.get_num_threads()  # noqa: NPY002
+    torch.set_num_threads(1)  # a tiny MLP; the test machine's cores are shared
+    yield
+    random.setstate(py)
+    np.random.set_state(npy)  # noqa: NPY002
+    torch.set_rng_state(th)
+    torch.set_num_threads(threads)
+
+
+class CountRefusals(gymnasium.Wrapper):
+    """Counts the steps whose ``info["invalid_action"]`` is set."""
+
+    refused = 0
+
+    def step(self, action):
+        out = self.env.step(action)
+        self.refused += out[4]["invalid_action"]
+        return out
+
+
+def test_plain_sb3_ppo_trains_on_gym_make(global_state):
+    """SB3's plain PPO (no masking) trains on ``gymnasium.make``'s env through episode ends;
+    its untrained policy plays masked moves, which are refused."""
+    from stable_baselines3 import PPO
+
+    env = CountRefusals(gymnasium.make(ENV_ID, sampler=sampler("discrete")))
+    model = PPO("MultiInputPolicy", env, n_steps=64, batch_size=32, n_epochs=1, seed=0,
+                device="cpu", policy_kwargs={"net_arch": [32]})
+    model.learn(total_timesteps=128)
+    assert model.num_timesteps == 128 and env.refused > 0
+    lengths = [e["l"] for e in model.ep_info_buffer]  # SB3's Monitor: finished episodes
+    assert len(lengths) >= 128 // MAX_STEPS - 1 and max(lengths) <= MAX_STEPS
