@@ -80,7 +80,7 @@ from ippbench import ENV_ID
 from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.errors import IppbenchError
 from ippbench.formulations import Formulation, make_formulation
-from ippbench.maps.categorical import uncertainty_of
+from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission, MissionSpec
 
 CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
@@ -102,7 +102,7 @@ INVALID_ACTION_RULES = ("refuse", "raise")
 #: (1.7) and well below it elsewhere (4.6 to 29), so it does not swamp the return.
 INVALID_ACTION_PENALTY = 2.0
 
-__all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES", "BeliefSnapshot",
+__all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES",
            "IPPEnv", "MissionSampler", "build_observation",
            "default_reward_scale", "grid_side", "load_mission_config",
            "load_protocol_config", "observation_signature", "observation_space"]
@@ -323,57 +323,6 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
     return {"grid": grid.astype(np.float32), "vector": vec.astype(np.float32)}
 
 
-# --- belief snapshot and the low-rank Kalman filter -----------------------------------------
-class BeliefSnapshot:
-    """A frozen, read-only copy of what a reward needs from a belief.
-
-    Copies the mean and variance (Gaussian) or class probabilities (categorical) and the
-    unified belief, so the reward of a step can compare the belief before the real update
-    with the one after it. Costs a few small array copies, where ``copy.deepcopy`` of a
-    ``kf`` belief would copy its dense ``n×n`` covariance.
-    """
-
-    def __init__(self, belief) -> None:
-        self.feature = belief.feature
-        self.f_th = getattr(belief, "f_th", None)
-        self._p_i = np.array(belief.interest_probability(), copy=True)
-        if self.feature == "continuous":
-            self._mean = np.array(belief.mean, copy=True)
-            self._var = np.array(belief.variance, copy=True)
-            self._probs = None
-        else:
-            self._probs = np.array(belief.probs, copy=True)
-            self.n_classes = belief.n_classes
-            self.interesting = belief.interesting
-        for a in (self._p_i, self._mean if self._probs is None else self._probs):
-            a.flags.writeable = False
-        if self._probs is None:
-            self._var.flags.writeable = False
-
-    @property
-    def mean(self) -> np.ndarray:
-        return self._mean
-
-    @property
-    def variance(self) -> np.ndarray:
-        return self._var
-
-    @property
-    def probs(self) -> np.ndarray:
-        return self._probs
-
-    def uncertainty(self, measure: str | None = None) -> np.ndarray:
-        if self.feature == "continuous":
-            if measure not in (None, "variance"):
-                raise ValueError(f"Gaussian maps measure uncertainty as 'variance', "
-                                 f"not {measure!r}")
-            return self._var
-        return uncertainty_of(self._probs, measure or "entropy")
-
-    def interest_probability(self) -> np.ndarray:
-        return self._p_i
-
-
 _BLAS = None
 
 
@@ -490,7 +439,7 @@ class IPPEnv(gym.Env):
         self.action_space = spaces.Discrete(probe.spec.n_actions)
         self.mission: Mission | None = None
         self.formulation: Formulation | None = None
-        self._before: BeliefSnapshot | None = None
+        self._before: BeliefArrays | None = None
 
     # --- gymnasium API ------------------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
@@ -604,7 +553,7 @@ class IPPEnv(gym.Env):
         m = self.mission
         obs = build_observation(self.formulation, m.belief, m.position, m.budget_left_s,
                                 self.obs_size, self.pose_channel, self.egocentric)
-        self._before = BeliefSnapshot(m.belief)
+        self._before = BeliefArrays.of(m.belief)
         return obs
 
     def _info(self, raw_reward: float | None = None,

@@ -19,12 +19,12 @@ from ippbench.formulations import make_formulation
 from ippbench.gym_env import (
     ENV_ID,
     INVALID_ACTION_PENALTY,
-    BeliefSnapshot,
     IPPEnv,
     MissionSampler,
     _resample_matrix,
     build_observation,
 )
+from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission
 from ippbench.testing import small_mission
 
@@ -251,7 +251,7 @@ def test_reward_from_snapshot_equals_deepcopy_and_formulation():
         env.reset(seed=0)
         for _ in range(3):
             before = copy.deepcopy(env.mission.belief)
-            snap = BeliefSnapshot(env.mission.belief)
+            snap = BeliefArrays.of(env.mission.belief)
             a = int(np.flatnonzero(env.action_masks())[0])
             _, r, *_ = env.step(a)
             f = make_formulation(form, env.mission.spec)
