@@ -78,8 +78,10 @@ class Formulation:
         Returns shape ``(B, H)``, equal to :meth:`reward` per pair up to round-off.
         """
         measure, weights = self.reward_terms(before)
-        return np.einsum("...n,...n->...",
-                         before.uncertainty(measure) - after.uncertainty(measure), weights)
+        gain = before.uncertainty(measure) - after.uncertainty(measure)
+        if weights.ndim == 1:  # one state before all: the same product as rewards()
+            return gain @ weights
+        return np.einsum("...n,...n->...", gain, weights)
 
     def reward_terms(self, before) -> tuple[str, np.ndarray]:
         """The uncertainty measure ``H`` and the per-cell weights ``w`` (shape ``(..., n)``)

@@ -183,10 +183,9 @@ class PlanningContext:
 
     def sites(self, action: int, origin: tuple[int, int] | np.ndarray | None = None) -> Sites:
         """Measurement sites of ``action`` taken from ``origin`` (default: current pose)."""
-        ij = np.asarray(self.position if origin is None else origin)
-        lat = self.spec.lattice
-        return self.sensor.sites(lat.position_m(ij), lat.position_m(self.spec.destination(ij,
-                                                                                       action)))
+        i, j = self.position if origin is None else origin
+        di, dj = self.spec.actions.moves[action].tolist()
+        return self.sensor.lattice_sites(self.spec.lattice, (int(i), int(j)), (di, dj))
 
 
 @dataclass(frozen=True)

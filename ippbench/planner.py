@@ -22,6 +22,23 @@ import numpy as np
 from ippbench.errors import IppbenchError, closest_match
 from ippbench.mission import FEATURES, MissionSpec, PlanningContext
 
+#: Relative tolerance under which two planner scores count as tied (see :func:`first_best`).
+TIE_RTOL = 1e-9
+
+
+def first_best(scores: np.ndarray) -> int:
+    """Index of the best score, ties going to the lowest index.
+
+    Scores within ``TIE_RTOL`` (relative to the largest magnitude) of the maximum count as
+    tied. Symmetric moves on a stationary prior score the same in exact arithmetic; which
+    one wins must not depend on the last bits of a sum, which change with the summation
+    order, the BLAS kernel and even the memory alignment of the arrays.
+    """
+    scores = np.asarray(scores, float)
+    top = scores.max()
+    tol = TIE_RTOL * max(abs(top), np.abs(scores).max(), 1e-300)
+    return int(np.flatnonzero(scores >= top - tol)[0])
+
 
 class Planner:
     """Base class of all planners. Subclasses set ``name`` and override :meth:`plan`."""

@@ -147,16 +147,33 @@ class Sensor:
         self.feature = feature
         self.spacing_m = check_positive("sensor.spacing_m", spacing_m)
         self._cache: dict[tuple[float, ...], Sites] = {}
+        self._moves: dict[tuple, Sites] = {}
 
     def sites(self, from_m: np.ndarray, to_m: np.ndarray) -> Sites:
         """Sites of the measurements taken while flying ``from_m -> to_m`` (metres)."""
         key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist())
         hit = self._cache.get(key)
-        if hit is None:
-            hit, _ = self.segments_sites(np.asarray(from_m, float)[None],
-                                         np.asarray(to_m, float)[None])
+        if hit is None:  # the scalar form of segments_sites (a tenth of its overhead)
+            a, b = np.asarray(from_m, float), np.asarray(to_m, float)
+            frac = capture_fractions(float(np.hypot(*(b - a))), self.spacing_m)
+            hit, _ = self._captures(a + frac[:, None] * (b - a), frac)
             if len(self._cache) < 65536:  # lattice moves repeat; arbitrary waypoints do not
                 self._cache[key] = hit
+        return hit
+
+    def lattice_sites(self, lattice, ij: tuple[int, int], move: tuple[int, int]) -> Sites:
+        """:meth:`sites` of the lattice move from point ``ij`` (row, col) by ``move``.
+
+        Cached on integers: search planners ask for the same few hundred moves thousands of
+        times per replanning step, and an integer key is ten times cheaper than
+        :meth:`sites`' rounded-coordinate key.
+        """
+        key = (lattice, ij[0], ij[1], move[0], move[1])
+        hit = self._moves.get(key)
+        if hit is None:
+            dest = (ij[0] + move[0], ij[1] + move[1])
+            hit = self.sites(lattice.position_m(ij), lattice.position_m(dest))
+            self._moves[key] = hit  # bounded: lattice points x actions
         return hit
 
     def segments_sites(self, from_m: np.ndarray, to_m: np.ndarray) -> tuple[Sites, np.ndarray]:

@@ -29,7 +29,7 @@ import numpy as np
 
 from ippbench.errors import IppbenchError, check_positive
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner
+from ippbench.planner import Planner, first_best
 from ippbench.sensors import PathSites
 from planners.greedy import one_step_scores
 
@@ -113,7 +113,7 @@ class CMAESPlanner(Planner):
             if len(valid) == 0:
                 break
             scores = one_step_scores(ctx, self.formulation, valid, True, view, pos)
-            a = int(valid[int(np.argmax(scores))])
+            a = int(valid[first_best(scores)])
             view = view.simulate(ctx.sites(a, pos))
             budget -= float(spec.action_costs_s[a])
             pos = spec.destination(pos, a)

@@ -3,7 +3,8 @@
 For every valid action, simulate the measurement it would take with the belief's
 look-ahead (expected observations for discrete maps), score it with the formulation's
 reward, divide by the action's flight time (``per_cost``; moves differ in cost), and take
-the best. Deterministic: ties go to the lowest action index. ``objective="integral"`` ranks
+the best. Deterministic: ties (scores within a relative 1e-9, :func:`~ippbench.planner.first_best`)
+go to the lowest action index. ``objective="integral"`` ranks
 moves by the information-integral objective of :mod:`planners.objectives` instead (the
 one-step form of MCTS's objective; with the same ``opportunity`` the two can be compared at
 equal objective).
@@ -16,7 +17,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner
+from ippbench.planner import Planner, first_best
+from ippbench.sensors import PathSites, Sites
 from planners.objectives import (
     check_objective,
     opportunity_rate,
@@ -42,11 +44,24 @@ def one_step_scores(ctx: PlanningContext, formulation, actions: np.ndarray,
         Scores, shape ``(m,)``.
     """
     view = ctx.belief if view is None else view
-    afters = view.simulate_many([ctx.sites(int(a), origin) for a in actions])
-    scores = formulation.rewards(view, afters)
+    scores = one_step_rewards(ctx, formulation, actions, view, origin)
     if per_cost:
         scores = scores / ctx.action_costs_s[actions]
     return scores
+
+
+def one_step_rewards(ctx: PlanningContext, formulation, actions: np.ndarray, view,
+                     origin=None) -> np.ndarray:
+    """Formulation reward of each action in ``actions`` from ``view``, shape ``(m,)``.
+
+    All actions are looked ahead in one batch (``simulate_paths`` with one segment per
+    path); no view is built, so a planner that needs the view of one chosen action calls
+    ``view.simulate`` for that one.
+    """
+    sites = [ctx.sites(int(a), origin) for a in actions]
+    path = np.repeat(np.arange(len(sites)), [len(s) for s in sites])
+    batch = PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64), len(sites), 1)
+    return formulation.pair_rewards(view, view.simulate_paths(batch).step(1))
 
 
 class GreedyPlanner(Planner):
@@ -77,4 +92,4 @@ class GreedyPlanner(Planner):
             rho = opportunity_rate(resolve_opportunity(p.opportunity, self.spec.feature),
                                    rewards / costs)
             scores = scores + terminal_value(p.objective, rho, b - costs, b)
-        return int(valid[int(np.argmax(scores))])
+        return int(valid[first_best(scores)])

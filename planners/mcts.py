@@ -77,6 +77,7 @@ import numpy as np
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import MissionSpec, PlanningContext
 from ippbench.planner import Planner
+from planners.greedy import one_step_rewards
 from planners.objectives import (
     check_objective,
     opportunity_rate,
@@ -205,20 +206,30 @@ class MCTSPlanner(Planner):
         return lambda a: scores[a][i]
 
     def _scores(self, ctx: PlanningContext, node: Node) -> dict[int, tuple[object, float, float]]:
-        """Look-ahead view, objective value and reward rate of every valid action at
-        ``node`` (computed once, batched)."""
+        """Look-ahead view (``None`` until needed), objective value and reward rate of every
+        valid action at ``node`` (computed once per node)."""
         if node.scores is None:
-            sites = [ctx.sites(int(a), node.position) for a in node.valid]
-            if self._sample:
+            if self._sample:  # the sampled outcome of each edge is drawn here, in order
+                sites = [ctx.sites(int(a), node.position) for a in node.valid]
                 views = node.view.simulate_many(sites, self.rng)
-            else:
-                views = node.view.simulate_many(sites)
-            r = self.formulation.rewards(node.view, views)
+                r = self.formulation.rewards(node.view, views)
+            else:  # one batched look-ahead; a child's view is built when it is created
+                r = one_step_rewards(ctx, self.formulation, node.valid, node.view,
+                                     node.position)
+                views = [None] * len(node.valid)
             value = self._value(r, node.valid, node.budget_left_s)
             rate = r / self.spec.action_costs_s[node.valid]
             node.scores = {int(a): (v, float(x), float(y))
                            for a, v, x, y in zip(node.valid, views, value, rate, strict=True)}
         return node.scores
+
+    def _view(self, ctx: PlanningContext, node: Node, a: int):
+        """The look-ahead view after action ``a`` at ``node`` (built once, then kept)."""
+        view, value, rate = node.scores[a]
+        if view is None:
+            view = node.view.simulate(ctx.sites(a, node.position))
+            node.scores[a] = (view, value, rate)
+        return view
 
     def _child(self, node: Node, a: int, view, reward: float) -> Node:
         child = self._node(view, self.spec.destination(node.position, a),
@@ -234,8 +245,7 @@ class MCTSPlanner(Planner):
             a = untried[int(self.rng.integers(len(untried)))]
         else:
             a = max(untried, key=self._greedy_key(scores))
-        view, r, _ = scores[a]
-        return self._child(node, a, view, r)
+        return self._child(node, a, self._view(ctx, node, a), scores[a][1])
 
     def _select(self, node: Node) -> Node:
         kids = list(node.children.values())
@@ -269,7 +279,7 @@ class MCTSPlanner(Planner):
             else:
                 scores = self._scores(ctx, probe)
                 a = max(scores, key=self._greedy_key(scores))
-                view, r, _ = scores[a]
+                view, r = self._view(ctx, probe, a), scores[a][1]
             total += disc * r
             disc *= self.params.gamma
             pos = self.spec.destination(pos, a)

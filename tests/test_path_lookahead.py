@@ -94,3 +94,24 @@ def test_cmaes_batched_objective_equals_path_value(kind, form):
     want = np.array([planner.path_value(ctx, p) for p in paths])
     np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-13)
     assert want[2] != 0.0 or want.any()  # the truncated path still scores its prefix
+
+
+def test_first_best_breaks_ties_below_round_off_to_the_lowest_index():
+    from ippbench.planner import first_best
+
+    assert first_best(np.array([1.0, 3.0, 3.0 * (1 + 1e-13), 2.0])) == 1  # fp noise: a tie
+    assert first_best(np.array([1.0, 3.0, 3.0 * (1 + 1e-6), 2.0])) == 2  # a real difference
+    assert first_best(np.array([-2.0, -1.0, -1.0 - 1e-14])) == 1
+    assert first_best(np.array([0.0, 0.0])) == 0
+
+
+@pytest.mark.parametrize("kind", ["kf", "discrete"])
+def test_one_step_rewards_equal_the_views_rewards(kind):
+    from planners.greedy import one_step_rewards
+
+    mission, ctx = flown(kind)
+    form = make_formulation("ours", mission.spec)
+    valid = np.flatnonzero(ctx.valid_mask)
+    views = ctx.belief.simulate_many([ctx.sites(int(a)) for a in valid])
+    np.testing.assert_allclose(one_step_rewards(ctx, form, valid, ctx.belief),
+                               form.rewards(ctx.belief, views), rtol=1e-12, atol=1e-12)

@@ -442,11 +442,15 @@ class GaussianView(ViewOfBelief, GaussianBase):
         Linv = np.linalg.inv(np.linalg.cholesky(S))  # (B, K, K); K×K inverses are tiny
         Linv *= real[:, :, None]
         U = Linv @ rows  # (B, K, n)
-        step = np.full((B, K), H)
-        step[paths.path, slot] = paths.step
-        # (B, H, K) selects each segment's slots; the sum over prefixes gives every state
-        within = (step[:, None, :] == np.arange(H)[None, :, None]).astype(float)
-        reduction = np.cumsum(within @ (U * U), axis=1)  # (B, H, n)
+        U *= U
+        if H == 1:
+            reduction = U.sum(axis=1, keepdims=True)
+        else:
+            step = np.full((B, K), H)
+            step[paths.path, slot] = paths.step
+            # (B, H, K) selects each segment's slots; the sum over prefixes gives each state
+            within = (step[:, None, :] == np.arange(H)[None, :, None]).astype(float)
+            reduction = np.cumsum(within @ U, axis=1)  # (B, H, n)
         var = np.empty((B, H + 1, base.n))
         var[:, 0] = self._var
         var[:, 1:] = np.maximum(self._var - reduction, MIN_VAR)
