@@ -184,8 +184,8 @@ class PlanningContext:
     def sites(self, action: int, origin: tuple[int, int] | np.ndarray | None = None) -> Sites:
         """Measurement sites of ``action`` taken from ``origin`` (default: current pose)."""
         i, j = self.position if origin is None else origin
-        di, dj = self.spec.actions.moves[action].tolist()
-        return self.sensor.lattice_sites(self.spec.lattice, (int(i), int(j)), (di, dj))
+        return self.sensor.lattice_sites(self.spec.lattice, self.spec.actions, (int(i), int(j)),
+                                         int(action))
 
 
 @dataclass(frozen=True)

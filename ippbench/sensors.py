@@ -161,20 +161,27 @@ class Sensor:
                 self._cache[key] = hit
         return hit
 
-    def lattice_sites(self, lattice, ij: tuple[int, int], move: tuple[int, int]) -> Sites:
-        """:meth:`sites` of the lattice move from point ``ij`` (row, col) by ``move``.
+    def lattice_sites(self, lattice, actions, ij: tuple[int, int], action: int) -> Sites:
+        """:meth:`sites` of lattice move ``action`` (of ``actions``) from point ``ij``.
 
-        Cached on integers: search planners ask for the same few hundred moves thousands of
-        times per replanning step, and an integer key is ten times cheaper than
-        :meth:`sites`' rounded-coordinate key.
+        Search planners ask for hundreds of lattice moves per replanning step and every
+        mission of a run flies the same lattice, so the sites of every (point, move) are
+        computed once per sensor geometry in one :meth:`segments_sites` call and shared by
+        all missions of the process; a lookup slices read-only arrays.
         """
-        key = (lattice, ij[0], ij[1], move[0], move[1])
+        key = (ij[0], ij[1], action)
         hit = self._moves.get(key)
         if hit is None:
-            dest = (ij[0] + move[0], ij[1] + move[1])
-            hit = self.sites(lattice.position_m(ij), lattice.position_m(dest))
-            self._moves[key] = hit  # bounded: lattice points x actions
+            table = _lattice_table(self, lattice, actions)
+            hit = table.segment((ij[0] * lattice.n + ij[1]) * actions.n_actions + action)
+            self._moves[key] = hit
         return hit
+
+    def geometry(self) -> tuple:
+        """Everything :meth:`sites` depends on (the key of the shared lattice tables)."""
+        g = self.grid
+        return (type(self).__name__, g.size, g.side_m, self.feature, self.spacing_m,
+                getattr(self, "noise_std", None))
 
     def segments_sites(self, from_m: np.ndarray, to_m: np.ndarray) -> tuple[Sites, np.ndarray]:
         """Sites of ``S`` segments at once, as :meth:`sites` would give each of them.
@@ -254,6 +261,9 @@ class CameraSensor(Sensor):
         self.n_classes = n_classes
         self.half_side_m = altitude_m * np.tan(np.deg2rad(fov_deg) / 2.0)
 
+    def geometry(self) -> tuple:
+        return (*super().geometry(), self.altitude_m, self.fov_deg)
+
     @property
     def footprint_side_m(self) -> float:
         """Side of the square ground footprint in metres, ``2 h tan(FoV/2)``."""
@@ -293,3 +303,39 @@ class CameraSensor(Sensor):
         var = self.noise_std**2 if self.feature == "continuous" else 0.0
         return Sites(cells, self.grid.centres[cells], np.full(len(cells), var),
                      frac[image]), image
+
+
+class _SegmentTable:
+    """The sites of many segments, flat, with per-segment offsets (read-only)."""
+
+    def __init__(self, sites: Sites, seg: np.ndarray, n_segments: int) -> None:
+        self.flat = sites  # its arrays are read-only, so slices of them are not copied
+        self.offsets = np.concatenate([[0], np.cumsum(np.bincount(seg, minlength=n_segments))])
+
+    def segment(self, s: int) -> Sites:
+        a, b = int(self.offsets[s]), int(self.offsets[s + 1])
+        f = self.flat
+        return Sites(f.cells[a:b], f.xy[a:b], f.noise_var[a:b], f.frac[a:b])
+
+
+#: Lattice-move tables by (sensor geometry, lattice, action set); a process holds a few.
+_LATTICE_TABLES: dict[tuple, _SegmentTable] = {}
+
+
+def _lattice_table(sensor: Sensor, lattice, actions) -> _SegmentTable:
+    """Sites of every move of ``actions`` from every lattice point, segment index
+    ``(i * n + j) * n_actions + action``."""
+    key = (sensor.geometry(), lattice, actions)
+    table = _LATTICE_TABLES.get(key)
+    if table is None:
+        n = lattice.n
+        ij = np.stack(np.meshgrid(np.arange(n), np.arange(n), indexing="ij"), -1).reshape(-1, 1, 2)
+        dest = ij + actions.moves[None, :, :]  # (n*n, A, 2)
+        start = np.broadcast_to(ij, dest.shape).reshape(-1, 2)
+        sites, seg = sensor.segments_sites(lattice.position_m(start),
+                                           lattice.position_m(dest.reshape(-1, 2)))
+        table = _SegmentTable(sites, seg, len(start))
+        if len(_LATTICE_TABLES) >= 16:
+            _LATTICE_TABLES.pop(next(iter(_LATTICE_TABLES)))
+        _LATTICE_TABLES[key] = table
+    return table

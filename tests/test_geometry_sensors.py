@@ -260,6 +260,26 @@ def test_segments_sites_equal_sites_of_each_segment(make):
                                                                   sensor.spacing_m))
 
 
+@pytest.mark.parametrize("make", [
+    lambda: PointSensor(Grid(50.0, 32), "continuous", spacing_m=1.25, noise_std=0.05),
+    lambda: _camera(altitude_m=10.0, grid=Grid(50.0, 32)),
+])
+def test_lattice_sites_equal_sites_of_the_move(make):
+    """The shared lattice table gives every (point, move) exactly what sites() gives."""
+    from ippbench.geometry import ActionSet, Lattice
+
+    sensor, lattice, actions = make(), Lattice(50.0, 5.0), ActionSet(2.0)
+    for i, j in [(0, 0), (3, 7), (9, 9), (5, 0)]:
+        for a, (di, dj) in enumerate(actions.moves):
+            got = sensor.lattice_sites(lattice, actions, (i, j), a)
+            want = sensor.sites(lattice.position_m((i, j)),
+                                lattice.position_m((i + di, j + dj)))
+            np.testing.assert_array_equal(got.cells, want.cells)
+            np.testing.assert_array_equal(got.xy, want.xy)
+            np.testing.assert_array_equal(got.frac, want.frac)
+            np.testing.assert_array_equal(got.noise_var, want.noise_var)
+
+
 def test_point_sensor_refuses_discrete():
     with pytest.raises(IppbenchError, match="camera"):
         PointSensor(Grid(20.0, 10), "discrete", spacing_m=2.0, noise_std=0.1)
