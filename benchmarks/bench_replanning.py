@@ -22,8 +22,8 @@ from threadpoolctl import threadpool_limits
 
 from ippbench.config import MissionConfig, ProtocolConfig, SensorConfig
 from ippbench.formulations import make_formulation
+from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
-from missions.builders import build_mission
 
 #: Per-step replanning times reported in the paper's Table I (continuous / discrete), s.
 PAPER_S = {"greedy": (0.05, 0.03), "mcts": (2.86, 1.95), "cmaes": (6.05, 3.75)}

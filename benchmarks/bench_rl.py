@@ -30,7 +30,7 @@ import numpy as np
 from threadpoolctl import threadpool_limits
 
 from ippbench.formulations import make_formulation
-from planners.ppo.train import (
+from ippbench.planners.ppo.train import (
     TRAINING_DISTRIBUTIONS,
     TrainConfig,
     make_env,
@@ -66,8 +66,8 @@ def vec_rate(vec, n: int, seed: int = 0) -> float:
 
 
 def plan_times(name: str, n_calls: int, tmp: Path) -> tuple[float, float, str]:
+    from ippbench.planners.rl import shipped_checkpoint
     from ippbench.registry import registry
-    from planners.rl import shipped_checkpoint
 
     path, source = shipped_checkpoint(name), "shipped"
     if not path.is_file():
@@ -97,8 +97,8 @@ def stand_in_checkpoint(name: str, tmp: Path) -> Path:
     import torch
 
     from ippbench.gym_env import observation_signature
-    from planners.ppo.checkpoint import save_checkpoint
-    from planners.ppo.network import PolicyNet, network_config
+    from ippbench.planners.ppo.checkpoint import save_checkpoint
+    from ippbench.planners.ppo.network import PolicyNet, network_config
 
     cfg = TrainConfig(planner=name)
     form, _, features = TRAINING_DISTRIBUTIONS[name]
@@ -114,7 +114,7 @@ def stand_in_checkpoint(name: str, tmp: Path) -> Path:
 
 
 def train_rate(name: str, steps: int, tmp: Path) -> float:
-    from planners.ppo.train import train
+    from ippbench.planners.ppo.train import train
 
     cfg = TrainConfig(planner=name, total_timesteps=steps, eval_every_steps=10 * steps,
                       n_eval_missions=0, progress=False, out_dir=str(tmp / f"train-{name}"))

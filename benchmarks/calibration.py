@@ -41,9 +41,9 @@ from ippbench.aggregate import bootstrap_mean_ci
 from ippbench.episode import run_episode
 from ippbench.formulations import make_formulation
 from ippbench.gym_env import load_mission_config, load_protocol_config
+from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
 from ippbench.seeding import mission_seed
-from missions.builders import build_mission
 
 #: The calibration root seed: disjoint from the seeds the reference tables use (0-5).
 CALIBRATION_SEED = 1000

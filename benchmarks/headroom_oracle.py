@@ -24,9 +24,9 @@ from ippbench.episode import run_episode
 from ippbench.formulations import Formulation, make_formulation
 from ippbench.gym_env import load_mission_config, load_protocol_config
 from ippbench.metrics import roi_continuous, roi_discrete
+from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
 from ippbench.seeding import mission_seed
-from missions.builders import build_mission
 
 #: (label, planner, params) compared under both rewards.
 PLANNERS = (("greedy", "greedy", {}),

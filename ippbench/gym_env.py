@@ -50,7 +50,6 @@ import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from functools import lru_cache
-from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -71,8 +70,9 @@ from ippbench.maps.gaussian import (
     solve_triangular,
 )
 from ippbench.mission import FEATURES, Mission, MissionSpec
+from ippbench.resources import conf_dir
 
-CONF_DIR = Path(__file__).resolve().parents[1] / "conf"
+CONF_DIR = conf_dir()
 ENV_ID = "ippbench/IPP-v0"
 #: Version of the observation encoding; bump when :func:`build_observation` changes meaning.
 OBS_FORMAT = "ippbench-obs-v1"
@@ -124,7 +124,7 @@ class MissionSampler:
 
     Attributes:
         sources: The mission types and protocols to draw from.
-        root_seed: Root seed of :func:`missions.builders.build_mission`.
+        root_seed: Root seed of :func:`ippbench.missions.builders.build_mission`.
         weights: Relative source probabilities (default: uniform).
     """
 
@@ -156,7 +156,7 @@ class MissionSampler:
         return frozenset(m.feature for m, _ in self.sources)
 
     def __call__(self, key: np.random.Generator | int) -> Mission:
-        from missions.builders import build_mission
+        from ippbench.missions.builders import build_mission
 
         if isinstance(key, np.random.Generator):
             s = int(key.choice(len(self.sources), p=self._p))
@@ -474,7 +474,7 @@ class IPPEnv(gym.Env):
         reward_objective: ``"step"`` (the formulation's reward per step, eq. 6) or
             ``"integral"``: each step's reward times ``(b − c/2)/B``, the share of the
             mission the new information is held for (budget ``b`` left before a move of
-            ``c`` seconds, mission budget ``B``; :mod:`planners.objectives`' integral
+            ``c`` seconds, mission budget ``B``; :mod:`ippbench.planners.objectives`' integral
             objective). The II integrates uncertainty over the budget, so it pays for
             information early; a plain sum of step rewards pays only for the final map.
         formulation_params: Extra formulation arguments (``normalise`` for ours; ``beta``,

@@ -23,21 +23,17 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import platform
-import socket
-import subprocess
-import tempfile
 from datetime import UTC, datetime
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 import yaml
 
+from ippbench.atomic import atomic_write_bytes
 from ippbench.errors import IppbenchError, io_error
 from ippbench.identity import IDENTITY_COLUMNS, identity_columns
+from ippbench.provenance import provenance
 
 #: Columns identifying a run, repeated on every row of both tables: names and versions,
 #: and the identity of :func:`ippbench.identity.identity_columns` (row label, config hash,
@@ -55,48 +51,6 @@ STEP_COLUMNS = (*RUN_KEYS, "mission_index", "step", "budget_used_s", "unc", "rms
                 "miou", "f1", "replan_time_s", "action", "row", "col")
 #: Config keys that may change between invocations of one run directory.
 RESUMABLE_KEYS = ("n_missions", "progress", "results_dir")
-LIBRARIES = ("numpy", "scipy", "pandas", "pyarrow", "hydra-core", "omegaconf", "cma",
-             "gymnasium", "torch", "stable-baselines3", "sb3-contrib")
-
-
-def fsync_dir(path: Path) -> None:
-    """Flush a directory entry (a rename into it) to disk; a no-op where the OS refuses."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass  # some file systems cannot fsync a directory; the rename is still atomic
-    finally:
-        os.close(fd)
-
-
-def atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` atomically and durably.
-
-    The bytes go to a temporary file in the same folder, which is fsynced and renamed over
-    ``path``; the folder is then fsynced so the rename survives a power cut. A reader sees
-    the old file or the new one, never a mix; on any error the temporary file is removed and
-    the old ``path`` is left as it was.
-
-    Raises:
-        OSError: Whatever the file system raises (permission denied, disk full, ...).
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    fsync_dir(path.parent)
 
 
 def parquet_bytes(df: pd.DataFrame) -> bytes:
@@ -110,36 +64,6 @@ def atomic_write_parquet(path: Path, df: pd.DataFrame) -> None:
     """Write ``df`` to ``path`` as Parquet, atomically and durably (see
     :func:`atomic_write_bytes`)."""
     atomic_write_bytes(path, parquet_bytes(df))
-
-
-def git_state(repo: Path) -> dict[str, Any]:
-    """Commit hash and dirty flag of the source tree, or ``None`` outside a git checkout."""
-    def git(*args: str) -> str | None:
-        try:
-            out = subprocess.run(["git", "-C", str(repo), *args], capture_output=True,
-                                 text=True, timeout=10)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return out.stdout.strip() if out.returncode == 0 else None
-
-    commit = git("rev-parse", "HEAD")
-    dirty = None if commit is None else bool(git("status", "--porcelain", "--untracked-files=no"))
-    return {"commit": commit, "dirty": dirty}
-
-
-def provenance(root_seed: int) -> dict[str, Any]:
-    """Facts needed to reproduce a run: versions, source commit, host, seed."""
-    libs = {}
-    for lib in LIBRARIES:
-        try:
-            libs[lib] = version(lib)
-        except PackageNotFoundError:
-            libs[lib] = None
-    from ippbench import __version__
-
-    return {"ippbench": __version__, "git": git_state(Path(__file__).resolve().parents[1]),
-            "python": platform.python_version(), "platform": platform.platform(),
-            "host": socket.gethostname(), "libraries": libs, "root_seed": int(root_seed)}
 
 
 def _comparable(config: dict[str, Any]) -> dict[str, Any]:

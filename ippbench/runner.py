@@ -22,11 +22,11 @@ from ippbench.episode import run_episode
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
 from ippbench.mission import Mission
+from ippbench.missions.builders import build_mission, check_mission_size, check_raster_run
+from ippbench.missions.protocols import check_protocol
 from ippbench.registry import registry
 from ippbench.results import RunStore
 from ippbench.seeding import mission_seed
-from missions.builders import build_mission, check_mission_size, check_raster_run
-from missions.protocols import check_protocol
 
 
 def formulation_params(cfg: RunConfig) -> dict[str, Any]:
@@ -46,7 +46,7 @@ def validate_run(cfg: RunConfig) -> Mission:
 
     Everything a run could fail on is tried here, before the run directory is touched:
     the config's values, the mission's size (steps within the budget, memory of the map:
-    :func:`missions.builders.check_mission_size`), a raster's data, the planner's
+    :func:`ippbench.missions.builders.check_mission_size`), a raster's data, the planner's
     parameters and capabilities, and a learned planner's checkpoint (loaded and checked
     against mission 0 by ``Planner.reset``).
 

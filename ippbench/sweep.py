@@ -69,7 +69,7 @@ def compose_job(job: list[str], conf_dir: Path) -> tuple[Any, dict[str, Any]]:
     from hydra import compose, initialize_config_dir
     from omegaconf import OmegaConf
 
-    from ippbench.cli import check_known_keys
+    from ippbench.shell import check_known_keys
 
     with initialize_config_dir(str(conf_dir), version_base="1.3"):
         cfg = compose("config", overrides=[o for o in job if not _is_hydra_override(o)])
@@ -113,9 +113,9 @@ def prevalidate(overrides: list[str], conf_dir: Path) -> tuple[int, dict[str, An
     Raises:
         IppbenchError: If a job cannot be composed (naming it); nothing is launched then.
     """
-    from ippbench.cli import is_config_error
     from ippbench.errors import hydra_error_message
     from ippbench.runner import validate_run
+    from ippbench.shell import is_config_error
 
     jobs = sweep_jobs(overrides, conf_dir)
     varying = varying_keys(jobs)
@@ -199,7 +199,7 @@ def finish(folder: Path, n_jobs: int, results_dir: Path) -> None:
     Raises:
         IppbenchError: If any job did not finish (the CLI then exits with status 2).
     """
-    from ippbench.results import atomic_write_bytes
+    from ippbench.atomic import atomic_write_bytes
 
     recs = sorted((json.loads(p.read_text()) for p in folder.glob("job*.json")),
                   key=lambda r: r["job"])

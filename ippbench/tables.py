@@ -19,6 +19,7 @@ import numpy as np
 import pandas as pd
 
 from ippbench.aggregate import aggregate, paired_difference
+from ippbench.resources import paper_reference_csv
 
 #: +1: higher is better, −1: lower is better.
 DIRECTION = {"ii": 1, "unc": -1, "rmse": -1, "mll": -1, "miou": 1, "f1": 1,
@@ -64,7 +65,7 @@ def missions_in(episodes: pd.DataFrame) -> list[tuple[str, str]]:
 
 def mission_title(mission: str) -> str:
     return tex_escape(mission[:1].upper() + mission[1:])
-REFERENCE_CSV = Path(__file__).resolve().parents[1] / "paper_tables" / "paper_reference.csv"
+REFERENCE_CSV = paper_reference_csv()
 
 
 def marks(means: list[float], stds: list[float], direction: int) -> list[str]:
@@ -318,7 +319,7 @@ def paired_markdown(episodes: pd.DataFrame, metric: str = "ii") -> str:
 def write_tables(episodes: pd.DataFrame, out_dir: Path) -> list[Path]:
     """Write ``table1.tex``, ``table3.tex``, ``comparison.md`` and ``paired.md`` into
     ``out_dir``."""
-    from ippbench.results import atomic_write_bytes
+    from ippbench.atomic import atomic_write_bytes
 
     out_dir = Path(out_dir)
     files = {"table1.tex": render_table1(episodes), "table3.tex": render_table3(episodes),

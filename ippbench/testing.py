@@ -48,7 +48,7 @@ def small_mission_config(feature: str, grid_size: int = 12, budget_s: float = 40
 
 
 def small_mission(feature: str, index: int = 0, seed: int = 0, **kw) -> Mission:
-    from missions.builders import build_mission
+    from ippbench.missions.builders import build_mission
 
     return build_mission(small_mission_config(feature, **kw), ProtocolConfig(), seed, index)
 

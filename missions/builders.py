@@ -19,11 +19,12 @@ from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.errors import IppbenchError, check_positive
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice, move_costs
 from ippbench.mission import Mission, MissionSpec, SensorSpec
+from ippbench.missions.protocols import sample_hyperparameters
+from ippbench.missions.terrains import continuous_field, discrete_field, gp_field
 from ippbench.seeding import mission_rng
-from missions.protocols import sample_hyperparameters
-from missions.terrains import continuous_field, discrete_field, gp_field
 
-#: Synthetic terrain generators per feature type, the default first (:mod:`missions.terrains`).
+#: Synthetic terrain generators per feature type, the default first
+#: (:mod:`ippbench.missions.terrains`).
 GENERATORS = {"continuous": ("gp", "spectral"), "discrete": ("spectral",)}
 
 
@@ -100,7 +101,7 @@ def terrain_field(cfg: MissionConfig, rng: np.random.Generator, l_gp: float
     Raster terrains are windows of the raster (:func:`~ippbench.rasters.cut_terrain`).
 
     Synthetic continuous fields from the ``gp`` generator are samples with the mission's
-    own map lengthscale ``l_gp`` (:func:`missions.terrains.gp_field`), so the map prior is
+    own map lengthscale ``l_gp`` (:func:`ippbench.missions.terrains.gp_field`), so the map prior is
     the field's distribution under both protocols: fixed ``l_GP = 0.35`` (Static) or the
     drawn one (Varying, whose range is the spread of spatial correlations).
     """

@@ -27,7 +27,7 @@ import numpy as np
 from ippbench.errors import IppbenchError, check_positive
 from ippbench.mission import PlanningContext
 from ippbench.planner import Planner
-from planners.greedy import one_step_scores
+from ippbench.planners.greedy import one_step_scores
 
 
 class CMAESPlanner(Planner):

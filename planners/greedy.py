@@ -4,7 +4,7 @@ For every valid action, simulate the measurement it would take with the belief's
 look-ahead (expected observations for discrete maps), score it with the formulation's
 reward, divide by the action's flight time (``per_cost``; moves differ in cost), and take
 the best. Deterministic: ties go to the lowest action index. ``objective="integral"`` ranks
-moves by the information-integral objective of :mod:`planners.objectives` instead (the
+moves by the information-integral objective of :mod:`ippbench.planners.objectives` instead (the
 one-step form of MCTS's objective; with the same ``opportunity`` the two can be compared at
 equal objective).
 """
@@ -17,7 +17,7 @@ import numpy as np
 
 from ippbench.mission import PlanningContext
 from ippbench.planner import Planner
-from planners.objectives import (
+from ippbench.planners.objectives import (
     check_objective,
     opportunity_rate,
     resolve_opportunity,
@@ -60,9 +60,9 @@ class GreedyPlanner(Planner):
         """Greedy hyperparameters."""
 
         per_cost: bool = True  # objective "rate": rank by reward per second of flight time
-        objective: str = "rate"  # rate | integral (planners.objectives)
+        objective: str = "rate"  # rate | integral (ippbench.planners.objectives)
         opportunity: float | None = None  # integral: rate of the time left, x the best
-        # one-step rate; None: per feature type (planners.objectives.DEFAULT_OPPORTUNITY)
+        # one-step rate; None: per feature type (ippbench.planners.objectives.DEFAULT_OPPORTUNITY)
 
     def validate_params(self) -> None:
         check_objective(self.params.objective, self.params.opportunity)

@@ -14,7 +14,7 @@ Every replanning step builds a fresh tree over action sequences from the current
 * **Rollout** from a new child to the horizon ``depth``: ε-greedy (best one-step reward
   rate with probability ``1 − ε_rollout``, else a random valid action), respecting the
   simulated remaining budget.
-* **Objective** (:mod:`planners.objectives`): the formulation's (``ours`` or ``prev``)
+* **Objective** (:mod:`ippbench.planners.objectives`): the formulation's (``ours`` or ``prev``)
   step rewards, simulated with the belief look-ahead, turned into values either per second
   of flight (``rate``, the reference planners') or as information held to the end of the
   mission plus the value of the budget left at the horizon (``integral``, the II's own
@@ -46,7 +46,7 @@ policy, backup or objective. An exhaustive depth-2 search (144 paths) does beat 
 and depth 2 with 100 simulations and max backup finds the same actions at a tenth of the
 depth-5 cost; depth 3 with 300 simulations is no better. The ``integral`` objective uses a
 per-feature ``opportunity`` (continuous 0.5, discrete 1.0; the measurements are in
-:data:`planners.objectives.DEFAULT_OPPORTUNITY`), and ``γ = 1`` because the integral
+:data:`ippbench.planners.objectives.DEFAULT_OPPORTUNITY`), and ``γ = 1`` because the integral
 objective already weighs later information less. The reference behaviour is
 ``depth=5 gamma=0.95 objective=rate backup=mean final_action=visits``.
 
@@ -77,7 +77,7 @@ import numpy as np
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import MissionSpec, PlanningContext
 from ippbench.planner import Planner
-from planners.objectives import (
+from ippbench.planners.objectives import (
     check_objective,
     opportunity_rate,
     resolve_opportunity,
@@ -132,10 +132,10 @@ class MCTSPlanner(Planner):
         epsilon_expand: float = 0.2  # random (not best one-step) expansion probability
         epsilon_rollout: float = 1.0  # random (not best one-step) rollout-action probability
         per_cost: bool = True  # objective "rate": rewards per second of flight time
-        objective: str = "integral"  # rate | integral (planners.objectives)
+        objective: str = "integral"  # rate | integral (ippbench.planners.objectives)
         opportunity: float | None = None  # integral: information rate of the time left after
         # the horizon, x the root's best one-step reward rate; None: per feature type
-        # (planners.objectives.DEFAULT_OPPORTUNITY: continuous 0.5, discrete 1.0)
+        # (ippbench.planners.objectives.DEFAULT_OPPORTUNITY: continuous 0.5, discrete 1.0)
         time_limit_s: float | None = None  # optional anytime wall-clock limit per step
         discrete_observations: str = "expected"  # expected | sampled (see module docstring)
         final_action: str = "value"  # value (highest node value) | visits (robust child)

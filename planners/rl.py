@@ -1,4 +1,4 @@
-"""Learned planners: PPO policies trained with :mod:`planners.ppo` (paper §IV-C).
+"""Learned planners: PPO policies trained with :mod:`ippbench.planners.ppo` (paper §IV-C).
 
 * ``rl_ours``: the unified state of formulation ``ours``, trained on mixed continuous and
   discrete missions with Varying hyperparameters and conditioned on ``(l_GP, f_th)``.
@@ -9,7 +9,7 @@
 function the training env uses), runs the policy network, masks invalid actions and takes
 the arg-max (``deterministic=True``) or samples from the masked softmax with the planner's
 own stream. With ``symmetrize=True`` the policy is averaged over the eight rotations and
-mirror images of the square terrain (:mod:`planners.ppo.symmetry`): eight observations in
+mirror images of the square terrain (:mod:`ippbench.planners.ppo.symmetry`): eight observations in
 one batch, log-probabilities averaged, so the decision no longer depends on which way the
 map happens to be drawn. It is off by default because it did not pay (root seeds 6–8, 30
 paired missions per cell, II ×100; measured on the tanh-head policies shipped between
@@ -37,8 +37,10 @@ import numpy as np
 from ippbench.errors import IppbenchError
 from ippbench.mission import MissionSpec, PlanningContext
 from ippbench.planner import Planner
+from ippbench.resources import package_path
 
-CHECKPOINT_DIR = Path(__file__).resolve().parent / "checkpoints"
+#: The shipped policies: package data of ``ippbench.planners`` (``planners/checkpoints/``).
+CHECKPOINT_DIR = package_path("ippbench.planners", "checkpoints")
 
 #: (resolved path, mtime_ns, size) -> (checkpoint data without tensors, PolicyNet)
 _CACHE: dict[tuple[str, int, int], tuple[dict[str, Any], Any]] = {}
@@ -53,7 +55,7 @@ def shipped_checkpoint(name: str) -> Path:
 
 def load_policy(path: str | Path) -> tuple[dict[str, Any], Any]:
     """Load (or fetch from the per-process cache) a verified checkpoint and its network."""
-    from planners.ppo.checkpoint import build_policy, load_checkpoint
+    from ippbench.planners.ppo.checkpoint import build_policy, load_checkpoint
 
     p = Path(path).expanduser()
     try:
@@ -130,7 +132,7 @@ class RLPlanner(Planner):
     def _load(self, spec: MissionSpec, formulation) -> None:
         """Load the checkpoint and check it against ``spec`` (raises IppbenchError)."""
         from ippbench.gym_env import observation_signature
-        from planners.ppo.checkpoint import check_signature
+        from ippbench.planners.ppo.checkpoint import check_signature
 
         path = self.checkpoint_path
         meta, net = load_policy(path)
@@ -143,7 +145,7 @@ class RLPlanner(Planner):
         torch.set_num_threads(1)  # batch-1 inference: threads only add overhead
         self._policy, self._meta = net, meta
         if self.params.symmetrize:
-            from planners.ppo.symmetry import SQUARE_SYMMETRIES
+            from ippbench.planners.ppo.symmetry import SQUARE_SYMMETRIES
 
             self._perms = np.stack([g.action_permutation(spec.actions.moves)
                                     for g in SQUARE_SYMMETRIES])
@@ -151,11 +153,15 @@ class RLPlanner(Planner):
     def action_log_probs(self, ctx: PlanningContext) -> np.ndarray:
         """Masked policy log-probabilities for ``ctx``, shape ``(n_actions,)``; ``-inf`` at
         invalid actions. With ``symmetrize`` the policy is averaged over the eight
-        symmetries of the square (:mod:`planners.ppo.symmetry`)."""
+        symmetries of the square (:mod:`ippbench.planners.ppo.symmetry`)."""
         import torch
 
         from ippbench.gym_env import build_observation
-        from planners.ppo.symmetry import average_log_probs, masked_log_softmax, symmetric_batch
+        from ippbench.planners.ppo.symmetry import (
+            average_log_probs,
+            masked_log_softmax,
+            symmetric_batch,
+        )
 
         if self._policy is None:
             if getattr(self, "spec", None) is None:

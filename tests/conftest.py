@@ -15,7 +15,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 def _no_leaked_config_groups():
     """Drop the config entries a test added to Hydra's process-wide ConfigStore.
 
-    ``ippbench.cli.register_configs`` (the run CLI, or a test composing the run config)
+    ``ippbench.commands.register_configs`` (the run CLI, or a test composing the run config)
     stores a ``planner`` config group; left behind, it makes the train CLI's plain
     ``planner=…`` key parse as a group override, so tests would depend on their order.
     Hydra's own entries (``hydra/…``, registered once per process) are kept.

@@ -13,7 +13,7 @@ import pytest
 
 from ippbench.config import MissionConfig
 from ippbench.errors import IppbenchError
-from missions import builders
+from ippbench.missions import builders
 
 from cli_helpers import SMALL, assert_user_error, cli, run_dirs
 
@@ -136,7 +136,7 @@ def test_ctrl_c_is_one_line_and_resumes(capsys, tmp_path, monkeypatch):
 def test_rejected_checkpoint_leaves_no_run_directory(capsys, tmp_path):
     """The checkpoint is loaded and checked while the run is validated, before the store."""
     pytest.importorskip("torch")
-    from planners.rl import shipped_checkpoint
+    from ippbench.planners.rl import shipped_checkpoint
 
     results = tmp_path / "results"
     code, _, err = cli(capsys, "run", f"results_dir={results}", *SMALL, "n_missions=1",

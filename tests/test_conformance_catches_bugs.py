@@ -186,7 +186,7 @@ def test_duplicate_registration_raises():
 def test_unknown_name_lists_known_and_suggests():
     reg = PlannerRegistry(group=None)
     for n in ("greedy", "coverage", "mcts"):
-        reg.register(n, f"planners.{n}:X")
+        reg.register(n, f"ippbench.planners.{n}:X")
     with pytest.raises(IppbenchError, match=r"known: coverage, greedy, mcts\. Did you mean "
                                             r"'greedy'\?"):
         reg.get("gredy")

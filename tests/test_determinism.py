@@ -14,11 +14,11 @@ import ippbench.runner as runner_mod
 from ippbench.config import FormulationConfig, PlannerConfig, ProtocolConfig, RunConfig
 from ippbench.episode import run_episode
 from ippbench.formulations import make_formulation
+from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
 from ippbench.runner import run_missions
 from ippbench.seeding import STREAMS, mission_seed
 from ippbench.testing import small_mission_config
-from missions.builders import build_mission
 
 pytestmark = pytest.mark.determinism
 

@@ -105,9 +105,9 @@ def test_swapped_checkpoint_in_an_explicit_directory_is_refused(capsys, tmp_path
     torch = pytest.importorskip("torch")
     from ippbench.config import MissionConfig, ProtocolConfig
     from ippbench.gym_env import observation_signature
-    from missions.builders import build_mission
-    from planners.ppo.checkpoint import save_checkpoint
-    from planners.ppo.network import PolicyNet, network_config
+    from ippbench.missions.builders import build_mission
+    from ippbench.planners.ppo.checkpoint import save_checkpoint
+    from ippbench.planners.ppo.network import PolicyNet, network_config
 
     spec = build_mission(MissionConfig(grid_size=12, side_m=20, lattice_spacing_m=4,
                                        budget_s=30), ProtocolConfig(), 0, 0).spec

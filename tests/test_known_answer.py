@@ -17,9 +17,9 @@ import pytest
 
 from ippbench.config import ProtocolConfig
 from ippbench.formulations import make_formulation
+from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
 from ippbench.testing import small_mission_config
-from missions.builders import build_mission
 
 pytestmark = pytest.mark.unit
 
@@ -37,7 +37,7 @@ def brute_force(ctx, formulation, depth: int, objective: str = "rate",
     """Best objective value per first action, over all valid sequences of ``depth``.
 
     ``rate``: sum of reward per second. ``integral`` (written out here, independently of
-    ``planners.objectives``): each reward times the budget left at the middle of its move
+    ``ippbench.planners.objectives``): each reward times the budget left at the middle of its move
     over the root budget, plus ``ρ·b_end²/(2·b_root)`` with ``ρ = opportunity ×`` the best
     one-step reward rate at the root.
     """

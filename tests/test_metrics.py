@@ -13,9 +13,9 @@ from ippbench import metrics
 from ippbench.config import ProtocolConfig
 from ippbench.episode import run_episode
 from ippbench.formulations import make_formulation
+from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
 from ippbench.testing import small_mission_config
-from missions.builders import build_mission
 
 pytestmark = pytest.mark.unit
 

@@ -8,10 +8,10 @@ import pytest
 from ippbench.config import ProtocolConfig
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
+from ippbench.missions.builders import build_mission
+from ippbench.planners.objectives import opportunity_rate, step_values, terminal_value
 from ippbench.registry import registry
 from ippbench.testing import small_mission_config
-from missions.builders import build_mission
-from planners.objectives import opportunity_rate, step_values, terminal_value
 
 pytestmark = pytest.mark.unit
 
@@ -83,7 +83,7 @@ def test_bad_objective_is_a_clear_error(name):
 
 
 def test_opportunity_defaults_per_feature():
-    from planners.objectives import resolve_opportunity
+    from ippbench.planners.objectives import resolve_opportunity
 
     assert resolve_opportunity(None, "continuous") == 0.5
     assert resolve_opportunity(None, "discrete") == 1.0

@@ -11,10 +11,10 @@ from ippbench.config import MissionConfig, ProtocolConfig, SensorConfig
 from ippbench.episode import run_episode
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
+from ippbench.missions.builders import build_mission
+from ippbench.planners.coverage import footprint_lane_steps, path_cost
 from ippbench.registry import registry
 from ippbench.testing import PlannerConformance
-from missions.builders import build_mission
-from planners.coverage import footprint_lane_steps, path_cost
 
 pytestmark = pytest.mark.unit
 

@@ -30,10 +30,10 @@ from ippbench.config import (
 from ippbench.episode import run_episode
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
+from ippbench.missions.builders import build_mission
 from ippbench.rasters import load_raster, prepare_raster, read_array
 from ippbench.registry import registry
 from ippbench.runner import validate_run
-from missions.builders import build_mission
 
 pytestmark = pytest.mark.unit
 

@@ -12,12 +12,13 @@ from hydra.core.global_hydra import GlobalHydra
 from omegaconf import OmegaConf
 from scipy import ndimage
 
-from ippbench.cli import CONF_DIR, register_configs
+from ippbench.commands import register_configs
 from ippbench.config import ProtocolConfig, RunConfig
 from ippbench.errors import IppbenchError
+from ippbench.missions.builders import build_mission
 from ippbench.rasters import read_array, resolve_path
+from ippbench.resources import conf_dir
 from ippbench.runner import validate_run
-from missions.builders import build_mission
 
 pytestmark = pytest.mark.unit
 
@@ -28,7 +29,7 @@ def dem_run_config(*overrides: str) -> RunConfig:
     register_configs()
     GlobalHydra.instance().clear()
     try:
-        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
             cfg = compose(config_name="config",
                           overrides=["mission=dem_jacksboro", "planner=coverage", *overrides])
     finally:

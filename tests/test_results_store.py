@@ -15,9 +15,10 @@ import pandas as pd
 import pytest
 from hydra.core.global_hydra import GlobalHydra
 
-from ippbench import results
+from ippbench import atomic
+from ippbench.atomic import atomic_write_bytes
 from ippbench.cli import main
-from ippbench.results import LOCK_NAME, RunStore, atomic_write_bytes
+from ippbench.results import LOCK_NAME, RunStore
 
 from cli_helpers import SMALL, assert_user_error, cli, files_of
 
@@ -218,7 +219,7 @@ def test_atomic_write_fsyncs_file_and_folder(tmp_path, monkeypatch):
         synced.append("dir" if os.path.isdir(f"/proc/self/fd/{fd}") else "file")
         real(fd)
 
-    monkeypatch.setattr(results.os, "fsync", fsync)
+    monkeypatch.setattr(atomic.os, "fsync", fsync)
     atomic_write_bytes(tmp_path / "a.bin", b"data")
     assert (tmp_path / "a.bin").read_bytes() == b"data"
     assert synced == ["file", "dir"]
@@ -235,7 +236,7 @@ def test_failed_write_keeps_old_file_and_is_one_error(capsys, finished, monkeypa
             raise OSError(errno.ENOSPC, "No space left on device")
         real(src, dst)
 
-    monkeypatch.setattr(results.os, "replace", no_space)
+    monkeypatch.setattr(atomic.os, "replace", no_space)
     code, _, err = run_in(capsys, finished, "n_missions=3")
     monkeypatch.undo()
     assert_user_error(code, err, "No space left on device")

@@ -15,22 +15,22 @@ from ippbench.episode import run_episode
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
 from ippbench.gym_env import observation_signature
+from ippbench.planners.rl import shipped_checkpoint
 from ippbench.registry import registry
 from ippbench.seeding import mission_seed
 from ippbench.testing import PlannerConformance, small_mission
-from planners.rl import shipped_checkpoint
 
 pytestmark = pytest.mark.unit
 
 torch = pytest.importorskip("torch")
 
-from planners.ppo.checkpoint import (  # noqa: E402 - after the torch check
+from ippbench.planners.ppo.checkpoint import (  # noqa: E402 - after the torch check
     load_checkpoint,
     save_checkpoint,
     sidecar,
 )
-from planners.ppo.network import PolicyNet, network_config  # noqa: E402
-from planners.ppo.train import TRAINING_DISTRIBUTIONS, TrainConfig, train  # noqa: E402
+from ippbench.planners.ppo.network import PolicyNet, network_config  # noqa: E402
+from ippbench.planners.ppo.train import TRAINING_DISTRIBUTIONS, TrainConfig, train  # noqa: E402
 
 TINY = {"n_envs": 2, "n_steps": 64, "batch_size": 64, "n_epochs": 1, "cnn_channels": [4, 8],
         "cnn_features": 32, "vector_features": 16, "head_units": [16], "progress": False}
@@ -73,7 +73,7 @@ def trained(tmp_path_factory) -> Path:
 
 # --- import hygiene ---------------------------------------------------------------------------
 def test_imports_do_not_load_torch():
-    code = ("import sys, ippbench, ippbench.gym_env, planners.rl, planners.ppo\n"
+    code = ("import sys, ippbench, ippbench.gym_env, ippbench.planners.rl, ippbench.planners.ppo\n"
             "from ippbench.registry import registry\n"
             "for n in registry.names(): registry.get(n)\n"
             "import gymnasium; gymnasium.spec('ippbench/IPP-v0')\n"
@@ -103,7 +103,7 @@ def test_sb3_policy_and_plain_policy_agree(trained):
     """Save/load round trip: the shipped plain torch policy acts exactly like the SB3 one."""
     from sb3_contrib import MaskablePPO
 
-    from planners.ppo.train import make_env
+    from ippbench.planners.ppo.train import make_env
 
     cfg = tiny_config(trained.parent)
     model = MaskablePPO.load(trained.parent / "resume.zip", device="cpu")
@@ -138,7 +138,7 @@ def test_keep_best_exports_the_evaluation_best_policy(tmp_path, monkeypatch):
     """Evaluations score 0.3, 0.5, 0.2: the policy of the second one (step 256) ships."""
     from omegaconf import OmegaConf
 
-    import planners.ppo.train as train_module
+    import ippbench.planners.ppo.train as train_module
 
     scores = iter([0.3, 0.5, 0.2])
     monkeypatch.setattr(train_module, "evaluate", lambda ckpt, cfg: {"ii": next(scores)})
@@ -154,7 +154,7 @@ def test_keep_best_exports_the_evaluation_best_policy(tmp_path, monkeypatch):
 
 def test_keep_best_skips_failed_evaluations_and_survives_resume(tmp_path, monkeypatch):
     """A NaN evaluation is never selected; resuming keeps the best-so-far policy."""
-    import planners.ppo.train as train_module
+    import ippbench.planners.ppo.train as train_module
 
     scores = iter([float("nan"), 0.4, 0.1, 0.3])
     monkeypatch.setattr(train_module, "evaluate", lambda ckpt, cfg: {"ii": next(scores)})
@@ -199,7 +199,7 @@ def test_bad_training_config(tmp_path):
 
 
 def test_discrete_reward_weight_balances_mixed_training_only():
-    from planners.ppo.train import MIXED_DISCRETE_WEIGHT, discrete_reward_weight, make_env
+    from ippbench.planners.ppo.train import MIXED_DISCRETE_WEIGHT, discrete_reward_weight, make_env
 
     assert discrete_reward_weight(TrainConfig(planner="rl_ours")) == MIXED_DISCRETE_WEIGHT
     assert discrete_reward_weight(TrainConfig(planner="rl_base_d")) == 1.0
@@ -214,7 +214,11 @@ def test_shipped_policies_record_a_config_that_rebuilds():
     README's `ippbench train` recipe reproduces it), with the reward weight it resolves to."""
     import yaml
 
-    from planners.ppo.train import MIXED_DISCRETE_WEIGHT, check_config, discrete_reward_weight
+    from ippbench.planners.ppo.train import (
+        MIXED_DISCRETE_WEIGHT,
+        check_config,
+        discrete_reward_weight,
+    )
 
     for name in TRAINING_DISTRIBUTIONS:
         meta = shipped_checkpoint(name).with_suffix(".yaml")
@@ -228,7 +232,7 @@ def test_shipped_policies_record_a_config_that_rebuilds():
 
 
 def test_train_cli_rejects_bad_values(tmp_path, capsys):
-    from planners.ppo.cli import train_app
+    from ippbench.planners.ppo.cli import train_app
 
     out = tmp_path / "runs" / "new"
     with pytest.raises(SystemExit) as exc:
@@ -406,7 +410,7 @@ def test_resume_refuses_changed_settings(trained, tmp_path):
 def test_resume_file_is_saved_between_evaluations_and_atomically(tmp_path, monkeypatch):
     """With resume_every_steps=64 and 64-step rollouts, resume.zip is saved after every
     rollout, not only at the evaluation at step 256; a failing save leaves the old file."""
-    import planners.ppo.train as train_mod
+    import ippbench.planners.ppo.train as train_mod
 
     saves: list[int] = []
     real = train_mod.save_resume_file

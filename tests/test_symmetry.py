@@ -1,4 +1,4 @@
-"""Symmetries of the square on observations and actions (planners.ppo.symmetry).
+"""Symmetries of the square on observations and actions (ippbench.planners.ppo.symmetry).
 
 The physical checks build the observation of a mirrored/rotated world directly (cells of
 the belief permuted, the UAV moved to the transformed lattice point) and compare it with
@@ -15,13 +15,13 @@ from ippbench.formulations import make_formulation
 from ippbench.geometry import ActionSet
 from ippbench.gym_env import build_observation
 from ippbench.maps.categorical import CategoricalBase
-from ippbench.testing import small_mission
-from planners.ppo.symmetry import (
+from ippbench.planners.ppo.symmetry import (
     SQUARE_SYMMETRIES,
     Symmetry,
     average_log_probs,
     symmetric_batch,
 )
+from ippbench.testing import small_mission
 
 pytestmark = pytest.mark.unit
 

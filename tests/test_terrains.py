@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from ippbench.maps.gaussian import matern32
-from missions.terrains import gp_field
+from ippbench.missions.terrains import gp_field
 
 pytestmark = pytest.mark.unit
 

@@ -1,4 +1,4 @@
-"""Behaviour-cloning warm start of PPO (planners.ppo.warmstart)."""
+"""Behaviour-cloning warm start of PPO (ippbench.planners.ppo.warmstart)."""
 
 from __future__ import annotations
 
@@ -13,15 +13,15 @@ pytestmark = pytest.mark.unit
 
 torch = pytest.importorskip("torch")
 
-from planners.ppo.checkpoint import load_checkpoint  # noqa: E402 - after the torch check
-from planners.ppo.train import (  # noqa: E402
+from ippbench.planners.ppo.checkpoint import load_checkpoint  # noqa: E402 - after the torch check
+from ippbench.planners.ppo.train import (  # noqa: E402
     TrainConfig,
     check_config,
     make_env,
     train,
     training_sampler,
 )
-from planners.ppo.warmstart import (  # noqa: E402
+from ippbench.planners.ppo.warmstart import (  # noqa: E402
     DEMO_SEED_OFFSET,
     behaviour_clone,
     collect_demonstrations,
@@ -75,8 +75,8 @@ def _fresh_policy(cfg: TrainConfig):
     from sb3_contrib import MaskablePPO
     from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
 
-    from planners.ppo.network import ACTIVATIONS, IPPFeaturesExtractor
-    from planners.ppo.train import make_vec_env
+    from ippbench.planners.ppo.network import ACTIVATIONS, IPPFeaturesExtractor
+    from ippbench.planners.ppo.train import make_vec_env
 
     torch.manual_seed(0)
     return MaskablePPO(MaskableActorCriticPolicy, make_vec_env(cfg), n_steps=cfg.n_steps,

@@ -1,4 +1,4 @@
-# ippbench train: PPO training of a learned planner (schema: planners.ppo.train.TrainConfig).
+# ippbench train: PPO training of a learned planner (schema: ippbench.planners.ppo.train.TrainConfig).
 #   ippbench train planner=rl_base_d total_timesteps=300000 export_dir=planners/checkpoints
 # The planner fixes the formulation and the training missions (rl_ours: ours, continuous +
 # discrete, varying; rl_base_c / rl_base_d: prev, continuous / discrete, static).

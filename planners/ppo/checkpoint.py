@@ -8,12 +8,12 @@ bool, None, list, dict) and tensors, so it loads with ``torch.load(weights_only=
      "planner": "rl_ours",                       # which planner it was trained for
      "feature_types": ["continuous", "discrete"],
      "observation_signature": {...},             # ippbench.gym_env.observation_signature
-     "network": {...},                           # planners.ppo.network.network_config
+     "network": {...},                           # ippbench.planners.ppo.network.network_config
      "train_config": {...},                      # the TrainConfig, as plain data
      "training": {"num_timesteps": ..., "eval": [...]},
      "code_version": {"ippbench": "0.1.0", "git": {"commit": ..., "dirty": ...}},
      "tensor_sha256": "...",                     # digest of the tensors (names, shapes, bytes)
-     "state_dict": {name: tensor}}               # planners.ppo.network.PolicyNet (actor only)
+     "state_dict": {name: tensor}}               # the PolicyNet's actor (ppo.network)
 
 Beside it, ``<file>.sha256`` holds the SHA-256 of the whole file (``sha256sum`` format).
 :func:`load_checkpoint` checks the sidecar (when present) and the embedded tensor digest;
@@ -25,42 +25,17 @@ from __future__ import annotations
 
 import hashlib
 import os
-import subprocess
 import tempfile
-from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 from ippbench.errors import IppbenchError
 from ippbench.gym_env import grid_side
+from ippbench.provenance import code_version
 
 FORMAT = "ippbench-policy-v1"
 REQUIRED_KEYS = ("format", "planner", "feature_types", "observation_signature", "network",
                  "state_dict", "tensor_sha256")
-
-
-@lru_cache(maxsize=1)
-def code_version() -> dict[str, Any]:
-    """ippbench version and the source tree's git commit + dirty flag (once per process).
-
-    Runs git with ``GIT_OPTIONAL_LOCKS=0`` so that it never takes the index lock.
-    """
-    from ippbench import __version__
-
-    repo = Path(__file__).resolve().parents[2]
-    env = {**os.environ, "GIT_OPTIONAL_LOCKS": "0"}
-
-    def git(*args: str) -> str | None:
-        try:
-            out = subprocess.run(["git", "-C", str(repo), *args], capture_output=True,
-                                 text=True, timeout=10, env=env)
-        except (OSError, subprocess.SubprocessError):
-            return None
-        return out.stdout.strip() if out.returncode == 0 else None
-
-    commit = git("rev-parse", "HEAD")
-    dirty = None if commit is None else bool(git("status", "--porcelain", "--untracked-files=no"))
-    return {"ippbench": __version__, "git": {"commit": commit, "dirty": dirty}}
 
 
 def file_sha256(path: Path) -> str:
@@ -189,8 +164,9 @@ def check_signature(data: dict[str, Any], expected: dict[str, Any], feature: str
 
 
 def build_policy(data: dict[str, Any]):
-    """The :class:`~planners.ppo.network.PolicyNet` of a loaded checkpoint, in eval mode."""
-    from planners.ppo.network import PolicyNet
+    """The :class:`~ippbench.planners.ppo.network.PolicyNet` of a loaded checkpoint, in eval
+    mode."""
+    from ippbench.planners.ppo.network import PolicyNet
 
     net = PolicyNet(data["network"])
     try:

@@ -1,4 +1,4 @@
-"""``ippbench train``: a Hydra app around :func:`planners.ppo.train.train`.
+"""``ippbench train``: a Hydra app around :func:`ippbench.planners.ppo.train.train`.
 
 ::
 
@@ -8,7 +8,7 @@
     ippbench train --cfg job                                       # print the config
 
 The config is ``conf/train/train.yaml`` over the schema
-:class:`~planners.ppo.train.TrainConfig` (stored in Hydra's ConfigStore as
+:class:`~ippbench.planners.ppo.train.TrainConfig` (stored in Hydra's ConfigStore as
 ``train_schema``), so a misspelled key fails when the config is composed. It has a folder
 of its own because Hydra reads every folder beside an app's config as a config group: in
 ``conf/``, the run app's ``conf/planner/`` variants would turn this app's plain
@@ -22,16 +22,15 @@ import sys
 from pathlib import Path
 
 from ippbench.errors import IppbenchError
-
-CONF_DIR = Path(__file__).resolve().parents[2] / "conf" / "train"
+from ippbench.resources import conf_dir
+from ippbench.shell import check_hydra_args, hydra_errors_raised, is_empty_dir, remove_empty_dirs
 
 
 def _task(cfg) -> None:
     from hydra.core.hydra_config import HydraConfig
     from omegaconf import OmegaConf
 
-    from ippbench.cli import is_empty_dir, remove_empty_dirs
-    from planners.ppo.train import train
+    from ippbench.planners.ppo.train import train
 
     # Hydra has already created its run dir (``out_dir``); note whether it was new, so a
     # rejected config leaves no empty folder behind.
@@ -57,19 +56,20 @@ def train_app(args: list[str]) -> None:
     import hydra
     from hydra.core.config_store import ConfigStore
 
-    from ippbench.cli import check_hydra_args, hydra_errors_raised
-    from planners.ppo.train import TrainConfig
+    from ippbench.planners.ppo.train import TrainConfig
 
-    if not (CONF_DIR / "train.yaml").is_file():
-        raise IppbenchError(f"config file {CONF_DIR / 'train.yaml'} is missing; install "
-                            "ippbench from its source tree with `pip install -e .`")
+    conf = conf_dir() / "train"
+    if not (conf / "train.yaml").is_file():
+        raise IppbenchError(f"config file {conf / 'train.yaml'} is missing; reinstall "
+                            "ippbench (pip install ippbench, or pip install -e . in its "
+                            "source tree)")
     check_hydra_args(args, "train")
     ConfigStore.instance().store(name="train_schema", node=TrainConfig)
     argv = sys.argv
     sys.argv = ["ippbench train", *args]
     try:
         with hydra_errors_raised():
-            hydra.main(config_path=str(CONF_DIR), config_name="train",
+            hydra.main(config_path=str(conf), config_name="train",
                        version_base="1.3")(_task)()
     finally:
         sys.argv = argv

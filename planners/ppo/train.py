@@ -28,7 +28,7 @@ to an uninterrupted one. ``resume.zip`` is SB3's own format, which SB3 loads wit
 resume only from files you made.
 
 With ``warmstart_steps > 0`` the fresh policy is first fitted to a search planner's
-decisions (:mod:`planners.ppo.warmstart`) and evaluated at step 0.
+decisions (:mod:`ippbench.planners.ppo.warmstart`) and evaluated at step 0.
 
 Outputs in ``out_dir``: ``train_config.yaml``, ``progress.csv`` (SB3 logger; TensorBoard
 events as well when ``tensorboard`` is installed), ``eval.csv``, ``resume.zip``, and unless
@@ -114,7 +114,7 @@ class TrainConfig:
     # rl_ours is the exception: its relu run (700k steps, selected 400k) scored 0.185 on 160
     # held-out missions against 0.191 for the tanh run, so rl_ours ships with activation=tanh
     warmstart_steps: int = 0  # env steps of teacher demonstrations cloned into the policy
-    # before PPO starts (planners.ppo.warmstart); 0: PPO from a random policy, as the paper
+    # before PPO starts (ippbench.planners.ppo.warmstart); 0: PPO from a random policy, as the paper
     warmstart_teacher: str = "greedy"  # registered planner that flies the demonstrations
     warmstart_epochs: int = 10  # passes of behaviour cloning over the demonstrations
     beta: float = 1.0  # prev-C confidence factor (formulation prev only)
@@ -268,8 +268,8 @@ def preserved_global_rng():
 
 def export_policy(model, cfg: TrainConfig, path: Path, training: dict[str, Any]) -> Path:
     """Write the actor of ``model`` as an ``ippbench-policy-v1`` checkpoint."""
-    from planners.ppo.checkpoint import save_checkpoint
-    from planners.ppo.network import actor_state_dict, network_config
+    from ippbench.planners.ppo.checkpoint import save_checkpoint
+    from ippbench.planners.ppo.network import actor_state_dict, network_config
 
     sig = model.get_env().get_attr("signature", indices=[0])[0]
     net = network_config(len(sig["channels"]), grid_side(sig), sig["vector_dim"],
@@ -398,7 +398,7 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
 
 def copy_checkpoint(src: Path, dst: Path) -> None:
     """Copy a checkpoint and its ``.sha256`` sidecar (each file atomically, sidecar last)."""
-    from planners.ppo.checkpoint import sidecar
+    from ippbench.planners.ppo.checkpoint import sidecar
 
     dst.parent.mkdir(parents=True, exist_ok=True)
     for a, b in ((src, dst), (sidecar(src), sidecar(dst))):
@@ -421,7 +421,7 @@ def write_run_yaml(ckpt: Path, cfg: TrainConfig, training: dict[str, Any]) -> Pa
     """``<planner>.yaml`` beside the checkpoint: resolved config, seed and training record."""
     from omegaconf import OmegaConf
 
-    from planners.ppo.checkpoint import code_version
+    from ippbench.provenance import code_version
 
     n = max(int(training.get("num_timesteps", 0)), 1)
     wall = float(training.get("wall_time_s", 0.0))
@@ -493,7 +493,7 @@ def save_resume_file(model, path: Path) -> None:
     saving keeps its previous ``resume.zip``."""
     import io
 
-    from ippbench.results import atomic_write_bytes
+    from ippbench.atomic import atomic_write_bytes
 
     buf = io.BytesIO()
     model.save(buf)
@@ -508,7 +508,7 @@ def train(cfg: TrainConfig) -> Path:
     from stable_baselines3.common.logger import configure
     from threadpoolctl import threadpool_limits
 
-    from planners.ppo.network import ACTIVATIONS, IPPFeaturesExtractor
+    from ippbench.planners.ppo.network import ACTIVATIONS, IPPFeaturesExtractor
 
     check_config(cfg)
     out_dir = Path(cfg.out_dir).expanduser()
@@ -517,7 +517,7 @@ def train(cfg: TrainConfig) -> Path:
     resume_file = out_dir / "resume.zip"
     check_resume(cfg, out_dir, ckpt)
     if not (cfg.resume and resume_file.is_file()):
-        from ippbench.results import atomic_write_bytes
+        from ippbench.atomic import atomic_write_bytes
 
         atomic_write_bytes(out_dir / RECORD_NAME, yaml.safe_dump(
             config_dict(cfg), sort_keys=False).encode())
@@ -594,9 +594,9 @@ def train(cfg: TrainConfig) -> Path:
 
 
 def warm_start(model, cfg: TrainConfig) -> dict[str, Any]:
-    """Clone ``cfg.warmstart_teacher`` into ``model``'s policy (planners.ppo.warmstart) and
+    """Clone ``cfg.warmstart_teacher`` into ``model``'s policy (ippbench.planners.ppo.warmstart) and
     return what was done (recorded in the run's training record)."""
-    from planners.ppo.warmstart import behaviour_clone, collect_demonstrations
+    from ippbench.planners.ppo.warmstart import behaviour_clone, collect_demonstrations
 
     t0 = time.perf_counter()
     demos = collect_demonstrations(cfg, int(cfg.warmstart_steps), cfg.warmstart_teacher)
@@ -616,7 +616,7 @@ def best_so_far(best: Path) -> dict[str, Any] | None:
     row of the training record it was exported with."""
     if not best.is_file():
         return None
-    from planners.ppo.checkpoint import load_checkpoint
+    from ippbench.planners.ppo.checkpoint import load_checkpoint
 
     evals = (load_checkpoint(best).get("training") or {}).get("eval") or []
     return evals[-1] if evals and math.isfinite(evals[-1].get("ii", float("nan"))) else None

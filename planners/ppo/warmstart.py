@@ -1,7 +1,7 @@
 """Warm start for PPO: behaviour cloning of a search planner before reinforcement learning.
 
 PPO from a random policy has to discover, from the reward alone, what a one-step look-ahead
-planner computes directly. With ``warmstart_steps > 0`` :func:`planners.ppo.train.train`
+planner computes directly. With ``warmstart_steps > 0`` :func:`ippbench.planners.ppo.train.train`
 first flies ``warmstart_steps`` env steps with a *teacher* planner (``greedy`` by default)
 on the planner's own training distribution, then fits the fresh PPO policy to them:
 
@@ -72,9 +72,9 @@ def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
 def collect_demonstrations(cfg, n_steps: int, teacher: str) -> Demonstrations:
     """Fly ``teacher`` in a training env of ``cfg`` for at least ``n_steps`` steps (whole
     episodes) and record what it saw and did."""
+    from ippbench.planners.ppo.train import make_env, training_sampler
     from ippbench.registry import registry
     from ippbench.seeding import mission_seed
-    from planners.ppo.train import make_env, training_sampler
 
     root = DEMO_SEED_OFFSET + int(cfg.seed)
     env = make_env(cfg, training_sampler(cfg.planner, root))

@@ -1,0 +1,246 @@
+"""The core subcommands of ``ippbench``: ``run``, ``planners``, ``summarize``, ``tables``.
+
+Each command is a function ``(args: list[str]) -> None`` registered by name in
+:data:`ippbench.cli.COMMANDS`; nothing here imports the dispatcher or a planner (planners
+are reached through :mod:`ippbench.registry` only). ``run`` is a thin Hydra shell around
+:func:`ippbench.runner.execute_run`; a user mistake raises
+:class:`~ippbench.errors.IppbenchError`, which the dispatcher prints as one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import re
+import sys
+from pathlib import Path
+from typing import NoReturn
+
+from ippbench.errors import IppbenchError, unknown_name_error
+from ippbench.resources import conf_dir
+from ippbench.shell import (
+    check_hydra_args,
+    check_known_keys,
+    hydra_errors_raised,
+    is_empty_dir,
+    remove_empty_dirs,
+)
+
+
+def config_hash(root) -> str:
+    """8-hex digest naming the run directory (:func:`ippbench.identity.config_hash`):
+    everything in the config that changes results, and a learned planner's policy file."""
+    from omegaconf import OmegaConf
+
+    from ippbench import identity
+
+    data = {k: OmegaConf.to_container(root[k], resolve=True) if OmegaConf.is_config(root[k])
+            else root[k] for k in root if k not in identity.NON_IDENTITY_KEYS}
+    try:
+        sha = identity.planner_checkpoint_sha256(data["planner"])
+    except IppbenchError:
+        sha = ""  # the run's validation reports it before the directory is used
+    return identity.config_hash(data, sha)
+
+
+def register_configs() -> None:
+    """Store the run schema and one ``planner`` option per registered planner."""
+    from hydra.core.config_store import ConfigStore
+    from omegaconf import OmegaConf
+
+    from ippbench.config import PlannerConfig, RunConfig
+    from ippbench.registry import registry
+
+    if not OmegaConf.has_resolver("ippbench_hash"):
+        OmegaConf.register_new_resolver("ippbench_hash", lambda *, _root_: config_hash(_root_))
+    cs = ConfigStore.instance()
+    cs.store(name="run_schema", node=RunConfig)
+    for name in registry.names():
+        try:
+            cls = registry.get(name)
+        except IppbenchError:
+            continue  # a broken plugin must not break the others; precheck reports it if used
+        node = dataclasses.make_dataclass(
+            f"{name}_planner_config",
+            [("name", str, dataclasses.field(default=name)),
+             ("params", cls.Params, dataclasses.field(default_factory=cls.Params))],
+            bases=(PlannerConfig,))
+        cs.store(group="planner", name=name, node=node)
+
+
+def _group_options(group: str) -> list[str]:
+    return sorted(p.stem for p in (conf_dir() / group).glob("*.yaml"))
+
+
+def planner_options() -> list[str]:
+    """Options of the ``planner`` group: every registered planner, and each variant config
+    ``conf/planner/<name>.yaml`` (a registered planner with its own parameters and label)."""
+    from ippbench.registry import registry
+
+    return sorted({*registry.names(), *_group_options("planner")})
+
+
+def precheck_overrides(args: list[str]) -> None:
+    """Catch unknown group options with a "did you mean" hint before Hydra composes."""
+    from ippbench.registry import registry
+
+    for arg in args:
+        m = re.fullmatch(r"(planner|mission|protocol|formulation|experiment)=(.+)", arg)
+        if not m:
+            continue
+        group, value = m.groups()
+        if re.fullmatch(r"[a-z_]+\(.*\)", value):
+            continue  # Hydra's sweep syntax (choice(...), glob(...), range(...)): Hydra checks
+        known = planner_options() if group == "planner" else _group_options(group)
+        for choice in value.split(","):
+            if choice and choice not in known:
+                raise unknown_name_error(group, choice, known)
+            if group == "planner" and choice in registry.names():
+                registry.get(choice)  # surfaces "cannot be loaded" errors of plugins
+
+
+
+def _run_task(cfg) -> None:
+    """One job: validate and execute the run in Hydra's run directory.
+
+    A single run exits with status 2 on a user error. A job of a sweep records its outcome
+    (:mod:`ippbench.sweep`) and returns, whatever went wrong, so the other jobs still run.
+    """
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+    from omegaconf import OmegaConf
+
+    from ippbench import sweep
+    from ippbench.runner import execute_run
+
+    hc = HydraConfig.get()
+    run_dir = Path(hc.runtime.output_dir)
+    created = is_empty_dir(run_dir)
+    in_sweep = hc.mode == RunMode.MULTIRUN and sweep.active() is not None
+    num, job = (int(hc.job.num), list(hc.overrides.task)) if in_sweep else (0, [])
+
+    def clean() -> None:
+        if created:  # leave no empty directories behind for a rejected config
+            remove_empty_dirs(run_dir, Path(str(cfg.results_dir)))
+
+    if in_sweep and (why := sweep.invalid_reason(num)) is not None:
+        clean()
+        sweep.record(num, job, "invalid", error=why)
+        return
+    try:
+        obj = OmegaConf.to_object(cfg)
+        data = {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()
+                if k != "hydra"}
+        check_known_keys(data, dataclasses.asdict(obj))
+        execute_run(obj, run_dir, data, sys.argv[1:])
+    except IppbenchError as exc:
+        clean()
+        if not in_sweep:
+            print(f"ippbench: error: {exc}", file=sys.stderr)
+            sys.exit(2)
+        sweep.record(num, job, "failed", run_dir, str(exc))
+        print(f"ippbench: error: sweep job {num} ({sweep.describe(job)}) failed: {exc}",
+              file=sys.stderr)
+    except Exception as exc:
+        if not in_sweep:
+            raise
+        clean()
+        sweep.record(num, job, "failed", run_dir, f"{type(exc).__name__}: {exc}", exc)
+        print(f"ippbench: error: sweep job {num} ({sweep.describe(job)}) failed with "
+              f"{type(exc).__name__}: {exc} (traceback in the sweep record)", file=sys.stderr)
+    else:
+        if in_sweep:
+            sweep.record(num, job, "finished", run_dir)
+
+
+def run(args: list[str]) -> None:
+    """``ippbench run``: compose the config with Hydra and execute the run (or, with
+    ``-m``, every job of the sweep: :mod:`ippbench.sweep`)."""
+    import hydra
+
+    from ippbench import sweep
+
+    conf = conf_dir()
+    if not (conf / "config.yaml").is_file():
+        raise IppbenchError(f"config file {conf / 'config.yaml'} is missing; reinstall "
+                            "ippbench (pip install ippbench, or pip install -e . in its "
+                            "source tree)")
+    ns = check_hydra_args(args, "run")
+    precheck_overrides(args)
+    register_configs()
+    sys.argv = ["ippbench run", *args]
+    main_fn = hydra.main(config_path=str(conf), config_name="config",
+                         version_base="1.3")(_run_task)
+    if not ns.multirun or ns.cfg or ns.help or ns.hydra_help or ns.info:
+        with hydra_errors_raised():
+            main_fn()
+        return
+    with hydra_errors_raised():
+        n_jobs, invalid, results_dir = sweep.prevalidate(list(ns.overrides), conf)
+    with sweep.records(invalid) as folder, hydra_errors_raised():
+        main_fn()
+        sweep.finish(folder, n_jobs, results_dir)
+
+
+def list_planners() -> str:
+    """The registry as a table: one line per planner with its versioned id, feature types,
+    whether it is stochastic or needs a checkpoint, and where it was registered from (a
+    planner that cannot be loaded gets a line saying why, so one broken plugin shows up
+    without hiding the others)."""
+    from ippbench.registry import registry
+
+    lines = [f"{'name':<12} {'id':<14} {'features':<22} {'stochastic':<10} {'checkpoint':<10} "
+             "source"]
+    for name in registry.names():
+        entry = registry.entry(name)
+        try:
+            cls = registry.get(name)
+        except IppbenchError as exc:
+            lines.append(f"{name:<12} (cannot load: {exc})")
+            continue
+        lines.append(f"{name:<12} {name + '-v' + str(cls.version):<14} "
+                     f"{'/'.join(sorted(cls.feature_types)):<22} {cls.stochastic!s:<10} "
+                     f"{cls.needs_checkpoint!s:<10} {entry.source}")
+    return "\n".join(lines)
+
+
+def planners(args: list[str]) -> None:
+    """``ippbench planners``: print :func:`list_planners`."""
+    if args:
+        raise IppbenchError(f"planners takes no arguments, got {' '.join(args)!r} "
+                            "(usage: ippbench planners)")
+    print(list_planners())
+
+
+def summarize(args: list[str]) -> None:
+    """``ippbench summarize PATH...``: mean (std) over seeds of the runs under the paths."""
+    from ippbench.runner import summarize as summarize_runs
+
+    if not args:
+        raise IppbenchError("summarize needs at least one results directory or file "
+                            "(usage: ippbench summarize PATH...)")
+    print(summarize_runs([Path(p) for p in args]))
+
+
+def tables(args: list[str]) -> None:
+    """``ippbench tables PATH... [--out DIR]``: Table I / III fragments and a comparison."""
+    from ippbench.results import load_episodes
+    from ippbench.tables import write_tables
+
+    ap = argparse.ArgumentParser(prog="ippbench tables",
+                                 description="render paper-style tables from results")
+    ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default: <first path>/tables)")
+
+    def error(message: str) -> NoReturn:
+        raise IppbenchError(f"tables: {message} (usage: ippbench tables PATH... [--out DIR])")
+
+    ap.error = error  # type: ignore[method-assign]
+    ns = ap.parse_args(args)
+    episodes = load_episodes(ns.paths)
+    out = ns.out or (ns.paths[0] if ns.paths[0].is_dir() else ns.paths[0].parent) / "tables"
+    for path in write_tables(episodes, out):
+        print(path)
+
+
