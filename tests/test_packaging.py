@@ -16,6 +16,7 @@ import shutil
 import site
 import subprocess
 import sys
+import tomllib
 from pathlib import Path
 
 import pandas as pd
@@ -27,6 +28,19 @@ REPO = Path(__file__).resolve().parents[1]
 #: Never copied into the build tree: local state, caches, outputs.
 NOT_SOURCE = (".git", ".venv", "build", "dist", "*.egg-info", "__pycache__", ".pytest_cache",
               ".ruff_cache", "results", "outputs", "multirun")
+
+
+def test_every_source_package_is_listed_for_the_wheel():
+    """``packages`` is listed by hand (package-dir maps folders that setuptools' finder
+    would install under their own names), so a new sub-package must be added to it or the
+    wheel would silently lack it."""
+    setup = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    found = set()
+    for package, folder in setup["package-dir"].items():
+        for init in (REPO / folder).rglob("__init__.py"):
+            rel = init.parent.relative_to(REPO / folder).parts
+            found.add(".".join((package, *rel)))
+    assert found == set(setup["packages"])
 
 
 def _run(args: list[str], cwd: Path, env: dict[str, str]) -> subprocess.CompletedProcess:

@@ -17,6 +17,7 @@ from ippbench.planners.ppo.checkpoint import load_checkpoint  # noqa: E402 - aft
 from ippbench.planners.ppo.train import (  # noqa: E402
     TrainConfig,
     check_config,
+    demonstrations,
     make_env,
     train,
     training_sampler,
@@ -24,7 +25,6 @@ from ippbench.planners.ppo.train import (  # noqa: E402
 from ippbench.planners.ppo.warmstart import (  # noqa: E402
     DEMO_SEED_OFFSET,
     behaviour_clone,
-    collect_demonstrations,
     discounted_returns,
 )
 
@@ -44,10 +44,10 @@ def test_demonstrations_are_the_teachers_own_episodes():
     """Replaying each recorded episode with the teacher gives the recorded actions, every
     recorded action was valid, and the returns are the env's discounted rewards."""
     cfg = TrainConfig(planner="rl_base_d", **TINY)
-    demos = collect_demonstrations(cfg, 40, "greedy")
+    demos = demonstrations(cfg, 40, "greedy")
     assert len(demos) >= 40 and demos.episodes >= 1
     assert demos.masks[np.arange(len(demos)), demos.actions].all()
-    again = collect_demonstrations(cfg, 40, "greedy")
+    again = demonstrations(cfg, 40, "greedy")
     np.testing.assert_array_equal(again.actions, demos.actions)  # reproducible
     np.testing.assert_array_equal(again.grid, demos.grid)
     # the first episode by hand: a fresh env under the same seed, greedy on its context
@@ -95,7 +95,7 @@ def test_cloning_fits_the_teacher():
     """Cloning a handful of episodes for many epochs: the policy's argmax agrees with the
     teacher far more often than before, and its likelihood and value error both fall."""
     cfg = TrainConfig(planner="rl_base_d", **TINY)
-    demos = collect_demonstrations(cfg, 60, "greedy")
+    demos = demonstrations(cfg, 60, "greedy")
     policy = _fresh_policy(cfg)
     before = behaviour_clone(policy, demos, epochs=0, batch_size=32, vf_coef=0.5, seed=0)
     after = behaviour_clone(policy, demos, epochs=200, batch_size=32, vf_coef=0.5, seed=0)

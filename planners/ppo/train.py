@@ -61,6 +61,12 @@ import yaml
 
 from ippbench.errors import IppbenchError, unknown_name_error
 from ippbench.gym_env import REWARD_OBJECTIVES, IPPEnv, MissionSampler, grid_side
+from ippbench.planners.ppo.warmstart import (
+    DEMO_SEED_OFFSET,
+    Demonstrations,
+    behaviour_clone,
+    collect_demonstrations,
+)
 
 #: planner -> (formulation, [(mission config, protocol config)], feature types)
 TRAINING_DISTRIBUTIONS: dict[str, tuple[str, list[tuple[str, str]], list[str]]] = {
@@ -593,13 +599,23 @@ def train(cfg: TrainConfig) -> Path:
     return ckpt
 
 
+def demonstrations(cfg: TrainConfig, n_steps: int, teacher: str) -> Demonstrations:
+    """``teacher``'s demonstrations on at least ``n_steps`` steps of ``cfg.planner``'s
+    training distribution, from root seed ``DEMO_SEED_OFFSET + cfg.seed`` (disjoint from the
+    training and the evaluation missions)."""
+    root = DEMO_SEED_OFFSET + int(cfg.seed)
+    env = make_env(cfg, training_sampler(cfg.planner, root))
+    try:
+        return collect_demonstrations(env, n_steps, teacher, root, float(cfg.gamma))
+    finally:
+        env.close()
+
+
 def warm_start(model, cfg: TrainConfig) -> dict[str, Any]:
     """Clone ``cfg.warmstart_teacher`` into ``model``'s policy (ippbench.planners.ppo.warmstart) and
     return what was done (recorded in the run's training record)."""
-    from ippbench.planners.ppo.warmstart import behaviour_clone, collect_demonstrations
-
     t0 = time.perf_counter()
-    demos = collect_demonstrations(cfg, int(cfg.warmstart_steps), cfg.warmstart_teacher)
+    demos = demonstrations(cfg, int(cfg.warmstart_steps), cfg.warmstart_teacher)
     t1 = time.perf_counter()
     stats = behaviour_clone(model.policy, demos, int(cfg.warmstart_epochs), int(cfg.batch_size),
                             float(cfg.vf_coef), int(cfg.seed))

@@ -69,15 +69,23 @@ def discounted_returns(rewards: np.ndarray, gamma: float) -> np.ndarray:
     return out
 
 
-def collect_demonstrations(cfg, n_steps: int, teacher: str) -> Demonstrations:
-    """Fly ``teacher`` in a training env of ``cfg`` for at least ``n_steps`` steps (whole
-    episodes) and record what it saw and did."""
-    from ippbench.planners.ppo.train import make_env, training_sampler
+def collect_demonstrations(env, n_steps: int, teacher: str, root: int,
+                           gamma: float) -> Demonstrations:
+    """Fly ``teacher`` in ``env`` for at least ``n_steps`` steps (whole episodes) and record
+    what it saw and did.
+
+    Args:
+        env: A training :class:`~ippbench.gym_env.IPPEnv`, whose sampler draws from root
+            seed ``root`` (the trainer's :func:`~ippbench.planners.ppo.train.demonstrations`
+            builds it, from ``DEMO_SEED_OFFSET + seed``); the caller closes it.
+        n_steps: Minimum number of recorded steps.
+        teacher: Registered name of the planner to clone.
+        root: Root seed of the env's first reset and of the teacher's per-mission streams.
+        gamma: Discount of the recorded returns (PPO's ``gamma``).
+    """
     from ippbench.registry import registry
     from ippbench.seeding import mission_seed
 
-    root = DEMO_SEED_OFFSET + int(cfg.seed)
-    env = make_env(cfg, training_sampler(cfg.planner, root))
     planner = registry.make(teacher)
     grids, vectors, masks, actions, returns = [], [], [], [], []
     episodes = 0
@@ -98,9 +106,8 @@ def collect_demonstrations(cfg, n_steps: int, teacher: str) -> Demonstrations:
             obs, r, terminated, truncated, _ = env.step(a)
             rewards.append(r)
             done = terminated or truncated
-        returns.append(discounted_returns(np.asarray(rewards), float(cfg.gamma)))
+        returns.append(discounted_returns(np.asarray(rewards), float(gamma)))
         episodes += 1
-    env.close()
     return Demonstrations(np.stack(grids), np.stack(vectors), np.stack(masks),
                           np.asarray(actions, dtype=np.int64), np.concatenate(returns),
                           episodes)
