@@ -1,5 +1,5 @@
-"""The inherited conformance suite (ippbench/testing.py) really fails broken planners, and the
-registry is strict.
+"""The conformance checks (ippbench/conformance.py, and the pytest suite ippbench/testing.py
+that calls them) really fail broken planners, and the registry is strict.
 
 Each broken planner breaks exactly one rule; the matching check must raise, and a correct
 control planner must pass the same checks, so a failure is due to the planted bug.
@@ -8,12 +8,13 @@ control planner must pass the same checks, so a failure is due to the planted bu
 from __future__ import annotations
 
 import itertools
-import pickle
+import re
 from dataclasses import dataclass
 
 import numpy as np
 import pytest
 
+from ippbench.conformance import ConformanceError, check_planner
 from ippbench.errors import IppbenchError
 from ippbench.planner import Planner
 from ippbench.registry import PlannerRegistry, registry
@@ -158,19 +159,68 @@ def test_catches_nondeterminism():
 
 
 def test_catches_unpicklable():
-    with pytest.raises((pickle.PicklingError, AttributeError, TypeError)):
+    with pytest.raises(AssertionError, match="a fresh planner does not pickle"):
         suite(_Unpicklable.name).test_picklable()
 
 
 def test_catches_missing_refusal():
-    # the class-level check refuses, but reset() does not: pytest.raises inside fails
-    with pytest.raises(pytest.fail.Exception, match="DID NOT RAISE"):
+    # the class-level check refuses, but reset() does not
+    with pytest.raises(AssertionError, match=r"reset\(\) accepted a discrete mission"):
         suite(_ClaimsContinuousOnly.name).test_refuses_unsupported_missions()
 
 
 def test_catches_params_round_trip():
-    with pytest.raises(AssertionError):
+    with pytest.raises(AssertionError, match="does not round-trip"):
         suite(_ParamsDoNotRoundTrip.name).test_params_round_trip()
+
+
+# --- check_planner: the same checks without pytest, all failures in one error -----------------
+def test_check_planner_passes_a_correct_planner_and_names_what_ran():
+    ran = check_planner(_FirstValid)
+    assert ran == ["valid_actions_and_budget[ours]", "valid_actions_and_budget[prev]",
+                   "same_seed_same_trajectory", "global_rng_untouched",
+                   "plan_does_not_mutate_belief", "params_round_trip", "picklable",
+                   "refuses_unsupported_missions"]
+
+
+class _TwoBugs(_ParamsDoNotRoundTrip):
+    """Its parameters do not round-trip and it does not pickle: two rules broken."""
+
+    name = "_test_broken_two_bugs"
+
+    def __init__(self, **params):
+        super().__init__(**params)
+        self.callback = lambda x: x
+
+
+def test_check_planner_lists_every_failure_in_one_error():
+    with pytest.raises(ConformanceError) as info:
+        check_planner(_TwoBugs)
+    failed = [check for check, _ in info.value.failures]
+    assert failed == ["params_round_trip", "picklable"]
+    first, *rest = str(info.value).splitlines()
+    assert first.startswith("planner '_test_broken_two_bugs' (")
+    assert first.endswith("_TwoBugs) failed 2 of 8 conformance checks:")
+    assert rest[0].startswith("  - params_round_trip: get_params() does not round-trip")
+    assert rest[1].startswith("  - picklable: a fresh planner does not pickle")
+    assert isinstance(info.value, IppbenchError)
+
+
+def test_check_planner_reports_a_crash_as_a_failure_and_refuses_non_planners():
+    class Crashes(_FirstValid):
+        name = "_test_crashes"
+
+        def plan(self, ctx):
+            raise ZeroDivisionError("boom")
+
+    with pytest.raises(ConformanceError, match="raised ZeroDivisionError: boom"):
+        check_planner(Crashes)
+    with pytest.raises(ConformanceError, match=r"not a subclass of ippbench\.planner\.Planner"):
+        check_planner(dict)
+    with pytest.raises(ConformanceError, match=re.escape(
+            "cannot be built with {'depth': 3}: planner '_test_first_valid' has no parameter "
+            "'depth'")):
+        check_planner(_FirstValid, {"depth": 3})
 
 
 # --- registry ---------------------------------------------------------------------------------

@@ -12,13 +12,13 @@ import pytest
 
 import ippbench.runner as runner_mod
 from ippbench.config import FormulationConfig, PlannerConfig, ProtocolConfig, RunConfig
+from ippbench.conformance import small_mission_config
 from ippbench.episode import run_episode
 from ippbench.formulations import make_formulation
 from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
 from ippbench.runner import run_missions
 from ippbench.seeding import STREAMS, mission_seed
-from ippbench.testing import small_mission_config
 
 pytestmark = pytest.mark.determinism
 

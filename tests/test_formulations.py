@@ -9,12 +9,12 @@ import pytest
 from scipy.stats import entropy as scipy_entropy
 from scipy.stats import norm
 
+from ippbench.conformance import small_mission
 from ippbench.errors import IppbenchError
 from ippbench.formulations import OursFormulation, PrevFormulation, make_formulation
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice
 from ippbench.mission import MissionSpec, SensorSpec
 from ippbench.sensors import Measurement, Sites
-from ippbench.testing import small_mission
 
 pytestmark = pytest.mark.unit
 

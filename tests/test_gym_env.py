@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+from ippbench.conformance import small_mission
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
 from ippbench.gym_env import (
@@ -24,7 +25,6 @@ from ippbench.gym_env import (
 from ippbench.maps import KalmanBelief
 from ippbench.mission import Mission
 from ippbench.sensors import Measurement
-from ippbench.testing import small_mission
 
 pytestmark = pytest.mark.unit
 

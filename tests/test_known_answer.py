@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 
 from ippbench.config import ProtocolConfig
+from ippbench.conformance import small_mission_config
 from ippbench.formulations import make_formulation
 from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
-from ippbench.testing import small_mission_config
 
 pytestmark = pytest.mark.unit
 

@@ -11,11 +11,11 @@ from sklearn.metrics import f1_score, jaccard_score
 
 from ippbench import metrics
 from ippbench.config import ProtocolConfig
+from ippbench.conformance import small_mission_config
 from ippbench.episode import run_episode
 from ippbench.formulations import make_formulation
 from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
-from ippbench.testing import small_mission_config
 
 pytestmark = pytest.mark.unit
 

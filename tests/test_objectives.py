@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from ippbench.config import ProtocolConfig
+from ippbench.conformance import small_mission_config
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
 from ippbench.missions.builders import build_mission
 from ippbench.planners.objectives import opportunity_rate, step_values, terminal_value
 from ippbench.registry import registry
-from ippbench.testing import small_mission_config
 
 pytestmark = pytest.mark.unit
 

@@ -11,6 +11,7 @@ from typing import Any, ClassVar
 import numpy as np
 import pytest
 
+from ippbench.conformance import small_mission
 from ippbench.episode import run_episode
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
@@ -18,7 +19,7 @@ from ippbench.gym_env import observation_signature
 from ippbench.planners.rl import shipped_checkpoint
 from ippbench.registry import registry
 from ippbench.seeding import mission_seed
-from ippbench.testing import PlannerConformance, small_mission
+from ippbench.testing import PlannerConformance
 
 pytestmark = pytest.mark.unit
 

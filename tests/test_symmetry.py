@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from ippbench.conformance import small_mission
 from ippbench.formulations import make_formulation
 from ippbench.geometry import ActionSet
 from ippbench.gym_env import build_observation
@@ -21,7 +22,6 @@ from ippbench.planners.ppo.symmetry import (
     average_log_probs,
     symmetric_batch,
 )
-from ippbench.testing import small_mission
 
 pytestmark = pytest.mark.unit
 
