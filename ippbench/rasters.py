@@ -32,6 +32,10 @@ with ``grid_mode=True``, clamped to the window):
   no scored value ever mixes in a no-data pixel.
 - discrete: nearest neighbour, the pixel containing the cell centre,
   ``floor((k + ½)·n/G)``. A map cell is valid iff that source pixel is valid.
+
+Somewhat over 400 lines on purpose: loading, resampling, windows and the run-level checks
+share one definition of which pixels are valid and how a window maps onto the grid, and a
+change to it has to change all four together.
 """
 
 from __future__ import annotations

@@ -17,6 +17,12 @@ config in the same directory resumes: it skips the missions already in
 ``episodes.parquet``. A directory is adopted only if its files agree with each other and
 with the config; one that holds a *different* config, or whose files are missing, damaged
 or inconsistent, is refused with a message saying what is wrong, rather than mixed.
+
+Over 400 lines on purpose: everything here is the on-disk contract of a run directory (the
+schema, the store that writes it, the checks that refuse what it cannot vouch for, and the
+reader that loads it back), and those change together. The pieces with other reasons to
+change live elsewhere: atomic writes in :mod:`ippbench.atomic`, provenance in
+:mod:`ippbench.provenance`, run identity in :mod:`ippbench.identity`.
 """
 
 from __future__ import annotations
