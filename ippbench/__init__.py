@@ -1,9 +1,10 @@
 """ippbench: a benchmark harness for adaptive informative path planning (IPP).
 
-The core package knows nothing of particular planners or missions: planners live in the
-``planners`` package (and in third-party packages) and are found through the
-``ippbench.planners`` entry-point group; mission builders live in ``missions``.
-Importing ``ippbench`` never imports torch.
+The core knows nothing of particular planners: they live in ``ippbench.planners`` (the
+repository's ``planners/`` folder) and in third-party packages, and are found through the
+``ippbench.planners`` entry-point group, never imported by the core (an import contract in
+``pyproject.toml`` checks it); mission builders live in ``ippbench.missions``
+(``missions/``). Importing ``ippbench`` never imports torch.
 """
 
 from __future__ import annotations
