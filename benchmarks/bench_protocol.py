@@ -37,10 +37,11 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import ippbench.mission
-from ippbench.cli import CONF_DIR, register_configs
+from ippbench.commands import register_configs
+from ippbench.planners.cmaes import CMAESPlanner
+from ippbench.resources import conf_dir
 from ippbench.runner import run_missions
 from ippbench.sweep import compose_job
-from planners.cmaes import CMAESPlanner
 
 from oracles import DenseKalmanBelief
 
@@ -87,7 +88,8 @@ def sequential_cmaes():
 
 def time_job(overrides: list[str], n: int) -> tuple[float, float]:
     """Wall seconds per mission and median ``plan()`` seconds of ``n`` missions."""
-    cfg, _ = compose_job([*overrides, "seed=0", f"n_missions={n}", "progress=false"], CONF_DIR)
+    cfg, _ = compose_job([*overrides, "seed=0", f"n_missions={n}", "progress=false"],
+                         conf_dir())
     t0 = time.perf_counter()
     rows = run_missions(cfg, None, list(range(n)))
     wall = (time.perf_counter() - t0) / n

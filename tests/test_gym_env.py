@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+from ippbench.conformance import small_mission
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
 from ippbench.gym_env import (
@@ -26,7 +27,6 @@ from ippbench.gym_env import (
 )
 from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission
-from ippbench.testing import small_mission
 
 pytestmark = pytest.mark.unit
 
