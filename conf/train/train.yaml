@@ -2,10 +2,13 @@
 #   ippbench train planner=rl_base_d total_timesteps=300000 export_dir=planners/checkpoints
 # The planner fixes the formulation and the training missions (rl_ours: ours, continuous +
 # discrete, varying; rl_base_c / rl_base_d: prev, continuous / discrete, static).
+# Per-policy recipes (conf/train/recipe/): `ippbench train recipe=rl_ours` reproduces the
+# shipped planners/checkpoints/rl_ours.pt (the recipe's values replace these defaults).
 defaults:
   - train_schema
-  - override hydra/job_logging: stdout
   - _self_
+  - recipe: null
+  - override hydra/job_logging: stdout
 
 planner: rl_ours
 total_timesteps: 200000
