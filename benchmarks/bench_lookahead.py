@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 from scipy.special import logsumexp
-from threadpoolctl import threadpool_limits
 
 from ippbench.geometry import Grid
 from ippbench.maps import CategoricalBelief, KalmanBelief
 from ippbench.sensors import CameraSensor, Measurement, PointSensor, confusion_matrix
+from ippbench.threads import one_blas_thread
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from oracles import dense_lookahead_variance
@@ -114,7 +114,7 @@ def main() -> None:
     args = ap.parse_args()
     repeats = 5 if args.quick else 40
     sizes = [16, 32, 64]
-    with threadpool_limits(1):
+    with one_blas_thread():
         print("Gaussian look-ahead, depth-5 rollout (point sensor, 1.5 m spacing)")
         print("| G | cells | simulated sites | low-rank ms | dense ms | speed-up | max |Δvar| |")
         print("|---|---|---|---|---|---|---|")

@@ -18,12 +18,12 @@ import argparse
 import time
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ippbench.config import MissionConfig, ProtocolConfig, SensorConfig
 from ippbench.formulations import make_formulation
 from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
+from ippbench.threads import one_blas_thread
 
 #: Per-step replanning times reported in the paper's Table I (continuous / discrete), s.
 PAPER_S = {"greedy": (0.05, 0.03), "mcts": (2.86, 1.95), "cmaes": (6.05, 3.75)}
@@ -64,7 +64,7 @@ def main() -> None:
     args = ap.parse_args()
     n = 1 if args.quick else args.missions
     steps = 3 if args.quick else None
-    with threadpool_limits(1):
+    with one_blas_thread():
         print("Default settings, median (p90) plan() time in ms over all steps of "
               f"{n} mission(s) per feature")
         print("| planner | continuous | discrete | paper (cont. / disc.) |")

@@ -27,7 +27,6 @@ from pathlib import Path
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ippbench.formulations import make_formulation
 from ippbench.planners.ppo.train import (
@@ -37,6 +36,7 @@ from ippbench.planners.ppo.train import (
     make_vec_env,
     training_sampler,
 )
+from ippbench.threads import one_blas_thread
 
 
 def env_rate(env, n: int, seed: int = 0) -> float:
@@ -131,7 +131,7 @@ def main() -> None:
     n_env = 200 if args.quick else 2000
     n_calls = 50 if args.quick else 200
 
-    with threadpool_limits(1, user_api="blas"), tempfile.TemporaryDirectory() as d:
+    with one_blas_thread(), tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         print("1. IPPEnv steps/s (masked random actions, resets included)")
         print(f"{'planner':<10} {'missions':<44} {'steps/s':>9}")

@@ -34,7 +34,6 @@ from pathlib import Path
 
 import numpy as np
 from joblib import Parallel, delayed
-from threadpoolctl import threadpool_limits
 
 from ippbench import metrics
 from ippbench.aggregate import bootstrap_mean_ci
@@ -44,6 +43,7 @@ from ippbench.gym_env import load_mission_config, load_protocol_config
 from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
 from ippbench.seeding import mission_seed
+from ippbench.threads import one_blas_thread
 
 #: The calibration root seed: disjoint from the seeds the reference tables use (0-5).
 CALIBRATION_SEED = 1000
@@ -93,7 +93,7 @@ def run_one(variant: Variant, mission_name: str, protocol_name: str, seed: int,
     """One episode; the summary plus the standardised-error sums of the final map."""
     cfg = mission_config(mission_name, overrides)
     proto = load_protocol_config(protocol_name)
-    with threadpool_limits(1):
+    with one_blas_thread():
         mission = build_mission(cfg, proto, seed, index)
         spec = mission.spec
         planner = registry.make(variant.planner, **dict(variant.params))

@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ippbench.aggregate import bootstrap_mean_ci
 from ippbench.episode import run_episode
@@ -27,6 +26,7 @@ from ippbench.metrics import roi_continuous, roi_discrete
 from ippbench.missions.builders import build_mission
 from ippbench.registry import registry
 from ippbench.seeding import mission_seed
+from ippbench.threads import one_blas_thread
 
 #: (label, planner, params) compared under both rewards.
 PLANNERS = (("greedy", "greedy", {}),
@@ -90,7 +90,7 @@ def main() -> None:
     ap.add_argument("--missions", type=int, default=20)
     ap.add_argument("--seed", type=int, default=6, help="root seed (not the reference 3-5)")
     args = ap.parse_args()
-    with threadpool_limits(1):
+    with one_blas_thread():
         ii = run(args.feature, args.protocol, args.missions, args.seed)
     print(f"{args.feature} {args.protocol}, root seed {args.seed}, {args.missions} paired "
           f"missions; II x100, paired differences vs greedy with 95 % bootstrap CI")

@@ -82,6 +82,7 @@ from ippbench.formulations import Formulation, make_formulation
 from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission, MissionSpec
 from ippbench.resources import conf_dir
+from ippbench.threads import one_blas_thread
 
 CONF_DIR = conf_dir()
 #: Version of the observation encoding; bump when :func:`build_observation` changes meaning.
@@ -323,19 +324,6 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
     return {"grid": grid.astype(np.float32), "vector": vec.astype(np.float32)}
 
 
-_BLAS = None
-
-
-def _blas_one_thread():
-    """Context manager limiting BLAS to one thread (small matrices are faster that way)."""
-    global _BLAS
-    if _BLAS is None:
-        from threadpoolctl import ThreadpoolController
-
-        _BLAS = ThreadpoolController()
-    return _BLAS.limit(limits=1, user_api="blas")
-
-
 def default_reward_scale(n_cells: int) -> float:
     """``10 / n_cells``: the eq.-6 reward (a sum over all cells) per tenth of the map.
 
@@ -451,7 +439,7 @@ class IPPEnv(gym.Env):
                 one (the sensor seed still comes from the env's generator).
         """
         super().reset(seed=seed)
-        with _blas_one_thread():
+        with one_blas_thread():
             if options and "index" in options:
                 mission = self.sampler(int(options["index"]))
             else:
@@ -511,7 +499,7 @@ class IPPEnv(gym.Env):
                     f"{np.flatnonzero(mask).tolist()} (use action_masks(), or "
                     f"invalid_action='refuse')")
             return self._refuse()
-        with _blas_one_thread():
+        with one_blas_thread():
             before = self._before
             budget_before = m.budget_left_s
             m.step(a)
@@ -536,7 +524,7 @@ class IPPEnv(gym.Env):
         # move fits, so the cheapest one does: the clip only absorbs valid_mask's 1e-9 slack.
         m.budget_left_s = max(budget_before - float(m.spec.action_costs_s.min()), 0.0)
         raw = -self.invalid_action_penalty
-        with _blas_one_thread():
+        with one_blas_thread():
             obs = self._observe()
         return obs, raw * self._scale(budget_before), bool(m.done), False, \
             self._info(raw, invalid=True)

@@ -13,7 +13,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from threadpoolctl import threadpool_limits
 
 from ippbench import identity
 from ippbench.aggregate import aggregate, format_summary
@@ -27,6 +26,7 @@ from ippbench.missions.protocols import check_protocol
 from ippbench.registry import registry
 from ippbench.results import RunStore
 from ippbench.seeding import mission_seed
+from ippbench.threads import one_blas_thread
 
 
 def formulation_params(cfg: RunConfig) -> dict[str, Any]:
@@ -103,8 +103,7 @@ def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
               unit="mission", disable=not progress, file=sys.stderr)
     planner = make_run_planner(cfg)
     keys = dict(keys or {})
-    # Small-matrix linear algebra is slower with BLAS threads than without on few cores.
-    with threadpool_limits(1):
+    with one_blas_thread():  # why one: ippbench.threads
         for i in it:
             mission = build_mission(cfg.mission, cfg.protocol, cfg.seed, i)
             spec = mission.spec

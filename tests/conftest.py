@@ -7,7 +7,9 @@ import sys
 
 import pytest
 
-# Small-matrix numpy work is faster single-threaded, and tests should not fight for cores.
+# Small-matrix numpy work is faster single-threaded, and tests should not fight for cores. The
+# library pins BLAS itself where it runs missions (ippbench.threads.one_blas_thread); this also
+# covers the tests' own numpy work, and must be set before numpy loads OpenBLAS.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 

@@ -67,6 +67,7 @@ from ippbench.planners.ppo.warmstart import (
     behaviour_clone,
     collect_demonstrations,
 )
+from ippbench.threads import one_blas_thread
 
 #: planner -> (formulation, [(mission config, protocol config)], feature types)
 TRAINING_DISTRIBUTIONS: dict[str, tuple[str, list[tuple[str, str]], list[str]]] = {
@@ -512,7 +513,6 @@ def train(cfg: TrainConfig) -> Path:
     from sb3_contrib import MaskablePPO
     from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
     from stable_baselines3.common.logger import configure
-    from threadpoolctl import threadpool_limits
 
     from ippbench.planners.ppo.network import ACTIVATIONS, IPPFeaturesExtractor
 
@@ -529,7 +529,7 @@ def train(cfg: TrainConfig) -> Path:
             config_dict(cfg), sort_keys=False).encode())
     threads = torch.get_num_threads()
     deterministic = torch.are_deterministic_algorithms_enabled()
-    with preserved_global_rng(), threadpool_limits(1, user_api="blas"):
+    with preserved_global_rng(), one_blas_thread():
         torch.set_num_threads(int(cfg.torch_threads))
         torch.use_deterministic_algorithms(True)
         torch.manual_seed(int(cfg.seed))
