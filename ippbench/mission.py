@@ -9,10 +9,11 @@ never the planner, charges flight time against the budget; it ends when no actio
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, make_dataclass
 
 import numpy as np
 
+from ippbench.config import SensorConfig
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice, move_costs
 from ippbench.maps import CategoricalBelief, GPBelief, KalmanBelief
@@ -23,16 +24,15 @@ MAP_KINDS = {"continuous": ("kf", "gp"), "discrete": ("categorical",)}
 SENSOR_KINDS = {"continuous": ("point", "camera"), "discrete": ("camera",)}
 
 
-@dataclass(frozen=True)
-class SensorSpec:
-    """Sensor parameters (see :mod:`ippbench.sensors`)."""
-
-    kind: str = "point"
-    spacing_m: float = 1.25
-    noise_std: float = 0.05
-    altitude_m: float = 10.0
-    fov_deg: float = 60.0
-    flip_prob: float | None = None
+#: The mission's sensor parameters: the fields and defaults of the config schema
+#: :class:`~ippbench.config.SensorConfig`, frozen (the mission builder resolves ``spacing_m``).
+#: A frozen copy, not the schema itself, because a :class:`MissionSpec` is an immutable,
+#: hashable value handed to every planner, while the schema cannot be frozen: OmegaConf makes
+#: a frozen dataclass read-only, and no YAML file or override could then set a field.
+SensorSpec = make_dataclass("SensorSpec", [(f.name, f.type, field(default=f.default))
+                                           for f in fields(SensorConfig)], frozen=True,
+                            namespace={"__module__": __name__,  # pickled by reference
+                                       "__doc__": "Sensor parameters (ippbench.sensors)."})
 
 
 @dataclass(frozen=True)
@@ -44,7 +44,7 @@ class MissionSpec:
         grid, lattice, actions, kinematics: Geometry (see :mod:`ippbench.geometry`).
         budget_s: Flight-time budget ``B`` in seconds.
         map_kind: ``kf`` or ``gp`` (continuous), ``categorical`` (discrete).
-        sensor: Sensor parameters.
+        sensor: Sensor parameters (:data:`SensorSpec`, ``spacing_m`` set).
         f_th: Interest threshold in ``[0, 1]`` (continuous).
         l_gp: Matérn-3/2 lengthscale of the map prior in normalised units (continuous).
         interesting_classes: ``F_I`` (discrete), sorted class ids.

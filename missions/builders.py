@@ -246,14 +246,15 @@ def build_mission(cfg: MissionConfig, protocol: ProtocolConfig, root_seed: int,
     field, desc, valid = terrain_field(cfg, stream("terrain"), hyper.l_gp)
     start = tuple(int(v) for v in stream("start").integers(0, lattice.n, size=2))
     s = cfg.sensor
-    spacing = sensor_spacing_m(cfg)
     spec = MissionSpec(
         feature=cfg.feature, grid=grid, lattice=lattice,
         actions=ActionSet(float(cfg.move_radius_steps)),
         kinematics=Kinematics(float(cfg.v_max), float(cfg.a_max)),
         budget_s=float(cfg.budget_s), map_kind=cfg.map,
-        sensor=SensorSpec(s.kind, float(spacing), float(s.noise_std), float(s.altitude_m),
-                          float(s.fov_deg), None if s.flip_prob is None else float(s.flip_prob)),
+        sensor=SensorSpec(kind=s.kind, spacing_m=sensor_spacing_m(cfg),
+                          noise_std=float(s.noise_std), altitude_m=float(s.altitude_m),
+                          fov_deg=float(s.fov_deg),
+                          flip_prob=None if s.flip_prob is None else float(s.flip_prob)),
         start=start, f_th=hyper.f_th, l_gp=hyper.l_gp,
         interesting_classes=hyper.interesting_classes, n_classes=int(cfg.n_classes),
         signal_var=float(cfg.signal_var), prior_mean=float(cfg.prior_mean),

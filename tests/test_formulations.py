@@ -112,8 +112,8 @@ def _tiny_kf_spec():
     # 3×3 cells of a 10 m terrain (centres (i + 0.5)/3 in normalised units)
     return MissionSpec(feature="continuous", grid=Grid(10.0, 3), lattice=Lattice(10.0, 5.0),
                        actions=ActionSet(1.0), kinematics=Kinematics(), budget_s=30.0,
-                       map_kind="kf", sensor=SensorSpec(), start=(0, 0), signal_var=0.2,
-                       l_gp=0.4, f_th=0.45, prior_mean=0.5)
+                       map_kind="kf", sensor=SensorSpec(spacing_m=1.25), start=(0, 0),
+                       signal_var=0.2, l_gp=0.4, f_th=0.45, prior_mean=0.5)
 
 
 def _kf_by_hand(spec, batches):

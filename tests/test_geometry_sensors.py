@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
+import pickle
+
 import numpy as np
 import pytest
 
+from ippbench.config import MissionConfig, ProtocolConfig, SensorConfig
 from ippbench.errors import IppbenchError
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice, move_costs
 from ippbench.maps import KalmanBelief
 from ippbench.mission import Mission, MissionSpec, SensorSpec
+from ippbench.missions.builders import build_mission
 from ippbench.sensors import (
     CameraSensor,
     PointSensor,
@@ -146,7 +151,8 @@ def test_lattice_positions():
 def _spec(start=(0, 0), budget_s=30.0) -> MissionSpec:
     return MissionSpec(feature="continuous", grid=Grid(20.0, 10), lattice=Lattice(20.0, 4.0),
                        actions=ActionSet(2.0), kinematics=Kinematics(2.0, 2.0),
-                       budget_s=budget_s, map_kind="kf", sensor=SensorSpec(), start=start)
+                       budget_s=budget_s, map_kind="kf", sensor=SensorSpec(spacing_m=1.25),
+                       start=start)
 
 
 def test_valid_mask_off_lattice_and_budget():
@@ -475,3 +481,17 @@ def test_mission_step_point_sensor_has_no_capture_times():
     assert len(out.measurement.sites) == 2  # 4 m at 2 m spacing
     assert isinstance(mission.belief, KalmanBelief)
 
+
+def test_sensor_spec_is_the_config_schema_frozen():
+    """One sensor concept: the mission's SensorSpec has the fields and defaults of the config
+    schema, is immutable and pickles; the builder fills in the capture spacing."""
+    def layout(cls):
+        return [(f.name, f.type, f.default) for f in dataclasses.fields(cls)]
+
+    assert layout(SensorSpec) == layout(SensorConfig)
+    spec = build_mission(MissionConfig(sensor=SensorConfig(spacing_m=None)), ProtocolConfig(),
+                         0, 0).spec
+    assert spec.sensor == SensorSpec(spacing_m=5.0 / 4)  # a quarter of the lattice spacing
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.sensor.noise_std = 0.0
+    assert pickle.loads(pickle.dumps(spec)) == spec
