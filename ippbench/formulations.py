@@ -23,6 +23,14 @@ Planners call only the formulation and never branch on the map type.
       reduction weighted by ``w(x) = 1`` where ``p_I(x) > p_I,0 + δ`` (believed
       interesting), ``0`` where ``p_I(x) < p_I,0 − δ`` and ``0.5`` in between (undecided),
       with ``p_I,0 = |F_I|/K`` the prior.
+
+The interest threshold ``f_th`` of a continuous mission has one source, the mission's
+:attr:`~ippbench.mission.MissionSpec.f_th`, which builds the belief
+(:meth:`~ippbench.mission.MissionSpec.make_belief`). The belief keeps that value because it
+computes ``p_I`` itself (eq. 5) and is used on its own as well; its look-ahead views and
+snapshots carry their belief's. Both formulations read the threshold through the belief they
+score (``ours``: ``p_I``; prev-C: ``Î``), and :meth:`Formulation.state`, where ``p_I`` meets the
+state vector's ``f_th``, refuses a belief whose threshold is not the mission's.
 """
 
 from __future__ import annotations
@@ -31,7 +39,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ippbench.errors import check_positive, check_range, unknown_name_error
+from ippbench.errors import IppbenchError, check_positive, check_range, unknown_name_error
 
 
 @dataclass(frozen=True)
@@ -89,8 +97,25 @@ class Formulation:
         raise NotImplementedError
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
-        """The planning state at the current belief, pose and remaining budget."""
+        """The planning state at the current belief, pose and remaining budget.
+
+        Raises:
+            IppbenchError: If ``belief`` holds another interest threshold than the mission
+                (:meth:`check_belief`).
+        """
         raise NotImplementedError
+
+    def check_belief(self, belief) -> None:
+        """Refuse a belief that does not score interest with this mission's threshold.
+
+        Raises:
+            IppbenchError: If a continuous mission's ``belief.f_th`` is not ``spec.f_th``
+                (a belief built for another mission; build it with ``spec.make_belief``).
+        """
+        if self.spec.feature == "continuous" and belief.f_th != self.spec.f_th:
+            raise IppbenchError(f"the belief's interest threshold f_th={belief.f_th!r} is not "
+                                f"the mission's f_th={self.spec.f_th!r}; build the belief "
+                                "with MissionSpec.make_belief")
 
     def _vector(self, position_m: np.ndarray, budget_left_s: float,
                 extra: tuple[float, ...]) -> np.ndarray:
@@ -154,6 +179,7 @@ class OursFormulation(Formulation):
         return m, before.interest_probability() / scale
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
+        self.check_belief(belief)
         grid = self._grid(belief.interest_probability(), belief.uncertainty(self.state_measure))
         return PlanningState(grid, self._vector(position_m, budget_left_s, self.hyper_vector()))
 
@@ -183,7 +209,7 @@ class PrevFormulation(Formulation):
         """``Î`` indicator (prev-C) or the ``{0, 0.5, 1}`` weights (prev-D), shape ``(n,)``."""
         if self.spec.feature == "continuous":
             ucb = belief.mean + self.beta * np.sqrt(belief.variance)
-            return (ucb >= self.spec.f_th).astype(float)
+            return (ucb >= belief.f_th).astype(float)  # the threshold p_I uses (module doc)
         p_i = belief.interest_probability()
         prior = len(self.spec.interesting_classes) / self.spec.n_classes
         w = np.full(p_i.shape, 0.5)
@@ -196,6 +222,7 @@ class PrevFormulation(Formulation):
         return m, self.interest_weights(before)
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
+        self.check_belief(belief)
         if self.spec.feature == "continuous":
             grid = self._grid(belief.mean, belief.variance)
         else:

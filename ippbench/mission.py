@@ -45,7 +45,8 @@ class MissionSpec:
         budget_s: Flight-time budget ``B`` in seconds.
         map_kind: ``kf`` or ``gp`` (continuous), ``categorical`` (discrete).
         sensor: Sensor parameters (:data:`SensorSpec`, ``spacing_m`` set).
-        f_th: Interest threshold in ``[0, 1]`` (continuous).
+        f_th: Interest threshold in ``[0, 1]`` (continuous); the source of every belief's
+            threshold (:meth:`make_belief`).
         l_gp: Matérn-3/2 lengthscale of the map prior in normalised units (continuous).
         interesting_classes: ``F_I`` (discrete), sorted class ids.
         n_classes: ``K`` (discrete).
@@ -139,7 +140,12 @@ class MissionSpec:
                             flip_prob=s.flip_prob, n_classes=self.n_classes)
 
     def make_belief(self, sensor: Sensor):
-        """A fresh prior belief of this mission's map kind."""
+        """A fresh prior belief of this mission's map kind.
+
+        The one place a mission's threshold :attr:`f_th` enters a map: a Gaussian belief
+        keeps it to compute ``p_I`` (eq. 5), and its views and snapshots take the belief's
+        (see :mod:`ippbench.formulations`).
+        """
         if self.map_kind == "kf":
             return KalmanBelief(self.grid.centres, self.l_gp, self.signal_var, self.prior_mean,
                                 self.f_th)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -9,11 +10,15 @@ import pytest
 from scipy.stats import entropy as scipy_entropy
 from scipy.stats import norm
 
-from ippbench.conformance import small_mission
+from ippbench.config import ProtocolConfig
+from ippbench.conformance import small_mission, small_mission_config
 from ippbench.errors import IppbenchError
 from ippbench.formulations import OursFormulation, PrevFormulation, make_formulation
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice
+from ippbench.maps import KalmanBelief
+from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import MissionSpec, SensorSpec
+from ippbench.missions.builders import build_mission
 from ippbench.sensors import Measurement, Sites
 
 pytestmark = pytest.mark.unit
@@ -290,3 +295,39 @@ def test_prev_rejects_negative_beta():
         PrevFormulation(spec, beta=-0.1)
     assert make_formulation("prev", spec, beta=0.0).beta == 0.0
     assert make_formulation("ours", spec).id == "ours-v1"
+
+
+# --- one interest threshold -------------------------------------------------------------------
+VARYING = ProtocolConfig(name="varying", f_th=None, l_gp=None, f_th_range=[0.0, 0.8],
+                         l_gp_range=[0.15, 0.55])
+
+
+@pytest.mark.parametrize("map_kind", ["kf", "gp"])
+@pytest.mark.parametrize("protocol", [ProtocolConfig(), VARYING], ids=["static", "varying"])
+def test_f_th_has_one_source(map_kind, protocol):
+    """The mission's f_th is its belief's, its views' and its snapshots'; prev-C's Î with
+    β = 0 is ``μ >= f_th``, i.e. ``p_I = Φ((μ − f_th)/σ) >= 1/2``: both formulations score
+    interest with that one threshold."""
+    cfg = dataclasses.replace(small_mission_config("continuous"), map=map_kind)
+    mission = build_mission(cfg, protocol, 0, 3)
+    spec = mission.spec
+    ctx = mission.reset(seed=1)
+    mission.step(int(np.flatnonzero(ctx.valid_mask)[0]))
+    belief = mission.belief
+    view = first_valid_view(mission.context())
+    for b in (belief, view, BeliefArrays.of(belief), BeliefArrays.of(view)):
+        assert b.f_th == spec.f_th
+        prev = make_formulation("prev", spec, beta=0.0)
+        np.testing.assert_array_equal(prev.interest_weights(b),
+                                      b.interest_probability() >= 0.5)
+    make_formulation("ours", spec).state(belief, ctx.position_m, spec.budget_s)
+
+
+@pytest.mark.parametrize("name", ["ours", "prev"])
+def test_a_belief_with_another_threshold_is_refused(name):
+    spec = small_mission("continuous").spec
+    foreign = KalmanBelief(spec.grid.centres, spec.l_gp, spec.signal_var, spec.prior_mean,
+                           spec.f_th + 0.1)
+    with pytest.raises(IppbenchError, match=r"belief's interest threshold f_th=0\.5 is not the "
+                                            r"mission's f_th=0\.4"):
+        make_formulation(name, spec).state(foreign, np.zeros(2), spec.budget_s)

@@ -26,7 +26,7 @@ class BeliefArrays:
 
     Args:
         feature: ``"continuous"`` or ``"discrete"``.
-        f_th: Threshold of the unified belief (continuous maps).
+        f_th: Threshold of the unified belief (continuous maps): the snapshotted belief's.
         mean: Posterior means, shape ``(..., n)`` (continuous).
         variance: Posterior variances, shape ``(..., n)`` (continuous).
         probs: Class probabilities, shape ``(..., n, K)`` (discrete).

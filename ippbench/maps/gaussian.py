@@ -65,6 +65,8 @@ class GaussianBase:
     """Read-only interface shared by Gaussian beliefs and their look-ahead views."""
 
     feature = "continuous"
+    #: Interest threshold of ``p_I``: the mission's ``f_th`` (``MissionSpec.make_belief`` is
+    #: its one source); a view has its belief's.
     f_th: float
 
     @property
