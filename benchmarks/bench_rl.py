@@ -96,7 +96,7 @@ def plan_times(name: str, n_calls: int, tmp: Path) -> tuple[float, float, str]:
 def stand_in_checkpoint(name: str, tmp: Path) -> Path:
     import torch
 
-    from ippbench.gym_env import observation_signature
+    from ippbench.observations import observation_signature
     from ippbench.planners.ppo.checkpoint import save_checkpoint
     from ippbench.planners.ppo.network import PolicyNet, network_config
 

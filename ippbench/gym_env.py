@@ -14,21 +14,10 @@
   *refuses* (see *Invalid actions* below). The episode terminates when no action fits the
   remaining budget (:attr:`Mission.done`); it is never truncated.
 * Observations are ``Dict(grid=Box(C, S, S), vector=Box(d,))`` built by
-  :func:`build_observation`, the one function the RL planners also use at inference time.
-
-Observation (``S = obs_size``):
-    ``grid``: the formulation's state channels (:meth:`Formulation.state`) scaled to O(1)
-    (variances divided by the prior variance ``σ_f²``, entropies by ``log K``), resampled
-    from the ``G×G`` map grid to ``S×S`` by area averaging (exact 2×2 average pooling for
-    ``G = 32, S = 16``; piecewise-constant upsampling when ``G < S``), plus optionally a
-    one-hot ``pose`` channel marking the UAV's cell. float32.
-
-    * ``ours``: ``(p_I, H/H_0[, pose])`` for both feature types.
-    * ``prev`` continuous (prev-C): ``(mean, variance/σ_f²[, pose])``.
-    * ``prev`` discrete (prev-D): ``(p(class 0), …, p(class K−1), entropy/log K[, pose])``.
-
-    ``vector``: the formulation's state vector: ``(x/L, y/L, B_t/B)`` and for ``ours`` the
-    hyperparameters ``(l_GP, f_th)`` as the unified state encodes them. float32.
+  :func:`~ippbench.observations.build_observation`, the one function the RL planners also
+  use at inference time (:mod:`ippbench.observations` describes the channels). Because the
+  map is resampled to a fixed resolution and positions are normalised, one policy serves
+  missions of any grid size with the same action set.
 
 Invalid actions (actions of the action space that :meth:`IPPEnv.action_masks` rules out:
 the move leaves the waypoint lattice or does not fit the remaining budget):
@@ -54,11 +43,6 @@ the move leaves the waypoint lattice or does not fit the remaining budget):
     instead of training on penalties. Actions outside the action space and steps after the episode
     has ended raise in both modes.
 
-Because the map is resampled to a fixed observation resolution and positions are
-normalised, one policy serves missions of any grid size with the same action set; the
-observation *signature* (:func:`observation_signature`) names everything a policy's input
-and output layer depend on.
-
 Registered as the Gymnasium id ``ippbench/IPP-v0`` by ``import ippbench``
 (``gymnasium.make("ippbench/IPP-v0", sampler=…)``). Nothing here imports torch.
 """
@@ -68,7 +52,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from functools import lru_cache
 from typing import Any
 
 import gymnasium as gym
@@ -80,19 +63,14 @@ from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.errors import IppbenchError
 from ippbench.formulations import Formulation, make_formulation
 from ippbench.maps.arrays import BeliefArrays
-from ippbench.mission import FEATURES, Mission, MissionSpec
+from ippbench.mission import FEATURES, Mission
+from ippbench.observations import build_observation, observation_signature, observation_space
 from ippbench.resources import conf_dir
 from ippbench.threads import one_blas_thread
 
 CONF_DIR = conf_dir()
-#: Version of the observation encoding; bump when :func:`build_observation` changes meaning.
-OBS_FORMAT = "ippbench-obs-v1"
 #: Training rewards :class:`IPPEnv` can pay (see its ``reward_objective``).
 REWARD_OBJECTIVES = ("step", "integral")
-#: Clip bound of the prev-C mean channel (fields live in [0, 1]).
-MEAN_BOUND = 5.0
-#: Clip bound of the ``l_GP`` entry (normalised units; the Varying range is [0.15, 0.55]).
-MAX_LENGTHSCALE = 5.0
 #: What :meth:`IPPEnv.step` does with a masked action (see the module docstring). A refusal
 #: costs the shortest move's flight time: then no step is cheaper than a move, so the
 #: budget bounds the episode length whatever the agent plays.
@@ -103,10 +81,9 @@ INVALID_ACTION_RULES = ("refuse", "raise")
 #: (1.7) and well below it elsewhere (4.6 to 29), so it does not swamp the return.
 INVALID_ACTION_PENALTY = 2.0
 
-__all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES",
-           "IPPEnv", "MissionSampler", "build_observation",
-           "default_reward_scale", "grid_side", "load_mission_config",
-           "load_protocol_config", "observation_signature", "observation_space"]
+__all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES", "REWARD_OBJECTIVES",
+           "IPPEnv", "MissionSampler", "default_reward_scale", "load_mission_config",
+           "load_protocol_config"]
 
 
 # --- configs and mission samplers ---------------------------------------------------------
@@ -188,142 +165,6 @@ class MissionSampler:
         return build_mission(mission_cfg, protocol, self.root_seed, index)
 
 
-# --- observation ----------------------------------------------------------------------------
-def _channel_layout(spec: MissionSpec, formulation: str) -> tuple[list[str], np.ndarray,
-                                                                    list[tuple[float, float]]]:
-    """Channel names, per-channel scale factors and ``(low, high)`` bounds after scaling."""
-    unc_scale = 1.0 / spec.signal_var if spec.feature == "continuous" \
-        else 1.0 / math.log(spec.n_classes)
-    if formulation == "ours":
-        return ["p_interest", "uncertainty"], np.array([1.0, unc_scale]), [(0.0, 1.0)] * 2
-    if formulation == "prev":
-        if spec.feature == "continuous":
-            # the mean of a [0, 1] field stays near it; the bound only guards outliers
-            return ["mean", "variance"], np.array([1.0, unc_scale]), \
-                [(-MEAN_BOUND, MEAN_BOUND), (0.0, 1.0)]
-        k = spec.n_classes
-        return [f"p_class{c}" for c in range(k)] + ["entropy"], \
-            np.array([1.0] * k + [unc_scale]), [(0.0, 1.0)] * (k + 1)
-    raise IppbenchError(f"formulation must be 'ours' or 'prev', got {formulation!r}")
-
-
-def _vector_layout(formulation: str) -> list[str]:
-    base = ["x", "y", "budget_fraction"]
-    return [*base, "l_gp", "f_th"] if formulation == "ours" else base
-
-
-def observation_signature(spec: MissionSpec, formulation: str, obs_size: int,
-                          pose_channel: bool, egocentric: bool = False) -> dict[str, Any]:
-    """Everything a policy's input and output layers depend on, as plain data.
-
-    Two missions with equal signatures can be served by the same policy. An egocentric
-    signature (see :func:`build_observation`) has no pose channel but an ``inside`` channel,
-    and says ``"egocentric": True``; map-frame signatures omit the key (as those of policies
-    trained before the option existed do).
-    """
-    names, _, _ = _channel_layout(spec, formulation)
-    if egocentric:
-        names, pose_channel = [*names, "inside"], False
-    elif pose_channel:
-        names = [*names, "pose"]
-    variant = formulation if formulation == "ours" else \
-        ("prev-C" if spec.feature == "continuous" else "prev-D")
-    vec = _vector_layout(formulation)
-    return {"format": OBS_FORMAT, "formulation": formulation, "variant": variant,
-            "channels": names, "obs_size": int(obs_size), "vector": vec,
-            "vector_dim": len(vec), "n_actions": int(spec.n_actions),
-            "pose_channel": bool(pose_channel), **({"egocentric": True} if egocentric else {})}
-
-
-def grid_side(signature: dict[str, Any]) -> int:
-    """Side of the observation grid of ``signature``: ``S``, or ``2S − 1`` egocentric."""
-    s = int(signature["obs_size"])
-    return 2 * s - 1 if signature.get("egocentric") else s
-
-
-def observation_space(signature: dict[str, Any], spec: MissionSpec) -> spaces.Dict:
-    """The Gymnasium observation space of ``signature`` (bounds per channel)."""
-    _, _, bounds = _channel_layout(spec, signature["formulation"])
-    if signature["pose_channel"] or signature.get("egocentric"):
-        bounds = [*bounds, (0.0, 1.0)]
-    s = grid_side(signature)
-    lo = np.stack([np.full((s, s), b[0], np.float32) for b in bounds])
-    hi = np.stack([np.full((s, s), b[1], np.float32) for b in bounds])
-    d = signature["vector_dim"]
-    vlo = np.zeros(d, np.float32)
-    vhi = np.ones(d, np.float32)
-    if signature["formulation"] == "ours":
-        vhi[3] = MAX_LENGTHSCALE
-    return spaces.Dict({"grid": spaces.Box(lo, hi, dtype=np.float32),
-                        "vector": spaces.Box(vlo, vhi, dtype=np.float32)})
-
-
-@lru_cache(maxsize=32)
-def _resample_matrix(g: int, s: int) -> np.ndarray:
-    """Area-averaging matrix ``A`` (s, g): ``A[i, j]`` = share of output cell ``i`` covered
-    by input cell ``j``; rows sum to one. ``A X Aᵀ`` resamples a ``(g, g)`` map to ``(s, s)``."""
-    edges_in = np.linspace(0.0, 1.0, g + 1)
-    edges_out = np.linspace(0.0, 1.0, s + 1)
-    lo = np.maximum(edges_out[:-1, None], edges_in[None, :-1])
-    hi = np.minimum(edges_out[1:, None], edges_in[None, 1:])
-    a = np.clip(hi - lo, 0.0, None) * s
-    a /= a.sum(axis=1, keepdims=True)
-    a.flags.writeable = False
-    return a
-
-
-def build_observation(formulation: Formulation, belief, position: tuple[int, int],
-                      budget_left_s: float, obs_size: int, pose_channel: bool,
-                      egocentric: bool = False) -> dict[str, np.ndarray]:
-    """The observation of a policy at the current belief, lattice pose and budget.
-
-    Args:
-        formulation: The formulation bound to the mission (its ``spec`` is used).
-        belief: The live belief (read only).
-        position: Lattice index ``(row, col)`` of the UAV.
-        budget_left_s: Remaining flight-time budget in seconds.
-        obs_size: Side ``S`` of the observation grid.
-        pose_channel: Append a one-hot channel marking the UAV's cell (map frame only).
-        egocentric: Centre the grid on the UAV: the ``S×S`` map is placed in a
-            ``(2S−1)×(2S−1)`` window whose centre cell is the UAV's, so the whole map is in
-            view from any pose; cells outside the terrain are 0 in every map channel, and a
-            last ``inside`` channel is 1 on the terrain, 0 outside. A convolutional policy
-            then sees "what lies in which direction" the same way at every pose.
-
-    Returns:
-        ``{"grid": (C, W, W) float32, "vector": (d,) float32}`` with ``W = S`` (map frame)
-        or ``2S − 1`` (egocentric), fresh arrays.
-    """
-    spec = formulation.spec
-    pos_m = spec.lattice.position_m(position)
-    st = formulation.state(belief, pos_m, budget_left_s)
-    _, scale, bounds = _channel_layout(spec, formulation.name)
-    a = _resample_matrix(spec.grid.size, int(obs_size))
-    grid = np.einsum("ij,cjk,lk->cil", a, st.grid * scale[:, None, None], a, optimize=True)
-    lo = np.array([b[0] for b in bounds])[:, None, None]
-    hi = np.array([b[1] for b in bounds])[:, None, None]
-    grid = np.clip(grid, lo, hi)
-    xy = np.clip(np.asarray(pos_m) / spec.grid.side_m, 0.0, 1.0 - 1e-9)
-    row, col = int(xy[1] * obs_size), int(xy[0] * obs_size)  # the UAV's cell: row = y, col = x
-    if egocentric:
-        s = int(obs_size)
-        window = np.zeros((len(grid) + 1, 2 * s - 1, 2 * s - 1))
-        r0, c0 = s - 1 - row, s - 1 - col  # window index of map cell (0, 0)
-        window[:-1, r0:r0 + s, c0:c0 + s] = grid
-        window[-1, r0:r0 + s, c0:c0 + s] = 1.0
-        grid = window
-    elif pose_channel:
-        pose = np.zeros((1, obs_size, obs_size))
-        pose[0, row, col] = 1.0
-        grid = np.concatenate([grid, pose])
-    vec = np.clip(np.asarray(st.vector, float), 0.0, None)
-    vec[:3] = np.minimum(vec[:3], 1.0)
-    if formulation.name == "ours":
-        vec[3] = min(vec[3], MAX_LENGTHSCALE)
-        vec[4] = min(vec[4], 1.0)
-    return {"grid": grid.astype(np.float32), "vector": vec.astype(np.float32)}
-
-
 def default_reward_scale(n_cells: int) -> float:
     """``10 / n_cells``: the eq.-6 reward (a sum over all cells) per tenth of the map.
 
@@ -348,7 +189,8 @@ class IPPEnv(gym.Env):
         formulation: ``"ours"`` or ``"prev"``.
         obs_size: Side ``S`` of the observation grid.
         pose_channel: Append a one-hot UAV-position channel to the grid.
-        egocentric: UAV-centred observation grid (see :func:`build_observation`).
+        egocentric: UAV-centred observation grid (see
+            :func:`~ippbench.observations.build_observation`).
         reward_scale: Multiplier of the formulation reward (default:
             :func:`default_reward_scale` of the probe mission's grid).
         feature_weights: Extra reward multiplier per feature type (``{"discrete": 8.0}``;

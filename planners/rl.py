@@ -5,7 +5,7 @@
 * ``rl_base_c`` / ``rl_base_d``: the paper's baselines, on the prev-C / prev-D states and
   rewards, trained on Static missions of their own feature type only.
 
-``plan(ctx)`` builds the observation with :func:`ippbench.gym_env.build_observation` (the
+``plan(ctx)`` builds the observation with :func:`ippbench.observations.build_observation` (the
 function the training env uses), runs the policy network, masks invalid actions and takes
 the arg-max (``deterministic=True``) or samples from the masked softmax with the planner's
 own stream. With ``symmetrize=True`` the policy is averaged over the eight rotations and
@@ -131,7 +131,7 @@ class RLPlanner(Planner):
 
     def _load(self, spec: MissionSpec, formulation) -> None:
         """Load the checkpoint and check it against ``spec`` (raises IppbenchError)."""
-        from ippbench.gym_env import observation_signature
+        from ippbench.observations import observation_signature
         from ippbench.planners.ppo.checkpoint import check_signature
 
         path = self.checkpoint_path
@@ -156,7 +156,7 @@ class RLPlanner(Planner):
         symmetries of the square (:mod:`ippbench.planners.ppo.symmetry`)."""
         import torch
 
-        from ippbench.gym_env import build_observation
+        from ippbench.observations import build_observation
         from ippbench.planners.ppo.symmetry import (
             average_log_probs,
             masked_log_softmax,

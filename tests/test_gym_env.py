@@ -22,11 +22,10 @@ from ippbench.gym_env import (
     INVALID_ACTION_PENALTY,
     IPPEnv,
     MissionSampler,
-    _resample_matrix,
-    build_observation,
 )
 from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission
+from ippbench.observations import _resample_matrix, build_observation
 
 pytestmark = pytest.mark.unit
 

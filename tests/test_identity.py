@@ -104,8 +104,8 @@ def test_swapped_checkpoint_is_a_different_run_identity(tmp_path):
 def test_swapped_checkpoint_in_an_explicit_directory_is_refused(capsys, tmp_path):
     torch = pytest.importorskip("torch")
     from ippbench.config import MissionConfig, ProtocolConfig
-    from ippbench.gym_env import observation_signature
     from ippbench.missions.builders import build_mission
+    from ippbench.observations import observation_signature
     from ippbench.planners.ppo.checkpoint import save_checkpoint
     from ippbench.planners.ppo.network import PolicyNet, network_config
 

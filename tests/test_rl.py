@@ -15,7 +15,7 @@ from ippbench.conformance import small_mission
 from ippbench.episode import run_episode
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
-from ippbench.gym_env import observation_signature
+from ippbench.observations import observation_signature
 from ippbench.planners.rl import shipped_checkpoint
 from ippbench.registry import registry
 from ippbench.seeding import mission_seed
@@ -302,7 +302,7 @@ def test_wrong_signature(tmp_path):
     with pytest.raises(IppbenchError, match="trained for planner 'rl_base_d', not 'rl_base_c'"):
         reset_planner("rl_base_c", other)
     # a prev-D file relabelled for continuous missions: channel layout mismatch
-    from ippbench.gym_env import observation_signature as sig_of
+    from ippbench.observations import observation_signature as sig_of
 
     d_sig = sig_of(small_mission("discrete").spec, "prev", 8, True)
     fake = random_checkpoint(tmp_path / "c.pt", "rl_base_d", **d_sig)

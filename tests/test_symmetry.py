@@ -3,7 +3,7 @@
 The physical checks build the observation of a mirrored/rotated world directly (cells of
 the belief permuted, the UAV moved to the transformed lattice point) and compare it with
 the transformed observation, so the grid, position and move conventions are tested
-against :func:`ippbench.gym_env.build_observation` itself, not against each other.
+against :func:`ippbench.observations.build_observation` itself, not against each other.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import pytest
 from ippbench.conformance import small_mission
 from ippbench.formulations import make_formulation
 from ippbench.geometry import ActionSet
-from ippbench.gym_env import build_observation
 from ippbench.maps.categorical import CategoricalBase
+from ippbench.observations import build_observation
 from ippbench.planners.ppo.symmetry import (
     SQUARE_SYMMETRIES,
     Symmetry,

@@ -7,7 +7,7 @@ bool, None, list, dict) and tensors, so it loads with ``torch.load(weights_only=
     {"format": "ippbench-policy-v1",
      "planner": "rl_ours",                       # which planner it was trained for
      "feature_types": ["continuous", "discrete"],
-     "observation_signature": {...},             # ippbench.gym_env.observation_signature
+     "observation_signature": {...},             # ippbench.observations.observation_signature
      "network": {...},                           # ippbench.planners.ppo.network.network_config
      "train_config": {...},                      # the TrainConfig, as plain data
      "training": {"num_timesteps": ..., "eval": [...]},
@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from ippbench.errors import IppbenchError
-from ippbench.gym_env import grid_side
+from ippbench.observations import grid_side
 from ippbench.provenance import code_version
 
 FORMAT = "ippbench-policy-v1"
@@ -137,7 +137,7 @@ def check_signature(data: dict[str, Any], expected: dict[str, Any], feature: str
 
     Args:
         data: A loaded checkpoint.
-        expected: :func:`ippbench.gym_env.observation_signature` of the mission.
+        expected: :func:`ippbench.observations.observation_signature` of the mission.
         feature: The mission's feature type.
         planner: The planner that is loading it.
         path: For messages.

@@ -13,7 +13,7 @@ which is exactly equivariant, ``π̄(g·a | g·o) = π̄(a | o)``, whatever the 
 
 A symmetry ``g = (swap, flip_x, flip_y)`` first swaps the ``x`` and ``y`` axes (if
 ``swap``), then mirrors ``x → L − x`` and/or ``y → L − y``. On the observation (see
-:func:`ippbench.gym_env.build_observation`) it acts on
+:func:`ippbench.observations.build_observation`) it acts on
 
 * the grid ``(C, S, S)``, indexed ``[channel, row = y, col = x]`` (the pose channel moves
   with it);
