@@ -21,9 +21,9 @@ import numpy as np
 from ippbench.aggregate import bootstrap_mean_ci
 from ippbench.episode import run_episode
 from ippbench.formulations import Formulation, make_formulation
-from ippbench.gym_env import load_mission_config, load_protocol_config
 from ippbench.metrics import roi_continuous, roi_discrete
 from ippbench.missions.builders import build_mission
+from ippbench.missions.sampler import load_mission_config, load_protocol_config
 from ippbench.registry import registry
 from ippbench.seeding import mission_seed
 from ippbench.threads import one_blas_thread

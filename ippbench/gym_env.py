@@ -3,7 +3,8 @@
 :class:`IPPEnv` wraps a :class:`~ippbench.mission.Mission` and a formulation (``ours`` or
 ``prev``) in the Gymnasium API:
 
-* ``reset(seed=…)`` draws a mission from a *mission sampler* with the env's own
+* ``reset(seed=…)`` draws a mission from a *mission sampler*
+  (:class:`~ippbench.missions.sampler.MissionSampler`) with the env's own
   :attr:`np_random` (standard Gymnasium seeding) and resets it with a sensor seed drawn from
   the same generator, so the same seed gives the same terrain, start, noise and observations.
 * ``step(action)`` flies the action with :meth:`Mission.step`; the reward is the
@@ -50,8 +51,7 @@ Registered as the Gymnasium id ``ippbench/IPP-v0`` by ``import ippbench``
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable
 from typing import Any
 
 import gymnasium as gym
@@ -59,16 +59,14 @@ import numpy as np
 from gymnasium import spaces
 
 from ippbench import ENV_ID
-from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.errors import IppbenchError
 from ippbench.formulations import Formulation, make_formulation
 from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission
+from ippbench.missions.sampler import MissionSampler
 from ippbench.observations import build_observation, observation_signature, observation_space
-from ippbench.resources import conf_dir
 from ippbench.threads import one_blas_thread
 
-CONF_DIR = conf_dir()
 #: Training rewards :class:`IPPEnv` can pay (see its ``reward_objective``).
 REWARD_OBJECTIVES = ("step", "integral")
 #: What :meth:`IPPEnv.step` does with a masked action (see the module docstring). A refusal
@@ -82,87 +80,7 @@ INVALID_ACTION_RULES = ("refuse", "raise")
 INVALID_ACTION_PENALTY = 2.0
 
 __all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES", "REWARD_OBJECTIVES",
-           "IPPEnv", "MissionSampler", "default_reward_scale", "load_mission_config",
-           "load_protocol_config"]
-
-
-# --- configs and mission samplers ---------------------------------------------------------
-def load_mission_config(name: str) -> MissionConfig:
-    """The :class:`MissionConfig` of ``conf/mission/<name>.yaml``."""
-    return _load_config("mission", name, MissionConfig)
-
-
-def load_protocol_config(name: str) -> ProtocolConfig:
-    """The :class:`ProtocolConfig` of ``conf/protocol/<name>.yaml``."""
-    return _load_config("protocol", name, ProtocolConfig)
-
-
-def _load_config(group: str, name: str, schema: type):
-    from omegaconf import OmegaConf
-
-    from ippbench.errors import unknown_name_error
-
-    path = CONF_DIR / group / f"{name}.yaml"
-    if not path.is_file():
-        known = sorted(p.stem for p in (CONF_DIR / group).glob("*.yaml"))
-        raise unknown_name_error(group, name, known)
-    return OmegaConf.to_object(OmegaConf.merge(OmegaConf.structured(schema),
-                                               OmegaConf.load(path)))
-
-
-@dataclass(frozen=True)
-class MissionSampler:
-    """Draws missions from a mixture of ``(MissionConfig, ProtocolConfig)`` sources.
-
-    Called with a :class:`numpy.random.Generator` it picks a source (by ``weights``) and a
-    random mission index in ``[0, 2³¹)`` and builds that mission with root seed
-    ``root_seed`` (training). Called with an int ``i`` it builds mission ``i // n_sources``
-    of source ``i % n_sources`` (a fixed, enumerable set, e.g. held-out evaluation missions
-    under a root seed distinct from training). Picklable.
-
-    Attributes:
-        sources: The mission types and protocols to draw from.
-        root_seed: Root seed of :func:`ippbench.missions.builders.build_mission`.
-        weights: Relative source probabilities (default: uniform).
-    """
-
-    sources: tuple[tuple[MissionConfig, ProtocolConfig], ...]
-    root_seed: int = 0
-    weights: tuple[float, ...] | None = None
-    _p: np.ndarray | None = field(default=None, init=False, repr=False, compare=False)
-
-    def __post_init__(self) -> None:
-        if not self.sources:
-            raise IppbenchError("a mission sampler needs at least one (mission, protocol) source")
-        object.__setattr__(self, "sources", tuple(tuple(s) for s in self.sources))
-        if self.weights is not None:
-            w = np.asarray(self.weights, float)
-            if w.shape != (len(self.sources),) or np.any(w < 0) or w.sum() <= 0:
-                raise IppbenchError(f"sampler weights must be {len(self.sources)} non-negative "
-                                    f"numbers with a positive sum, got {self.weights!r}")
-            object.__setattr__(self, "_p", w / w.sum())
-
-    @classmethod
-    def from_names(cls, pairs: Sequence[tuple[str, str]], root_seed: int = 0,
-                   weights: Sequence[float] | None = None) -> MissionSampler:
-        """Sampler over ``conf/mission/<m>.yaml`` × ``conf/protocol/<p>.yaml`` pairs."""
-        return cls(tuple((load_mission_config(m), load_protocol_config(p)) for m, p in pairs),
-                   int(root_seed), None if weights is None else tuple(weights))
-
-    @property
-    def features(self) -> frozenset[str]:
-        return frozenset(m.feature for m, _ in self.sources)
-
-    def __call__(self, key: np.random.Generator | int) -> Mission:
-        from ippbench.missions.builders import build_mission
-
-        if isinstance(key, np.random.Generator):
-            s = int(key.choice(len(self.sources), p=self._p))
-            index = int(key.integers(0, 2**31 - 1))
-        else:
-            s, index = int(key) % len(self.sources), int(key) // len(self.sources)
-        mission_cfg, protocol = self.sources[s]
-        return build_mission(mission_cfg, protocol, self.root_seed, index)
+           "IPPEnv", "default_reward_scale"]
 
 
 def default_reward_scale(n_cells: int) -> float:
@@ -184,7 +102,8 @@ class IPPEnv(gym.Env):
     """Gymnasium env over ippbench missions (see the module docstring).
 
     Args:
-        sampler: Callable ``(Generator | int) -> Mission``, e.g. a :class:`MissionSampler`
+        sampler: Callable ``(Generator | int) -> Mission``, e.g. a
+            :class:`~ippbench.missions.sampler.MissionSampler`
             (default: continuous missions, static protocol, root seed 0).
         formulation: ``"ours"`` or ``"prev"``.
         obs_size: Side ``S`` of the observation grid.

@@ -14,18 +14,17 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
+from ippbench.commands import register_configs
 from ippbench.conformance import small_mission
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
-from ippbench.gym_env import (
-    ENV_ID,
-    INVALID_ACTION_PENALTY,
-    IPPEnv,
-    MissionSampler,
-)
+from ippbench.gym_env import ENV_ID, INVALID_ACTION_PENALTY, IPPEnv
 from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission
+from ippbench.missions.sampler import MissionSampler, load_mission_config, load_protocol_config
 from ippbench.observations import _resample_matrix, build_observation
+from ippbench.resources import conf_dir
+from ippbench.sweep import compose_job
 
 pytestmark = pytest.mark.unit
 
@@ -312,6 +311,18 @@ def test_sampler_enumerates_and_draws():
         MissionSampler.from_names([("continous", "static")])
     with pytest.raises(IppbenchError, match="weights"):
         MissionSampler(s.sources, weights=(1.0,))
+
+
+@pytest.mark.parametrize(("group", "load"), [("mission", load_mission_config),
+                                             ("protocol", load_protocol_config)])
+def test_named_configs_are_the_run_commands(group, load):
+    """The env's and trainer's missions by name are the run command's: the same Hydra
+    composition (a defaults list included: dem_jacksboro extends continuous), the same schema."""
+    register_configs()
+    for name in sorted(p.stem for p in (conf_dir() / group).glob("*.yaml")):
+        run_cfg, _ = compose_job([f"{group}={name}"], conf_dir())
+        assert load(name) == getattr(run_cfg, group), name
+    assert load_mission_config("dem_jacksboro").terrain.source == "raster"
 
 
 def test_bad_arguments():

@@ -60,7 +60,8 @@ import numpy as np
 import yaml
 
 from ippbench.errors import IppbenchError, unknown_name_error
-from ippbench.gym_env import REWARD_OBJECTIVES, IPPEnv, MissionSampler
+from ippbench.gym_env import REWARD_OBJECTIVES, IPPEnv
+from ippbench.missions.sampler import MissionSampler
 from ippbench.observations import grid_side
 from ippbench.planners.ppo.warmstart import (
     DEMO_SEED_OFFSET,
