@@ -6,7 +6,7 @@ defaults:
   - formulation: ours
   - mission: continuous
   - protocol: static
-  - override hydra/job_logging: stdout
+  - override hydra/job_logging: ippbench  # library messages on stderr (ippbench.shell)
   - _self_
 
 n_missions: 100

@@ -29,7 +29,7 @@ from ippbench.errors import (
     os_error_message,
     unknown_name_error,
 )
-from ippbench.shell import is_config_error
+from ippbench.shell import configure_logging, is_config_error
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,7 @@ def main(argv: list[str] | None = None) -> None:
     command resumes. Anything else is a bug and keeps its traceback.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
+    configure_logging()  # library messages (resuming …, training progress) on stderr
     resumable = bool(argv) and argv[0] in ("run", "train")
     try:
         _dispatch(argv)

@@ -23,6 +23,7 @@ from ippbench.shell import (
     check_known_keys,
     hydra_errors_raised,
     is_empty_dir,
+    register_job_logging,
     remove_empty_dirs,
 )
 
@@ -44,7 +45,8 @@ def config_hash(root) -> str:
 
 
 def register_configs() -> None:
-    """Store the run schema and one ``planner`` option per registered planner."""
+    """Store the run schema, the CLI's job logging and one ``planner`` option per
+    registered planner."""
     from hydra.core.config_store import ConfigStore
     from omegaconf import OmegaConf
 
@@ -55,6 +57,7 @@ def register_configs() -> None:
         OmegaConf.register_new_resolver("ippbench_hash", lambda *, _root_: config_hash(_root_))
     cs = ConfigStore.instance()
     cs.store(name="run_schema", node=RunConfig)
+    register_job_logging()
     for name in registry.names():
         try:
             cls = registry.get(name)

@@ -8,6 +8,7 @@ directory, so a bad value never corrupts results already written.
 from __future__ import annotations
 
 import dataclasses
+import logging
 import sys
 from pathlib import Path
 from typing import Any
@@ -27,6 +28,8 @@ from ippbench.registry import registry
 from ippbench.results import RunStore
 from ippbench.seeding import mission_seed
 from ippbench.threads import one_blas_thread
+
+log = logging.getLogger(__name__)
 
 
 def formulation_params(cfg: RunConfig) -> dict[str, Any]:
@@ -139,11 +142,9 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
         done = store.open(config_dict, cfg.seed, argv, keys)
         todo = [i for i in range(int(cfg.n_missions)) if i not in done]
         if store.relabelled_from:
-            print(f"relabelled {run_dir}: {store.relabelled_from!r} -> {keys['label']!r}",
-                  file=sys.stderr)
+            log.info("relabelled %s: %r -> %r", run_dir, store.relabelled_from, keys["label"])
         if done:
-            print(f"resuming {run_dir}: {len(done)} missions done, {len(todo)} to run",
-                  file=sys.stderr)
+            log.info("resuming %s: %d missions done, %d to run", run_dir, len(done), len(todo))
         run_missions(cfg, store, todo, progress=cfg.progress, keys=keys)
         episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
     table = format_summary(aggregate(episodes, std_over="missions"))

@@ -3,18 +3,69 @@
 These sit below every command (:mod:`ippbench.commands`, :mod:`ippbench.planners.ppo.cli`,
 :mod:`ippbench.sweep`) and above nothing but :mod:`ippbench.errors`, so that the commands
 share them without importing each other or the dispatcher :mod:`ippbench.cli`.
+
+Logging: library modules log to their module loggers (``logging.getLogger(__name__)``) and
+configure nothing; the command line shows those messages as bare lines on stderr
+(:data:`LOGGING`). The dispatcher applies it for every command (:func:`configure_logging`),
+and the Hydra apps name it as their job logging (``hydra/job_logging: ippbench``,
+:func:`register_job_logging`), because Hydra configures logging afresh for every job, in the
+launcher's worker processes too. Each configuration replaces the root logger's handlers, so a
+message is printed once.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
+import logging.config
 import os
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import NoReturn
 
 from ippbench.errors import IppbenchError, closest_match
+
+
+class StderrHandler(logging.StreamHandler):
+    """A stream handler that writes to ``sys.stderr`` as it is when a record is emitted, not
+    when the handler was made (as ``print(..., file=sys.stderr)`` does): a stream captured
+    or redirected later (pytest, ``contextlib.redirect_stderr``) gets the message."""
+
+    def __init__(self, level: int = logging.NOTSET) -> None:
+        logging.Handler.__init__(self, level)
+
+    @property
+    def stream(self):
+        return sys.stderr
+
+
+#: The command line's logging (:func:`logging.config.dictConfig` schema): records of level
+#: INFO and above, from any logger, as bare message lines on stderr; stdout is left to the
+#: commands' results (summary tables, ``results: DIR``). No log file: a run directory holds
+#: results only.
+LOGGING: dict = {
+    "version": 1,
+    "formatters": {"message": {"format": "%(message)s"}},
+    "handlers": {"stderr": {"class": "ippbench.shell.StderrHandler", "formatter": "message"}},
+    "root": {"level": "INFO", "handlers": ["stderr"]},
+    "disable_existing_loggers": False,
+}
+
+
+def configure_logging() -> None:
+    """Apply :data:`LOGGING` (replacing the root logger's handlers: idempotent)."""
+    logging.config.dictConfig(LOGGING)
+
+
+def register_job_logging() -> None:
+    """Store :data:`LOGGING` as the Hydra option ``hydra/job_logging=ippbench`` (which
+    ``conf/config.yaml`` and ``conf/train/train.yaml`` choose)."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(group="hydra/job_logging", name="ippbench", node=LOGGING,
+                                 provider="ippbench")
 
 
 def is_empty_dir(path: Path) -> bool:

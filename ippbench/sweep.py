@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import json
+import logging
 import os
 import shutil
 import sys
@@ -34,6 +35,8 @@ from pathlib import Path
 from typing import Any
 
 from ippbench.errors import IppbenchError
+
+log = logging.getLogger(__name__)
 
 #: Environment variable naming the folder of the running sweep's job records.
 RECORDS_ENV = "IPPBENCH_SWEEP_RECORDS"
@@ -139,8 +142,8 @@ def prevalidate(overrides: list[str], conf_dir: Path) -> tuple[int, dict[str, An
             validate_run(obj)
         except IppbenchError as exc:
             invalid[num] = str(exc)
-            print(f"ippbench: sweep job {num} ({name(job)}) is invalid and will be "
-                  f"skipped: {exc}", file=sys.stderr)
+            log.warning("ippbench: sweep job %d (%s) is invalid and will be skipped: %s",
+                        num, name(job), exc)
     return len(jobs), {"invalid": {str(k): v for k, v in invalid.items()},
                        "varying": varying}, results_dir
 

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -84,6 +86,22 @@ def test_resume_and_extend(capsys, tmp_path):
     pd.testing.assert_frame_equal(ep1.iloc[:2][cols].reset_index(drop=True), ep0[cols])
     assert not st1.duplicated(["mission_index", "step"]).any()
     pd.testing.assert_frame_equal(st1[st1["mission_index"] < 2].reset_index(drop=True), st0)
+
+
+def test_resume_line_is_logged_once_on_stderr(tmp_path):
+    """Library messages are log records; the command line shows each once, on stderr, in a
+    fresh process as a user runs it (the dispatcher's logging and the Hydra job's are one
+    configuration, ippbench.shell.LOGGING), and keeps stdout for the results."""
+    cmd = [sys.executable, "-m", "ippbench.cli", "run", f"results_dir={tmp_path}", *SMALL,
+           "n_missions=1"]
+    first = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert first.returncode == 0, first.stderr
+    assert "resuming" not in first.stdout + first.stderr
+    second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+    assert second.returncode == 0, second.stderr
+    assert second.stderr.count("resuming") == 1, second.stderr
+    assert f"resuming {run_dirs(tmp_path)[0]}: 1 missions done, 0 to run\n" in second.stderr
+    assert "resuming" not in second.stdout and "results: " in second.stdout
 
 
 def test_summarize(capsys, tmp_path):

@@ -8,9 +8,9 @@ import dataclasses
 import pytest
 import yaml
 from hydra import compose, initialize_config_dir
-from hydra.core.config_store import ConfigStore
 from omegaconf import OmegaConf
 
+from ippbench.planners.ppo.cli import register_configs
 from ippbench.planners.ppo.train import TrainConfig
 from ippbench.resources import conf_dir, package_path
 
@@ -20,7 +20,7 @@ RUN_KEYS = {"out_dir", "export_dir", "resume", "progress", "torch_threads",
 
 
 def composed(recipe: str) -> dict:
-    ConfigStore.instance().store(name="train_schema", node=TrainConfig)
+    register_configs()
     with initialize_config_dir(str(conf_dir() / "train"), version_base="1.3"):
         cfg = compose("train", overrides=[f"recipe={recipe}"])
     return dataclasses.asdict(OmegaConf.to_object(cfg))

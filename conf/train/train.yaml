@@ -8,7 +8,7 @@ defaults:
   - train_schema
   - _self_
   - recipe: null
-  - override hydra/job_logging: stdout
+  - override hydra/job_logging: ippbench  # library messages on stderr (ippbench.shell)
 
 planner: rl_ours
 total_timesteps: 200000

@@ -23,7 +23,13 @@ from pathlib import Path
 
 from ippbench.errors import IppbenchError
 from ippbench.resources import conf_dir
-from ippbench.shell import check_hydra_args, hydra_errors_raised, is_empty_dir, remove_empty_dirs
+from ippbench.shell import (
+    check_hydra_args,
+    hydra_errors_raised,
+    is_empty_dir,
+    register_job_logging,
+    remove_empty_dirs,
+)
 
 
 def _task(cfg) -> None:
@@ -51,12 +57,20 @@ def _task(cfg) -> None:
     print(f"policy written to {path} (config and seed in {path.with_suffix('.yaml')})")
 
 
-def train_app(args: list[str]) -> None:
-    """Compose ``conf/train/train.yaml`` with Hydra overrides ``args`` and train."""
-    import hydra
+def register_configs() -> None:
+    """Store the train schema (``train_schema``) and the CLI's job logging in Hydra's
+    ConfigStore, which ``conf/train/train.yaml`` needs to compose."""
     from hydra.core.config_store import ConfigStore
 
     from ippbench.planners.ppo.train import TrainConfig
+
+    ConfigStore.instance().store(name="train_schema", node=TrainConfig)
+    register_job_logging()
+
+
+def train_app(args: list[str]) -> None:
+    """Compose ``conf/train/train.yaml`` with Hydra overrides ``args`` and train."""
+    import hydra
 
     conf = conf_dir() / "train"
     if not (conf / "train.yaml").is_file():
@@ -64,7 +78,7 @@ def train_app(args: list[str]) -> None:
                             "ippbench (pip install ippbench, or pip install -e . in its "
                             "source tree)")
     check_hydra_args(args, "train")
-    ConfigStore.instance().store(name="train_schema", node=TrainConfig)
+    register_configs()
     argv = sys.argv
     sys.argv = ["ippbench train", *args]
     try:

@@ -46,6 +46,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import logging
 import math
 import random
 import shutil
@@ -70,6 +71,8 @@ from ippbench.planners.ppo.warmstart import (
     collect_demonstrations,
 )
 from ippbench.threads import one_blas_thread
+
+log = logging.getLogger(__name__)
 
 #: planner -> (formulation, [(mission config, protocol config)], feature types)
 TRAINING_DISTRIBUTIONS: dict[str, tuple[str, list[tuple[str, str]], list[str]]] = {
@@ -381,7 +384,7 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
                 logger.record(f"eval/{k}", v)
         if cfg.progress:
             msg = ", ".join(f"{k} {v:.3f}" for k, v in res.items())
-            print(f"[{cfg.planner}] step {n}: eval {msg}", file=sys.stderr, flush=True)
+            log.info("[%s] step %d: eval %s", cfg.planner, n, msg)
         return res
 
     class Progress(BaseCallback):
@@ -624,8 +627,7 @@ def warm_start(model, cfg: TrainConfig) -> dict[str, Any]:
     stats.update(teacher=cfg.warmstart_teacher, collect_s=round(t1 - t0, 1),
                  clone_s=round(time.perf_counter() - t1, 1))
     if cfg.progress:
-        print(f"[{cfg.planner}] warm start from {cfg.warmstart_teacher}: {stats}",
-              file=sys.stderr, flush=True)
+        log.info("[%s] warm start from %s: %s", cfg.planner, cfg.warmstart_teacher, stats)
     return stats
 
 
