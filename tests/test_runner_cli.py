@@ -88,15 +88,14 @@ def test_resume_and_extend(capsys, tmp_path):
     pd.testing.assert_frame_equal(st1[st1["mission_index"] < 2].reset_index(drop=True), st0)
 
 
-def test_resume_line_is_logged_once_on_stderr(tmp_path):
+def test_resume_line_is_logged_once_on_stderr(capsys, tmp_path):
     """Library messages are log records; the command line shows each once, on stderr, in a
     fresh process as a user runs it (the dispatcher's logging and the Hydra job's are one
     configuration, ippbench.shell.LOGGING), and keeps stdout for the results."""
+    _, err = run_ok(capsys, tmp_path, "n_missions=1")  # the first run, in-process
+    assert "resuming" not in err
     cmd = [sys.executable, "-m", "ippbench.cli", "run", f"results_dir={tmp_path}", *SMALL,
            "n_missions=1"]
-    first = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
-    assert first.returncode == 0, first.stderr
-    assert "resuming" not in first.stdout + first.stderr
     second = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert second.returncode == 0, second.stderr
     assert second.stderr.count("resuming") == 1, second.stderr
