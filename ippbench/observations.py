@@ -7,11 +7,11 @@ names everything a policy's input and output layers depend on, and checkpoints s
 (:mod:`ippbench.planners.ppo.checkpoint`).
 
 Observation (``S = obs_size``):
-    ``grid``: the formulation's state channels (:meth:`Formulation.state`) scaled to O(1)
-    (variances divided by the prior variance ``σ_f²``, entropies by ``log K``), resampled
-    from the ``G×G`` map grid to ``S×S`` by area averaging (exact 2×2 average pooling for
-    ``G = 32, S = 16``; piecewise-constant upsampling when ``G < S``), plus optionally a
-    one-hot ``pose`` channel marking the UAV's cell. float32.
+    ``grid``: the formulation's state channels (:meth:`~ippbench.formulations.Formulation.state`)
+    scaled to O(1) (variances divided by the prior variance ``σ_f²``, entropies by ``log K``),
+    resampled from the ``G×G`` map grid to ``S×S`` by area averaging (exact 2×2 average
+    pooling for ``G = 32, S = 16``; piecewise-constant upsampling when ``G < S``), plus
+    optionally a one-hot ``pose`` channel marking the UAV's cell. float32.
 
     * ``ours``: ``(p_I, H/H_0[, pose])`` for both feature types.
     * ``prev`` continuous (prev-C): ``(mean, variance/σ_f²[, pose])``.
