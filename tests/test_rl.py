@@ -449,3 +449,20 @@ def test_truncated_resume_file_is_one_error(trained, tmp_path):
     (out / "resume.zip").write_bytes(data[: len(data) // 3])
     with pytest.raises(IppbenchError, match=r"cannot resume from .*resume\.zip'?: it is damaged"):
         train(tiny_config(out, total_timesteps=384, resume=True))
+
+
+def test_held_out_evaluation_leaves_empty_roi_missions_out(monkeypatch):
+    """A held-out mission with an empty area of interest has II = NaN; the evaluation means
+    (which keep_best selects by) skip it and count it, instead of turning NaN."""
+    import ippbench.episode
+    from ippbench.episode import EpisodeResult
+    from ippbench.planners.ppo.train import TrainConfig, evaluate
+    from ippbench.resources import package_path
+
+    values = iter([0.2, float("nan"), 0.4])
+    monkeypatch.setattr(ippbench.episode, "run_episode",
+                        lambda *a, **k: EpisodeResult({"ii": next(values)}))
+    cfg = TrainConfig(planner="rl_base_d", n_eval_missions=3)
+    out = evaluate(package_path("ippbench.planners", "checkpoints", "rl_base_d.pt"), cfg)
+    assert out["ii"] == pytest.approx(0.3) and out["ii_discrete"] == pytest.approx(0.3)
+    assert out["n_unscored"] == 1

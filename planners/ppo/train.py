@@ -298,7 +298,10 @@ def evaluate(checkpoint: Path, cfg: TrainConfig) -> dict[str, float]:
     """Mean information integral of the policy in ``checkpoint`` on held-out missions.
 
     Mission ``i`` is mission ``i // n_sources`` of source ``i % n_sources`` under root seed
-    ``10_000 + seed``; each runs with the mission's own belief via ``run_episode``.
+    ``10_000 + seed``; each runs with the mission's own belief via ``run_episode``. A
+    mission whose true area of interest is empty has no II (NaN; a Varying ``f_th`` near
+    the top of its range can do that) and is left out of the means, as the results'
+    summaries leave it out; ``n_unscored`` counts such missions.
     """
     from ippbench.episode import run_episode
     from ippbench.formulations import make_formulation
@@ -318,8 +321,13 @@ def evaluate(checkpoint: Path, cfg: TrainConfig) -> dict[str, float]:
                                                              **formulation_params(cfg)),
                           mission_seed(*key, "sensor"), mission_seed(*key, "planner"))
         per.setdefault(spec.feature, []).append(float(res.summary["ii"]))
-    out = {"ii": float(np.mean([v for vs in per.values() for v in vs])) if per else float("nan")}
-    out.update({f"ii_{f}": float(np.mean(v)) for f, v in per.items()})
+    def mean(values: list[float]) -> float:
+        scored = [v for v in values if math.isfinite(v)]
+        return float(np.mean(scored)) if scored else float("nan")
+
+    out = {"ii": mean([v for vs in per.values() for v in vs])}
+    out.update({f"ii_{f}": mean(v) for f, v in per.items()})
+    out["n_unscored"] = sum(not math.isfinite(v) for vs in per.values() for v in vs)
     return out
 
 
@@ -421,7 +429,8 @@ def copy_checkpoint(src: Path, dst: Path) -> None:
 
 def write_eval_row(path: Path, row: dict[str, Any]) -> None:
     new = not path.is_file()
-    fields = ["num_timesteps", "wall_time_s", "ii", "ii_continuous", "ii_discrete"]
+    fields = ["num_timesteps", "wall_time_s", "ii", "ii_continuous", "ii_discrete",
+              "n_unscored"]
     with open(path, "a", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
         if new:
