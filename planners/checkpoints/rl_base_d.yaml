@@ -35,62 +35,64 @@ train_config:
   warmstart_epochs: 10
   beta: 1.0
   undecided_margin: 0.05
+  normalise: step
   seed: 0
-  out_dir: /tmp/e1_relu
+  out_dir: /work/train_runs/rl_base_d
   export_dir: null
   eval_every_steps: 50000
+  resume_every_steps: 5000
   n_eval_missions: 24
   keep_best: true
-  resume: true
+  resume: false
   progress: false
   torch_threads: 1
 training:
   num_timesteps: 450560
-  wall_time_s: 2401.204
+  wall_time_s: 3477.608
   eval:
   - num_timesteps: 50176
-    wall_time_s: 258.116
-    ii: 0.13188888050216477
-    ii_discrete: 0.13188888050216477
+    wall_time_s: 397.732
+    ii: 0.2425415836798627
+    ii_discrete: 0.2425415836798627
   - num_timesteps: 100352
-    wall_time_s: 454.953
-    ii: 0.1392328233881036
-    ii_discrete: 0.1392328233881036
+    wall_time_s: 804.697
+    ii: 0.26680940750859117
+    ii_discrete: 0.26680940750859117
   - num_timesteps: 150528
-    wall_time_s: 687.656
-    ii: 0.16388061890216418
-    ii_discrete: 0.16388061890216418
+    wall_time_s: 1168.949
+    ii: 0.259620876596432
+    ii_discrete: 0.259620876596432
   - num_timesteps: 200704
-    wall_time_s: 938.124
-    ii: 0.1677950749675922
-    ii_discrete: 0.1677950749675922
+    wall_time_s: 1661.762
+    ii: 0.27158429346629603
+    ii_discrete: 0.27158429346629603
   - num_timesteps: 250880
-    wall_time_s: 1173.158
-    ii: 0.17564232993572337
-    ii_discrete: 0.17564232993572337
+    wall_time_s: 2155.954
+    ii: 0.2673138056630047
+    ii_discrete: 0.2673138056630047
   - num_timesteps: 300032
-    wall_time_s: 1369.982
-    ii: 0.17515549104306527
-    ii_discrete: 0.17515549104306527
+    wall_time_s: 2561.486
+    ii: 0.2751813496909861
+    ii_discrete: 0.2751813496909861
   - num_timesteps: 350208
-    wall_time_s: 1688.734
-    ii: 0.17726409704385748
-    ii_discrete: 0.17726409704385748
+    wall_time_s: 2868.305
+    ii: 0.2801115547100131
+    ii_discrete: 0.2801115547100131
   - num_timesteps: 400384
-    wall_time_s: 2023.341
-    ii: 0.17303038299539733
-    ii_discrete: 0.17303038299539733
+    wall_time_s: 3180.964
+    ii: 0.2804967777046517
+    ii_discrete: 0.2804967777046517
   - num_timesteps: 450560
-    wall_time_s: 2401.204
-    ii: 0.1718008769415289
-    ii_discrete: 0.1718008769415289
+    wall_time_s: 3477.608
+    ii: 0.273651799165048
+    ii_discrete: 0.273651799165048
   selected:
-    num_timesteps: 350208
-    ii: 0.17726409704385748
+    num_timesteps: 400384
+    ii: 0.2804967777046517
     rule: highest held-out eval II
-  steps_per_s: 187.6
+  steps_per_s: 129.6
 code_version:
   ippbench: 0.1.0
   git:
-    commit: 258cbddf99f54967243d2fe7cc9ea2a7b790fea0
-    dirty: true
+    commit: 0c02fa9e412e36b43d6f38d2d3c3235e647ae953
+    dirty: false
