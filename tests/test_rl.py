@@ -466,3 +466,22 @@ def test_held_out_evaluation_leaves_empty_roi_missions_out(monkeypatch):
     out = evaluate(package_path("ippbench.planners", "checkpoints", "rl_base_d.pt"), cfg)
     assert out["ii"] == pytest.approx(0.3) and out["ii_discrete"] == pytest.approx(0.3)
     assert out["n_unscored"] == 1
+
+
+def test_training_curve_is_drawn_beside_the_policy(tmp_path):
+    """The curve figure plots the record's evaluations: one point per evaluation."""
+    import matplotlib.image
+    import yaml
+
+    from ippbench.planners.ppo.curves import plot_training_curve
+
+    record = {"planner": "rl_ours", "seed": 0, "training": {
+        "eval": [{"num_timesteps": 50_000 * (i + 1), "ii": 0.1 + 0.01 * i,
+                  "ii_continuous": 0.2, "ii_discrete": 0.05 * i} for i in range(4)],
+        "selected": {"num_timesteps": 150_000, "ii": 0.12}}}
+    run_yaml = tmp_path / "rl_ours.yaml"
+    run_yaml.write_text(yaml.safe_dump(record))
+    png = plot_training_curve(run_yaml)
+    assert png == tmp_path / "rl_ours.png"
+    h, w, _ = matplotlib.image.imread(png).shape
+    assert (w, h) == (600, 384)  # 5 x 3.2 inches at 120 dpi

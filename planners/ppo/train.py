@@ -454,6 +454,10 @@ def write_run_yaml(ckpt: Path, cfg: TrainConfig, training: dict[str, Any]) -> Pa
     tmp = path.with_name(path.name + ".tmp")
     tmp.write_text(OmegaConf.to_yaml(OmegaConf.create(json.loads(json.dumps(doc)))))
     tmp.replace(path)
+    if training.get("eval"):
+        from ippbench.planners.ppo.curves import plot_training_curve
+
+        plot_training_curve(path)  # <planner>.png: held-out II against env steps
     return path
 
 
