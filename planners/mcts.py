@@ -77,7 +77,6 @@ import numpy as np
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import MissionSpec, PlanningContext
 from ippbench.planner import Planner
-from ippbench.planners.greedy import one_step_rewards
 from ippbench.planners.objectives import (
     check_objective,
     opportunity_rate,
@@ -206,30 +205,26 @@ class MCTSPlanner(Planner):
         return lambda a: scores[a][i]
 
     def _scores(self, ctx: PlanningContext, node: Node) -> dict[int, tuple[object, float, float]]:
-        """Look-ahead view (``None`` until needed), objective value and reward rate of every
-        valid action at ``node`` (computed once per node)."""
+        """Look-ahead view, objective value and reward rate of every valid action at
+        ``node`` (computed once, batched).
+
+        The views come from one ``simulate_many`` call, because most scored nodes go on to
+        create several children from them; scoring with ``simulate_paths`` and simulating
+        each created child again was measured slower (100 simulations: about one
+        ``simulate`` per created child on top of the scoring).
+        """
         if node.scores is None:
-            if self._sample:  # the sampled outcome of each edge is drawn here, in order
-                sites = [ctx.sites(int(a), node.position) for a in node.valid]
+            sites = [ctx.sites(int(a), node.position) for a in node.valid]
+            if self._sample:
                 views = node.view.simulate_many(sites, self.rng)
-                r = self.formulation.rewards(node.view, views)
-            else:  # one batched look-ahead; a child's view is built when it is created
-                r = one_step_rewards(ctx, self.formulation, node.valid, node.view,
-                                     node.position)
-                views = [None] * len(node.valid)
+            else:
+                views = node.view.simulate_many(sites)
+            r = self.formulation.rewards(node.view, views)
             value = self._value(r, node.valid, node.budget_left_s)
             rate = r / self.spec.action_costs_s[node.valid]
             node.scores = {int(a): (v, float(x), float(y))
                            for a, v, x, y in zip(node.valid, views, value, rate, strict=True)}
         return node.scores
-
-    def _view(self, ctx: PlanningContext, node: Node, a: int):
-        """The look-ahead view after action ``a`` at ``node`` (built once, then kept)."""
-        view, value, rate = node.scores[a]
-        if view is None:
-            view = node.view.simulate(ctx.sites(a, node.position))
-            node.scores[a] = (view, value, rate)
-        return view
 
     def _child(self, node: Node, a: int, view, reward: float) -> Node:
         child = self._node(view, self.spec.destination(node.position, a),
@@ -245,7 +240,8 @@ class MCTSPlanner(Planner):
             a = untried[int(self.rng.integers(len(untried)))]
         else:
             a = max(untried, key=self._greedy_key(scores))
-        return self._child(node, a, self._view(ctx, node, a), scores[a][1])
+        view, r, _ = scores[a]
+        return self._child(node, a, view, r)
 
     def _select(self, node: Node) -> Node:
         kids = list(node.children.values())
@@ -279,7 +275,7 @@ class MCTSPlanner(Planner):
             else:
                 scores = self._scores(ctx, probe)
                 a = max(scores, key=self._greedy_key(scores))
-                view, r = self._view(ctx, probe, a), scores[a][1]
+                view, r, _ = scores[a]
             total += disc * r
             disc *= self.params.gamma
             pos = self.spec.destination(pos, a)
