@@ -115,3 +115,21 @@ def test_one_step_rewards_equal_the_views_rewards(kind):
     views = ctx.belief.simulate_many([ctx.sites(int(a)) for a in valid])
     np.testing.assert_allclose(one_step_rewards(ctx, form, valid, ctx.belief),
                                form.rewards(ctx.belief, views), rtol=1e-12, atol=1e-12)
+
+
+def test_repeated_cells_of_a_segment_are_merged_exactly():
+    """A kf site is its cell: repeats within a segment merge into one site (fewer sites
+    to factorise), and the states equal the unmerged chain of simulate() calls."""
+    from ippbench.maps.gaussian import _merge_repeated_cells
+
+    _, ctx = flown("kf")
+    paths = random_paths(ctx, np.random.default_rng(8))
+    ps, starts = as_path_sites(ctx, paths)
+    merged = _merge_repeated_cells(ps)
+    assert len(merged.sites) < len(ps.sites)  # 1.25 m samples on 1.56 m cells repeat
+    states = ctx.belief.simulate_paths(ps)
+    for b in (0, 3):
+        view = ctx.belief
+        for j in range(paths.shape[1]):
+            view = view.simulate(ctx.sensor.sites(starts[b, j], paths[b, j]))
+        np.testing.assert_allclose(states.variance[b, -1], view.variance, rtol=0, atol=1e-12)

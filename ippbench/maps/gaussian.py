@@ -131,6 +131,9 @@ class GaussianBase:
 class GaussianBelief(GaussianBase):
     """A live Gaussian belief: the base of look-ahead views and the target of updates."""
 
+    #: Whether a site is fully described by its cell (grid filter) rather than its position.
+    sites_are_cells = False
+
     def __init__(self, centres: np.ndarray, lengthscale: float, signal_var: float,
                  prior_mean: float, f_th: float) -> None:
         self.centres = np.asarray(centres, float)
@@ -208,6 +211,8 @@ class KalmanBelief(GaussianBelief):
     over a full mission) and the Cholesky factorisation reads one triangle of ``S`` only.
     """
 
+    sites_are_cells = True
+
     def __init__(self, centres: np.ndarray, lengthscale: float, signal_var: float = 1.0,
                  prior_mean: float = 0.5, f_th: float = 0.5) -> None:
         super().__init__(centres, lengthscale, signal_var, prior_mean, f_th)
@@ -257,6 +262,28 @@ class KalmanBelief(GaussianBelief):
         if not np.shares_memory(out, self._P):  # a BLAS build that copied: keep its result
             self._P = np.ascontiguousarray(out.T)
         self.version += 1
+
+
+def _merge_repeated_cells(paths: PathSites) -> PathSites:
+    """``paths`` with the sites of one segment that fall in the same cell merged into one.
+
+    For a grid filter a site *is* its cell, so ``c`` measurements of one cell with noise
+    variances ``r_i`` inform the covariance exactly as one with ``1 / Σ 1/r_i``; the state at
+    the end of each segment (all a path look-ahead reports) is unchanged, and the per-path
+    factorisation shrinks (samples 1.25 m apart on 1.56 m cells repeat a cell ~17 % of the
+    time).
+    """
+    s = paths.sites
+    key = (paths.path * paths.n_steps + paths.step) * (int(s.cells.max(initial=0)) + 1) + s.cells
+    uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    if len(uniq) == len(key):
+        return paths
+    # each site enters the factorisation with noise r_i + JITTER, so the merged site gets
+    # r + JITTER = 1 / Σ 1/(r_i + JITTER): the same regularised model, not just the same model
+    precision = np.bincount(inverse, weights=1.0 / (s.noise_var + JITTER), minlength=len(uniq))
+    merged = Sites(s.cells[first], s.xy[first], 1.0 / precision - JITTER, s.frac[first])
+    return PathSites(merged, paths.path[first], paths.step[first], paths.n_paths,
+                     paths.n_steps)
 
 
 class GPBelief(GaussianBelief):
@@ -422,7 +449,10 @@ class GaussianView(ViewOfBelief, GaussianBase):
 
     def simulate_paths(self, paths: PathSites) -> BeliefArrays:
         self._check()
-        base, k, sites = self.base, self.n_simulated, paths.sites
+        base = self.base
+        if base.sites_are_cells:
+            paths = _merge_repeated_cells(paths)
+        k, sites = self.n_simulated, paths.sites
         B, H = paths.n_paths, paths.n_steps
         per_path = np.bincount(paths.path, minlength=B)
         K = int(per_path.max(initial=0))
