@@ -17,7 +17,9 @@ train_config:
   max_grad_norm: 0.5
   obs_size: 16
   pose_channel: true
+  egocentric: false
   reward_scale: null
+  reward_objective: step
   discrete_reward_weight: null
   cnn_channels:
   - 16
@@ -28,12 +30,17 @@ train_config:
   head_units:
   - 64
   activation: tanh
+  warmstart_steps: 0
+  warmstart_teacher: greedy
+  warmstart_epochs: 10
   beta: 1.0
   undecided_margin: 0.05
+  normalise: step
   seed: 0
-  out_dir: /tmp/tr8/rl_ours
+  out_dir: /work/train_runs/rl_ours
   export_dir: null
   eval_every_steps: 50000
+  resume_every_steps: 5000
   n_eval_missions: 24
   keep_best: true
   resume: false
@@ -41,85 +48,99 @@ train_config:
   torch_threads: 1
 training:
   num_timesteps: 700416
-  wall_time_s: 1831.415
+  wall_time_s: 4535.862
   eval:
   - num_timesteps: 50176
-    wall_time_s: 122.288
-    ii: 0.12701015928783274
-    ii_continuous: 0.17336758636802962
-    ii_discrete: 0.08065273220763587
+    wall_time_s: 346.043
+    ii: 0.11683745645623142
+    ii_continuous: 0.11164578303450733
+    ii_discrete: 0.1215964904261451
+    n_unscored: 1
   - num_timesteps: 100352
-    wall_time_s: 248.644
-    ii: 0.15865475141492513
-    ii_continuous: 0.17749096347439322
-    ii_discrete: 0.13981853935545704
+    wall_time_s: 720.083
+    ii: 0.1934046957998394
+    ii_continuous: 0.20508482993931543
+    ii_discrete: 0.18269790617198645
+    n_unscored: 1
   - num_timesteps: 150528
-    wall_time_s: 378.403
-    ii: 0.1688262993352777
-    ii_continuous: 0.19783888359871535
-    ii_discrete: 0.13981371507184004
+    wall_time_s: 1161.585
+    ii: 0.2745637858339042
+    ii_continuous: 0.3080039851211267
+    ii_discrete: 0.2439102698206169
+    n_unscored: 1
   - num_timesteps: 200704
-    wall_time_s: 520.584
-    ii: 0.1801043435550258
-    ii_continuous: 0.2048436435191389
-    ii_discrete: 0.15536504359091274
+    wall_time_s: 1614.689
+    ii: 0.24892186033204303
+    ii_continuous: 0.2640481286527999
+    ii_discrete: 0.2350561143713492
+    n_unscored: 1
   - num_timesteps: 250880
-    wall_time_s: 649.132
-    ii: 0.17615102770957047
-    ii_continuous: 0.20590733195398672
-    ii_discrete: 0.14639472346515423
+    wall_time_s: 1928.448
+    ii: 0.2700618627488144
+    ii_continuous: 0.30376590000616005
+    ii_discrete: 0.23916649526291425
+    n_unscored: 1
   - num_timesteps: 300032
-    wall_time_s: 779.926
-    ii: 0.1682522232670697
-    ii_continuous: 0.1954538222957125
-    ii_discrete: 0.14105062423842687
+    wall_time_s: 2204.638
+    ii: 0.29952583301143065
+    ii_continuous: 0.34806646963184135
+    ii_discrete: 0.25503024944272096
+    n_unscored: 1
   - num_timesteps: 350208
-    wall_time_s: 910.953
-    ii: 0.1847985892672954
-    ii_continuous: 0.21270017906316738
-    ii_discrete: 0.15689699947142347
+    wall_time_s: 2462.691
+    ii: 0.3126824746222111
+    ii_continuous: 0.37532200224448536
+    ii_discrete: 0.25526290763512627
+    n_unscored: 1
   - num_timesteps: 400384
-    wall_time_s: 1036.536
-    ii: 0.17775859781455047
-    ii_continuous: 0.19734606488586134
-    ii_discrete: 0.1581711307432396
+    wall_time_s: 2866.091
+    ii: 0.3055313572341495
+    ii_continuous: 0.3636724944309998
+    ii_discrete: 0.2522353148037033
+    n_unscored: 1
   - num_timesteps: 450560
-    wall_time_s: 1159.698
-    ii: 0.18535689894991914
-    ii_continuous: 0.20342123184022756
-    ii_discrete: 0.16729256605961065
+    wall_time_s: 3201.996
+    ii: 0.32562819815982263
+    ii_continuous: 0.38267600127431806
+    ii_discrete: 0.27333437863820187
+    n_unscored: 1
   - num_timesteps: 500736
-    wall_time_s: 1291.143
-    ii: 0.1933262127112492
-    ii_continuous: 0.20905840341293977
-    ii_discrete: 0.17759402200955862
+    wall_time_s: 3536.703
+    ii: 0.32263275418419035
+    ii_continuous: 0.359842742389094
+    ii_discrete: 0.2885235983296954
+    n_unscored: 1
   - num_timesteps: 550912
-    wall_time_s: 1419.178
-    ii: 0.19046779897408458
-    ii_continuous: 0.20336088929226773
-    ii_discrete: 0.1775747086559014
+    wall_time_s: 3789.344
+    ii: 0.3227952057383105
+    ii_continuous: 0.3955047770372613
+    ii_discrete: 0.256144765380939
+    n_unscored: 1
   - num_timesteps: 600064
-    wall_time_s: 1545.937
-    ii: 0.19410693153322156
-    ii_continuous: 0.21209807247471046
-    ii_discrete: 0.17611579059173268
+    wall_time_s: 4053.53
+    ii: 0.29863923630303235
+    ii_continuous: 0.3356156706711323
+    ii_discrete: 0.2647441714656075
+    n_unscored: 1
   - num_timesteps: 650240
-    wall_time_s: 1685.385
-    ii: 0.18676116097393095
-    ii_continuous: 0.20494219801577754
-    ii_discrete: 0.16858012393208432
+    wall_time_s: 4312.237
+    ii: 0.30041084118535494
+    ii_continuous: 0.3394775334934658
+    ii_discrete: 0.2645997065695867
+    n_unscored: 1
   - num_timesteps: 700416
-    wall_time_s: 1831.415
-    ii: 0.1909906015313897
-    ii_continuous: 0.21253304153097755
-    ii_discrete: 0.16944816153180184
+    wall_time_s: 4535.862
+    ii: 0.3261560171669667
+    ii_continuous: 0.3832747613039765
+    ii_discrete: 0.27379716837470774
+    n_unscored: 1
   selected:
-    num_timesteps: 600064
-    ii: 0.19410693153322156
+    num_timesteps: 700416
+    ii: 0.3261560171669667
     rule: highest held-out eval II
-  steps_per_s: 382.4
+  steps_per_s: 154.4
 code_version:
   ippbench: 0.1.0
   git:
-    commit: 9a7c98622b3385909ca821cd90a734d22062b1ca
-    dirty: false
+    commit: null
+    dirty: null
