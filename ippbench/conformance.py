@@ -100,6 +100,18 @@ def _episode(cls: type, params: Mapping[str, Any], feature: str, formulation: st
                        planner_seed), mission
 
 
+def _started(cls: type, params: Mapping[str, Any], feature: str, formulation: str,
+             index: int, sensor_seed: int, planner_seed: int):
+    """Mission ``index`` of ``feature`` reset with ``sensor_seed``, and a fresh planner reset
+    on it with ``planner_seed``: ``(mission, planner, ctx)``, for checks that step by hand."""
+    mission = small_mission(feature, index)
+    planner = cls(**params)
+    ctx = mission.reset(seed=sensor_seed)
+    planner.reset(mission.spec, make_formulation(formulation, mission.spec),
+                  np.random.default_rng(planner_seed))
+    return mission, planner, ctx
+
+
 # --- the checks: each raises CheckFailed (or whatever the planner raised) -----------------
 def check_valid_actions_and_budget(cls: type, params: Mapping[str, Any] | None = None,
                                    formulation: str = "ours") -> None:
@@ -107,11 +119,7 @@ def check_valid_actions_and_budget(cls: type, params: Mapping[str, Any] | None =
     and a whole mission of each supported feature type never exceeds the budget."""
     params = dict(params or {})
     for feature in supported_features(cls):
-        mission = small_mission(feature, 1)
-        planner = cls(**params)
-        ctx = mission.reset(seed=1)
-        planner.reset(mission.spec, make_formulation(formulation, mission.spec),
-                      np.random.default_rng(3))
+        mission, planner, ctx = _started(cls, params, feature, formulation, 1, 1, 3)
         n = 0
         while not mission.done:
             a = planner.plan(ctx)
@@ -177,11 +185,7 @@ def check_plan_does_not_mutate_belief(cls: type, params: Mapping[str, Any] | Non
     """``plan`` leaves the live belief as it found it (look-ahead uses ``simulate``)."""
     params = dict(params or {})
     for feature in supported_features(cls):
-        mission = small_mission(feature, 2)
-        planner = cls(**params)
-        ctx = mission.reset(seed=2)
-        planner.reset(mission.spec, make_formulation(formulation, mission.spec),
-                      np.random.default_rng(0))
+        mission, planner, ctx = _started(cls, params, feature, formulation, 2, 2, 0)
         for step in range(3):
             if mission.done:
                 break
