@@ -12,6 +12,8 @@ Checks, on missions of a calibration root seed (never the evaluation seeds 0-5):
 4. **How sensitive the coverage baseline is**: its II against lane spacing.
 5. **Paired differences** behind the paper's claims (greedy − coverage, MCTS − greedy,
    ours − prev), II ×100 with a 95 % bootstrap interval, on the same missions.
+6. **The ablations that keep an option** (README "Options"): the named variant configs
+   ``conf/planner/greedy_raw.yaml`` and ``mcts_reference.yaml`` against the defaults.
 
 Usage (repository root, venv active)::
 
@@ -42,6 +44,7 @@ from ippbench.formulations import make_formulation
 from ippbench.missions.builders import build_mission
 from ippbench.missions.sampler import load_mission_config, load_protocol_config
 from ippbench.registry import registry
+from ippbench.resources import conf_dir
 from ippbench.seeding import mission_seed
 from ippbench.threads import one_blas_thread
 
@@ -66,13 +69,28 @@ GREEDY_PREV = Variant("greedy (prev)", "greedy", "prev")
 COVERAGE = Variant("coverage", "coverage")
 COVERAGE_FIT = Variant("coverage (fit_budget)", "coverage", params=(("fit_budget", True),))
 MCTS = Variant("mcts", "mcts")
-MAP_VARIANTS = (GREEDY, GREEDY_H0, GREEDY_PREV, COVERAGE, COVERAGE_FIT)
+
+
+def config_variant(label: str, config: str) -> Variant:
+    """The variant of the planner config ``conf/planner/<config>.yaml`` (its ``params``)."""
+    import yaml
+
+    doc = yaml.safe_load((conf_dir() / "planner" / f"{config}.yaml").read_text())
+    planner = next(d for d in doc["defaults"] if d != "_self_")
+    return Variant(label, planner, params=tuple(sorted(doc.get("params", {}).items())))
+
+
+GREEDY_RAW = config_variant("greedy (greedy_raw)", "greedy_raw")
+MCTS_REFERENCE = config_variant("mcts (mcts_reference)", "mcts_reference")
+MAP_VARIANTS = (GREEDY, GREEDY_H0, GREEDY_PREV, GREEDY_RAW, COVERAGE, COVERAGE_FIT)
 LANES = (1, 2, 3, 4)
 #: (label, A, B) of the paired differences A − B.
 PAIRS = (("greedy − coverage", GREEDY, COVERAGE),
          ("mcts − greedy", MCTS, GREEDY),
          ("greedy: ours − prev", GREEDY, GREEDY_PREV),
-         ("greedy: ours-H0 − prev", GREEDY_H0, GREEDY_PREV))
+         ("greedy: ours-H0 − prev", GREEDY_H0, GREEDY_PREV),
+         ("greedy − greedy_raw", GREEDY, GREEDY_RAW),
+         ("mcts − mcts_reference", MCTS, MCTS_REFERENCE))
 CELLS = (("continuous", "static"), ("continuous", "varying"), ("discrete", "static"),
          ("discrete", "varying"))
 
@@ -222,7 +240,8 @@ def main(argv: list[str] | None = None) -> str:
     tasks += [(v, m, "static", args.seed, i, overrides) for m in ("continuous", "discrete")
               for v in lane_variants for i in idx]
     if not args.no_mcts:
-        tasks += [(MCTS, m, p, args.seed, i, overrides) for m, p in CELLS for i in idx]
+        tasks += [(v, m, p, args.seed, i, overrides) for v in (MCTS, MCTS_REFERENCE)
+                  for m, p in CELLS for i in idx]
     t0 = time.perf_counter()
     rows = run_all(tasks, args.jobs)
     wall = time.perf_counter() - t0

@@ -26,7 +26,7 @@ the move leaves the waypoint lattice or does not fit the remaining budget):
     (the belief is unchanged), the step charges the shortest move's flight time
     (``min(spec.action_costs_s)``) to the budget, and its formulation reward is
     ``-invalid_action_penalty`` (:data:`INVALID_ACTION_PENALTY`), scaled like any reward
-    (``reward_scale``, ``feature_weights``, the ``integral`` budget share);
+    (``reward_scale``, ``feature_weights``);
     ``info["invalid_action"]`` is True. Why this rule:
 
     * The budget still binds: every step, refused or flown, costs at least the shortest
@@ -67,8 +67,6 @@ from ippbench.missions.sampler import MissionSampler
 from ippbench.observations import build_observation, observation_signature, observation_space
 from ippbench.threads import one_blas_thread
 
-#: Training rewards :class:`IPPEnv` can pay (see its ``reward_objective``).
-REWARD_OBJECTIVES = ("step", "integral")
 #: What :meth:`IPPEnv.step` does with a masked action (see the module docstring). A refusal
 #: costs the shortest move's flight time: then no step is cheaper than a move, so the
 #: budget bounds the episode length whatever the agent plays.
@@ -79,8 +77,8 @@ INVALID_ACTION_RULES = ("refuse", "raise")
 #: (1.7) and well below it elsewhere (4.6 to 29), so it does not swamp the return.
 INVALID_ACTION_PENALTY = 2.0
 
-__all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES", "REWARD_OBJECTIVES",
-           "IPPEnv", "default_reward_scale"]
+__all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES", "IPPEnv",
+           "default_reward_scale"]
 
 
 def default_reward_scale(n_cells: int) -> float:
@@ -108,8 +106,6 @@ class IPPEnv(gym.Env):
         formulation: ``"ours"`` or ``"prev"``.
         obs_size: Side ``S`` of the observation grid.
         pose_channel: Append a one-hot UAV-position channel to the grid.
-        egocentric: UAV-centred observation grid (see
-            :func:`~ippbench.observations.build_observation`).
         reward_scale: Multiplier of the formulation reward (default:
             :func:`default_reward_scale` of the probe mission's grid).
         feature_weights: Extra reward multiplier per feature type (``{"discrete": 8.0}``;
@@ -117,12 +113,6 @@ class IPPEnv(gym.Env):
             discrete mission is about 8x smaller than a continuous one's (see
             :func:`default_reward_scale`), so without it the continuous missions dominate
             PPO's batch-normalised advantages and the value loss.
-        reward_objective: ``"step"`` (the formulation's reward per step, eq. 6) or
-            ``"integral"``: each step's reward times ``(b − c/2)/B``, the share of the
-            mission the new information is held for (budget ``b`` left before a move of
-            ``c`` seconds, mission budget ``B``; :mod:`ippbench.planners.objectives`' integral
-            objective). The II integrates uncertainty over the budget, so it pays for
-            information early; a plain sum of step rewards pays only for the final map.
         formulation_params: Extra formulation arguments (``normalise`` for ours; ``beta``,
             ``undecided_margin`` for prev).
         probe_seed: Seed of the probe mission that fixes the spaces.
@@ -144,10 +134,8 @@ class IPPEnv(gym.Env):
 
     def __init__(self, sampler: Callable[[np.random.Generator | int], Mission] | None = None,
                  formulation: str = "ours", obs_size: int = 16, pose_channel: bool = True,
-                 egocentric: bool = False,
                  reward_scale: float | None = None,
                  feature_weights: dict[str, float] | None = None,
-                 reward_objective: str = "step",
                  formulation_params: dict[str, Any] | None = None,
                  probe_seed: int = 0, invalid_action: str = "refuse",
                  invalid_action_penalty: float = INVALID_ACTION_PENALTY) -> None:
@@ -169,10 +157,9 @@ class IPPEnv(gym.Env):
         self.formulation_params = dict(formulation_params or {})
         self.obs_size = int(obs_size)
         self.pose_channel = bool(pose_channel)
-        self.egocentric = bool(egocentric)
         probe = self.sampler(np.random.default_rng(probe_seed))
         self.signature = observation_signature(probe.spec, formulation, self.obs_size,
-                                               self.pose_channel, self.egocentric)
+                                               self.pose_channel)
         self.reward_scale = float(reward_scale) if reward_scale is not None \
             else default_reward_scale(probe.spec.grid.n_cells)
         self.feature_weights = {str(k): float(v) for k, v in (feature_weights or {}).items()}
@@ -180,10 +167,6 @@ class IPPEnv(gym.Env):
             if k not in FEATURES or not (math.isfinite(v) and v > 0):
                 raise IppbenchError(f"feature_weights must map {' / '.join(FEATURES)} to a "
                                     f"finite weight > 0, got {k!r}: {v!r}")
-        if reward_objective not in REWARD_OBJECTIVES:
-            raise IppbenchError(f"reward_objective must be one of {list(REWARD_OBJECTIVES)}, "
-                                f"got {reward_objective!r}")
-        self.reward_objective = reward_objective
         self.observation_space = observation_space(self.signature, probe.spec)
         self.action_space = spaces.Discrete(probe.spec.n_actions)
         self.mission: Mission | None = None
@@ -206,7 +189,7 @@ class IPPEnv(gym.Env):
             else:
                 mission = self.sampler(self.np_random)
             sig = observation_signature(mission.spec, self.formulation_name, self.obs_size,
-                                        self.pose_channel, self.egocentric)
+                                        self.pose_channel)
             if sig != self.signature:
                 raise IppbenchError(
                     f"mission {mission.spec.feature}/{mission.spec.protocol}#"
@@ -262,12 +245,11 @@ class IPPEnv(gym.Env):
             return self._refuse()
         with one_blas_thread():
             before = self._before
-            budget_before = m.budget_left_s
             m.step(a)
             raw = float(self.formulation.reward(before, m.belief))
             obs = self._observe()
         terminated = m.done
-        return obs, raw * self._scale(budget_before), bool(terminated), False, \
+        return obs, raw * self._scale(), bool(terminated), False, \
             self._info(raw, invalid=False)
 
     def action_masks(self) -> np.ndarray:
@@ -287,21 +269,17 @@ class IPPEnv(gym.Env):
         raw = -self.invalid_action_penalty
         with one_blas_thread():
             obs = self._observe()
-        return obs, raw * self._scale(budget_before), bool(m.done), False, \
+        return obs, raw * self._scale(), bool(m.done), False, \
             self._info(raw, invalid=True)
 
-    def _scale(self, budget_before: float) -> float:
-        """Multiplier of the formulation reward of the step that just ended."""
-        m = self.mission
-        scale = self.reward_scale * self.feature_weights.get(m.spec.feature, 1.0)
-        if self.reward_objective == "integral":  # (b − c/2)/B = mean of budget before/after
-            scale *= 0.5 * (budget_before + m.budget_left_s) / m.spec.budget_s
-        return scale
+    def _scale(self) -> float:
+        """Multiplier of the formulation reward of a step of the current mission."""
+        return self.reward_scale * self.feature_weights.get(self.mission.spec.feature, 1.0)
 
     def _observe(self) -> dict[str, np.ndarray]:
         m = self.mission
         obs = build_observation(self.formulation, m.belief, m.position, m.budget_left_s,
-                                self.obs_size, self.pose_channel, self.egocentric)
+                                self.obs_size, self.pose_channel)
         self._before = BeliefArrays.of(m.belief)
         return obs
 

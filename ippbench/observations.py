@@ -45,7 +45,7 @@ MEAN_BOUND = 5.0
 #: Clip bound of the ``l_GP`` entry (normalised units; the Varying range is [0.15, 0.55]).
 MAX_LENGTHSCALE = 5.0
 
-__all__ = ["MAX_LENGTHSCALE", "MEAN_BOUND", "OBS_FORMAT", "build_observation", "grid_side",
+__all__ = ["MAX_LENGTHSCALE", "MEAN_BOUND", "OBS_FORMAT", "build_observation",
            "observation_signature", "observation_space"]
 
 
@@ -73,18 +73,13 @@ def _vector_layout(formulation: str) -> list[str]:
 
 
 def observation_signature(spec: MissionSpec, formulation: str, obs_size: int,
-                          pose_channel: bool, egocentric: bool = False) -> dict[str, Any]:
+                          pose_channel: bool) -> dict[str, Any]:
     """Everything a policy's input and output layers depend on, as plain data.
 
-    Two missions with equal signatures can be served by the same policy. An egocentric
-    signature (see :func:`build_observation`) has no pose channel but an ``inside`` channel,
-    and says ``"egocentric": True``; map-frame signatures omit the key (as those of policies
-    trained before the option existed do).
+    Two missions with equal signatures can be served by the same policy.
     """
     names, _, _ = _channel_layout(spec, formulation)
-    if egocentric:
-        names, pose_channel = [*names, "inside"], False
-    elif pose_channel:
+    if pose_channel:
         names = [*names, "pose"]
     variant = formulation if formulation == "ours" else \
         ("prev-C" if spec.feature == "continuous" else "prev-D")
@@ -92,21 +87,15 @@ def observation_signature(spec: MissionSpec, formulation: str, obs_size: int,
     return {"format": OBS_FORMAT, "formulation": formulation, "variant": variant,
             "channels": names, "obs_size": int(obs_size), "vector": vec,
             "vector_dim": len(vec), "n_actions": int(spec.n_actions),
-            "pose_channel": bool(pose_channel), **({"egocentric": True} if egocentric else {})}
-
-
-def grid_side(signature: dict[str, Any]) -> int:
-    """Side of the observation grid of ``signature``: ``S``, or ``2S − 1`` egocentric."""
-    s = int(signature["obs_size"])
-    return 2 * s - 1 if signature.get("egocentric") else s
+            "pose_channel": bool(pose_channel)}
 
 
 def observation_space(signature: dict[str, Any], spec: MissionSpec) -> spaces.Dict:
     """The Gymnasium observation space of ``signature`` (bounds per channel)."""
     _, _, bounds = _channel_layout(spec, signature["formulation"])
-    if signature["pose_channel"] or signature.get("egocentric"):
+    if signature["pose_channel"]:
         bounds = [*bounds, (0.0, 1.0)]
-    s = grid_side(signature)
+    s = int(signature["obs_size"])
     lo = np.stack([np.full((s, s), b[0], np.float32) for b in bounds])
     hi = np.stack([np.full((s, s), b[1], np.float32) for b in bounds])
     d = signature["vector_dim"]
@@ -133,8 +122,8 @@ def _resample_matrix(g: int, s: int) -> np.ndarray:
 
 
 def build_observation(formulation: Formulation, belief, position: tuple[int, int],
-                      budget_left_s: float, obs_size: int, pose_channel: bool,
-                      egocentric: bool = False) -> dict[str, np.ndarray]:
+                      budget_left_s: float, obs_size: int,
+                      pose_channel: bool) -> dict[str, np.ndarray]:
     """The observation of a policy at the current belief, lattice pose and budget.
 
     Args:
@@ -143,16 +132,10 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
         position: Lattice index ``(row, col)`` of the UAV.
         budget_left_s: Remaining flight-time budget in seconds.
         obs_size: Side ``S`` of the observation grid.
-        pose_channel: Append a one-hot channel marking the UAV's cell (map frame only).
-        egocentric: Centre the grid on the UAV: the ``S×S`` map is placed in a
-            ``(2S−1)×(2S−1)`` window whose centre cell is the UAV's, so the whole map is in
-            view from any pose; cells outside the terrain are 0 in every map channel, and a
-            last ``inside`` channel is 1 on the terrain, 0 outside. A convolutional policy
-            then sees "what lies in which direction" the same way at every pose.
+        pose_channel: Append a one-hot channel marking the UAV's cell.
 
     Returns:
-        ``{"grid": (C, W, W) float32, "vector": (d,) float32}`` with ``W = S`` (map frame)
-        or ``2S − 1`` (egocentric), fresh arrays.
+        ``{"grid": (C, S, S) float32, "vector": (d,) float32}``, fresh arrays.
     """
     spec = formulation.spec
     pos_m = spec.lattice.position_m(position)
@@ -165,14 +148,7 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
     grid = np.clip(grid, lo, hi)
     xy = np.clip(np.asarray(pos_m) / spec.grid.side_m, 0.0, 1.0 - 1e-9)
     row, col = int(xy[1] * obs_size), int(xy[0] * obs_size)  # the UAV's cell: row = y, col = x
-    if egocentric:
-        s = int(obs_size)
-        window = np.zeros((len(grid) + 1, 2 * s - 1, 2 * s - 1))
-        r0, c0 = s - 1 - row, s - 1 - col  # window index of map cell (0, 0)
-        window[:-1, r0:r0 + s, c0:c0 + s] = grid
-        window[-1, r0:r0 + s, c0:c0 + s] = 1.0
-        grid = window
-    elif pose_channel:
+    if pose_channel:
         pose = np.zeros((1, obs_size, obs_size))
         pose[0, row, col] = 1.0
         grid = np.concatenate([grid, pose])

@@ -3,11 +3,8 @@
 For every valid action, simulate the measurement it would take with the belief's
 look-ahead (expected observations for discrete maps), score it with the formulation's
 reward, divide by the action's flight time (``per_cost``; moves differ in cost), and take
-the best. Deterministic: ties (scores within a relative 1e-9, :func:`~ippbench.planner.first_best`)
-go to the lowest action index. ``objective="integral"`` ranks
-moves by the information-integral objective of :mod:`ippbench.planners.objectives` instead (the
-one-step form of MCTS's objective; with the same ``opportunity`` the two can be compared at
-equal objective).
+the best (the reference greedy). Deterministic: ties (scores within a relative 1e-9,
+:func:`~ippbench.planner.first_best`) go to the lowest action index.
 """
 
 from __future__ import annotations
@@ -18,13 +15,6 @@ import numpy as np
 
 from ippbench.mission import PlanningContext
 from ippbench.planner import Planner, first_best
-from ippbench.planners.objectives import (
-    check_objective,
-    opportunity_rate,
-    resolve_opportunity,
-    step_values,
-    terminal_value,
-)
 from ippbench.sensors import PathSites, Sites
 
 
@@ -74,22 +64,11 @@ class GreedyPlanner(Planner):
     class Params:
         """Greedy hyperparameters."""
 
-        per_cost: bool = True  # objective "rate": rank by reward per second of flight time
-        objective: str = "rate"  # rate | integral (ippbench.planners.objectives)
-        opportunity: float | None = None  # integral: rate of the time left, x the best
-        # one-step rate; None: per feature type (ippbench.planners.objectives.DEFAULT_OPPORTUNITY)
-
-    def validate_params(self) -> None:
-        check_objective(self.params.objective, self.params.opportunity)
+        # rank by reward per second of flight (moves differ in cost); false: by raw reward,
+        # the ablation `planner=greedy_raw` (docs/calibration_report.md)
+        per_cost: bool = True
 
     def plan(self, ctx: PlanningContext) -> int:
-        p = self.params
         valid = np.flatnonzero(ctx.valid_mask)
-        rewards = one_step_scores(ctx, self.formulation, valid, per_cost=False)
-        costs, b = ctx.action_costs_s[valid], float(ctx.budget_left_s)
-        scores = step_values(p.objective, rewards, costs, b, b, p.per_cost)
-        if p.objective == "integral":
-            rho = opportunity_rate(resolve_opportunity(p.opportunity, self.spec.feature),
-                                   rewards / costs)
-            scores = scores + terminal_value(p.objective, rho, b - costs, b)
+        scores = one_step_scores(ctx, self.formulation, valid, per_cost=self.params.per_cost)
         return int(valid[first_best(scores)])

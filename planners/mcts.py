@@ -25,57 +25,39 @@ Every replanning step builds a fresh tree over action sequences from the current
   discrete: expected observations), so every simulated return is the exact value of a path
   that can be flown, and the best one found is the right statistic; ``mean`` averages in
   the poor siblings that exploration visits.
-* **Discrete maps** (``discrete_observations``): by default observations are taken in
-  *expectation*: a look-ahead view counts how often each cell has been observed along the
-  path and reports the exact expected uncertainty after those observations, while
-  ``p_I`` stays the current belief's (its expectation). With ``"sampled"``, one outcome per
-  tree edge is drawn from the predictive distribution with the planner's stream when the
-  child is created, so deeper nodes see sampled posteriors (noisier value estimates; on 6
-  static missions it scored lower II than expected mode; ``backup="max"`` is then an
-  optimistic statistic).
-* **Decision**: the root child with the highest value (``final_action="value"``), or the
-  most visited one (``"visits"``, the "robust child"; ties: higher value).
+* **Discrete maps**: observations are taken in *expectation*: a look-ahead view counts how
+  often each cell has been observed along the path and reports the exact expected
+  uncertainty after those observations, while ``p_I`` stays the current belief's (its
+  expectation).
+* **Decision**: the root child with the highest value (ties: more visits), as the
+  reference.
 
-**Defaults, and why they differ from the reference (100 simulations, depth 5, c = 2,
-γ = 0.95, mean backup).** Measured on 20 paired continuous and 20 discrete static missions
-(root seed 0; the reference run in paper_tables/generated uses seeds 3–5): with depth 5
-and 100 simulations each root action gets about 8 simulations spread over a 12⁴-leaf
-subtree, so its value is
-dominated by the random tail and MCTS scores no better than greedy whatever the rollout
-policy, backup or objective. An exhaustive depth-2 search (144 paths) does beat greedy,
-and depth 2 with 100 simulations and max backup finds the same actions at a tenth of the
-depth-5 cost; depth 3 with 300 simulations is no better. The ``integral`` objective uses a
-per-feature ``opportunity`` (continuous 0.5, discrete 1.0; the measurements are in
-:data:`ippbench.planners.objectives.DEFAULT_OPPORTUNITY`), and ``γ = 1`` because the integral
-objective already weighs later information less. The reference behaviour is
-``depth=5 gamma=0.95 objective=rate backup=mean final_action=visits``.
+**Defaults, and why they differ from the reference** (``planner=mcts_reference``:
+``depth=5 gamma=0.95 epsilon_rollout=0.5 objective=rate backup=mean``). With 100
+simulations at depth 5 each root action gets about 8 simulations spread over a 12⁴-leaf
+subtree, so its value is dominated by the random tail; a depth-2 tree with 100 simulations
+nearly enumerates the 144 two-move paths, and with a deterministic look-ahead the best
+return through a node (``backup="max"``) is the value of a path that can be flown.
+Ranking paths by reward per second (``rate``) ignores *when* information arrives, which
+the II scores, so the default objective is ``integral`` with ``γ = 1`` (the integral already
+weighs later information less). The measured difference between the two is in
+``docs/calibration_report.md`` (``benchmarks/calibration.py``).
 
-**Discrete missions: little for look-ahead to find.** On discrete missions MCTS scores
-about greedy's II whatever the search budget (root seeds 6–8, 30 paired missions per
-protocol, vs greedy: defaults +0.40 / +0.37 static / varying, depth 3 with 300 simulations
-+0.04 / +0.42, sampled observations −1.86 / −0.77). ``benchmarks/headroom_oracle.py``
-shows why: given an *oracle* reward that knows the true ROI, depth-3 MCTS beats greedy by
-+1.04 [+0.47, +1.71] II (20 static missions, root seed 6; depth-3 MCTS under the
-``ours`` reward: −0.02 [−1.20, +1.00]), so the search can exploit
-structure when the reward has it; the occupancy map's cells are independent, so before a
-cell is observed its ``p_I`` is the prior and a look-ahead over the belief has no
-spatial structure to plan towards (footprints of one 12 m camera image per 5 m move also
-overlap heavily, which the one-step rate already handles).
-
-``time_limit_s`` turns the fixed simulation count into an anytime budget (stop when either
-is reached); wall-clock limits make results machine-dependent, so it is off by default.
+**Discrete missions: little for look-ahead to find.** The occupancy map's cells are
+independent, so before a cell is observed its ``p_I`` is the prior and a look-ahead over the
+belief has no spatial structure to plan towards (``benchmarks/headroom_oracle.py`` measures
+how much an oracle reward that knows the true ROI would let the search gain).
 """
 
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ippbench.errors import IppbenchError, check_positive, check_range
-from ippbench.mission import MissionSpec, PlanningContext
+from ippbench.mission import PlanningContext
 from ippbench.planner import Planner
 from ippbench.planners.objectives import (
     check_objective,
@@ -131,15 +113,15 @@ class MCTSPlanner(Planner):
         pw_alpha: float = 0.75
         epsilon_expand: float = 0.2  # random (not best one-step) expansion probability
         epsilon_rollout: float = 1.0  # random (not best one-step) rollout-action probability
-        per_cost: bool = True  # objective "rate": rewards per second of flight time
-        objective: str = "integral"  # rate | integral (ippbench.planners.objectives)
+        # integral: information held to the end of the mission (the II's own accounting);
+        # rate: reward per second of flight (the reference's)
+        objective: str = "integral"
         opportunity: float | None = None  # integral: information rate of the time left after
         # the horizon, x the root's best one-step reward rate; None: per feature type
         # (ippbench.planners.objectives.DEFAULT_OPPORTUNITY: continuous 0.5, discrete 1.0)
-        time_limit_s: float | None = None  # optional anytime wall-clock limit per step
-        discrete_observations: str = "expected"  # expected | sampled (see module docstring)
-        final_action: str = "value"  # value (highest node value) | visits (robust child)
-        backup: str = "max"  # max (best return found through the node) | mean (classic UCT)
+        # max: best return found through the node (the look-ahead is deterministic, so it is
+        # the value of a flyable path); mean: classic UCT (the reference's)
+        backup: str = "max"
 
     def validate_params(self) -> None:
         p = self.params
@@ -154,23 +136,9 @@ class MCTSPlanner(Planner):
         check_range("planner.params.pw_alpha", p.pw_alpha, 0.0, 1.0)
         check_range("planner.params.epsilon_expand", p.epsilon_expand, 0.0, 1.0)
         check_range("planner.params.epsilon_rollout", p.epsilon_rollout, 0.0, 1.0)
-        if p.time_limit_s is not None:
-            check_positive("planner.params.time_limit_s", p.time_limit_s)
         if p.backup not in ("mean", "max"):
             raise IppbenchError(f"planner.params.backup must be 'mean' or 'max', got {p.backup!r}")
-        if p.final_action not in ("value", "visits"):
-            raise IppbenchError("planner.params.final_action must be 'value' or 'visits', "
-                                f"got {p.final_action!r}")
         check_objective(p.objective, p.opportunity)
-        if p.discrete_observations not in ("sampled", "expected"):
-            raise IppbenchError("planner.params.discrete_observations must be 'sampled' or "
-                                f"'expected', got {p.discrete_observations!r}")
-
-    def reset(self, spec: MissionSpec, formulation, rng: np.random.Generator) -> None:
-        super().reset(spec, formulation, rng)
-        # discrete maps need sampled observations; Gaussian views ignore the generator
-        self._sample = spec.feature == "discrete" and \
-            self.params.discrete_observations == "sampled"
 
     # --- tree mechanics --------------------------------------------------------------------
     def _node(self, view, position: np.ndarray, budget: float) -> Node:
@@ -181,11 +149,10 @@ class MCTSPlanner(Planner):
         """Objective value of the formulation ``reward`` of ``actions`` taken with
         ``budget_before`` seconds left (scalars or arrays)."""
         return step_values(self.params.objective, reward, self.spec.action_costs_s[actions],
-                           budget_before, self._b0, self.params.per_cost)
+                           budget_before, self._b0)
 
     def _edge(self, ctx: PlanningContext, node: Node, a: int) -> tuple[object, float]:
-        view = node.view.simulate(ctx.sites(a, node.position),
-                                  self.rng if self._sample else None)
+        view = node.view.simulate(ctx.sites(a, node.position))
         r = self.formulation.reward(node.view, view)
         return view, float(self._value(r, a, node.budget_left_s))
 
@@ -199,8 +166,8 @@ class MCTSPlanner(Planner):
 
     def _greedy_key(self, scores: dict[int, tuple[object, float, float]]):
         """Ranking of moves for expansion and greedy rollout steps: the reward rate under
-        ``integral`` (its step values favour long moves), the step value itself under
-        ``rate`` (so ``per_cost=false`` ranks by raw reward, as before)."""
+        ``integral`` (its step values favour long moves), the step value itself (the same
+        rate) under ``rate``."""
         i = 1 if self.params.objective == "rate" else 2
         return lambda a: scores[a][i]
 
@@ -215,10 +182,7 @@ class MCTSPlanner(Planner):
         """
         if node.scores is None:
             sites = [ctx.sites(int(a), node.position) for a in node.valid]
-            if self._sample:
-                views = node.view.simulate_many(sites, self.rng)
-            else:
-                views = node.view.simulate_many(sites)
+            views = node.view.simulate_many(sites)
             r = self.formulation.rewards(node.view, views)
             value = self._value(r, node.valid, node.budget_left_s)
             rate = r / self.spec.action_costs_s[node.valid]
@@ -317,16 +281,9 @@ class MCTSPlanner(Planner):
             rates = [x[2] for x in self._scores(ctx, root).values()]
             opportunity = resolve_opportunity(self.params.opportunity, self.spec.feature)
             self._rho = opportunity_rate(opportunity, rates)
-        deadline = None if self.params.time_limit_s is None \
-            else time.perf_counter() + self.params.time_limit_s
         for _ in range(int(self.params.n_simulations)):
             self._simulate(ctx, root)
-            if deadline is not None and time.perf_counter() > deadline:
-                break
         kids = sorted(root.children.items())
         b = self.params.backup
-        if self.params.final_action == "visits":
-            best = max(kids, key=lambda kv: (kv[1].n, kv[1].value(b)))
-        else:
-            best = max(kids, key=lambda kv: (kv[1].value(b), kv[1].n))
+        best = max(kids, key=lambda kv: (kv[1].value(b), kv[1].n))
         return int(best[0])

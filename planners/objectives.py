@@ -6,8 +6,8 @@ of budget left after it arrived, so the same ``r`` is worth more early than late
 move costs the information the remaining budget could have gathered meanwhile. Two
 objectives:
 
-* ``rate`` (the reference planners'): ``r / c`` per move of flight time ``c`` (or ``r`` when
-  ``per_cost`` is off); a path's value is the (discounted) sum over its moves.
+* ``rate`` (the reference planners'): ``r / c`` per move of flight time ``c``; a
+  path's value is the (discounted) sum over its moves.
 * ``integral``: each move's reward is held from the middle of the move to the end of the
   mission, ``r · (b − c/2) / b₀``, with ``b`` the budget left before the move and ``b₀`` the
   budget left at the planning root. A path that ends (at the search horizon) with ``b`` seconds
@@ -28,12 +28,11 @@ from ippbench.errors import IppbenchError, check_positive
 OBJECTIVES = ("rate", "integral")
 
 #: ``opportunity`` when a planner leaves it unset (``None``), per feature type. The
-#: information rate falls fast on continuous maps (σ_n = 0.1 against σ_f² = 1: one pass
-#: nearly pins a neighbourhood down) and slowly on discrete ones (a 27 % label-flip camera
-#: needs repeated looks), so the time left is worth more on discrete missions. Measured with
-#: depth-2 MCTS (planners/mcts.py): discrete 1.0 beat 0.5 by +0.5 to +0.7 II on each of four
-#: independent 20–30-mission sets (root seed 0 and seeds 6–8, static and varying);
-#: continuous 0.5 vs 1.0: +0.3 (seed 0).
+#: information rate falls fast on continuous maps (one pass nearly pins a neighbourhood
+#: down) and slowly on discrete ones (a noisy camera needs repeated looks), so the time left
+#: is worth more on discrete missions. The two values were chosen with depth-2 MCTS on
+#: missions of root seeds 0 and 6–8 before the calibration (never the evaluation seeds) and
+#: have not been re-derived since.
 DEFAULT_OPPORTUNITY = {"continuous": 0.5, "discrete": 1.0}
 
 
@@ -51,8 +50,7 @@ def resolve_opportunity(opportunity: float | None, feature: str) -> float:
     return DEFAULT_OPPORTUNITY[feature] if opportunity is None else float(opportunity)
 
 
-def step_values(objective: str, rewards, costs_s, budget_before_s, budget0_s: float,
-                per_cost: bool = True):
+def step_values(objective: str, rewards, costs_s, budget_before_s, budget0_s: float):
     """Value of moves with formulation rewards ``rewards`` and flight times ``costs_s``.
 
     Args:
@@ -61,14 +59,13 @@ def step_values(objective: str, rewards, costs_s, budget_before_s, budget0_s: fl
         costs_s: Flight times in seconds, same shape.
         budget_before_s: Budget left before each move, seconds (scalar or same shape).
         budget0_s: Budget left at the planning root, seconds (> 0).
-        per_cost: ``rate`` only: divide by the flight time.
 
     Returns:
         Values, same shape as ``rewards``.
     """
     if objective == "integral":
         return rewards * (budget_before_s - 0.5 * costs_s) / budget0_s
-    return rewards / costs_s if per_cost else rewards
+    return rewards / costs_s
 
 
 def terminal_value(objective: str, rho: float, budget_left_s, budget0_s: float):

@@ -8,15 +8,7 @@
 ``plan(ctx)`` builds the observation with :func:`ippbench.observations.build_observation` (the
 function the training env uses), runs the policy network, masks invalid actions and takes
 the arg-max (``deterministic=True``) or samples from the masked softmax with the planner's
-own stream. With ``symmetrize=True`` the policy is averaged over the eight rotations and
-mirror images of the square terrain (:mod:`ippbench.planners.ppo.symmetry`): eight observations in
-one batch, log-probabilities averaged, so the decision no longer depends on which way the
-map happens to be drawn. It is off by default because it did not pay (root seeds 6–8, 30
-paired missions per cell, II ×100; measured on the tanh-head policies shipped between
-commits 5404f6b and 9ebc21b): ``rl_ours`` changed by −0.25 / +0.37 on discrete static /
-varying missions and lost 2.0 / 1.8 on continuous ones; the baselines lost 0.8
-(``rl_base_d``) and 0.5 (``rl_base_c``) on their own static missions (only the ``rl_ours``
-shipped before commit 5404f6b gained, +0.6 / +1.3 on discrete).
+own stream.
 
 The checkpoint (default: the shipped ``planners/checkpoints/<name>.pt``) is
 loaded lazily at the first ``reset``, cached per process, and checked against every mission
@@ -73,6 +65,14 @@ def load_policy(path: str | Path) -> tuple[dict[str, Any], Any]:
     return _CACHE[key]
 
 
+def masked_log_softmax(logits: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Log-softmax of ``logits`` (shape ``(A,)``) over the actions where ``mask`` (``(A,)``,
+    bool) is True; ``-inf`` elsewhere."""
+    z = np.where(np.asarray(mask, bool), logits, -np.inf)
+    z = z - z.max()
+    return z - np.log(np.exp(z).sum())
+
+
 class RLPlanner(Planner):
     """Base of the PPO planners; subclasses set the name and capabilities."""
 
@@ -86,7 +86,6 @@ class RLPlanner(Planner):
 
         checkpoint: str | None = None  # policy file; None: planners/checkpoints/<name>.pt
         deterministic: bool = True  # arg-max action; False: sample with the planner stream
-        symmetrize: bool = False  # average the policy over the 8 symmetries of the square
 
     #: The loaded network and checkpoint metadata (per instance; never pickled).
     _policy: Any = None
@@ -138,30 +137,19 @@ class RLPlanner(Planner):
         meta, net = load_policy(path)
         sig = meta["observation_signature"]
         expected = observation_signature(spec, formulation.name, sig["obs_size"],
-                                         sig["pose_channel"], sig.get("egocentric", False))
+                                         sig["pose_channel"])
         check_signature(meta, expected, spec.feature, self.name, path)
         import torch
 
         torch.set_num_threads(1)  # batch-1 inference: threads only add overhead
         self._policy, self._meta = net, meta
-        if self.params.symmetrize:
-            from ippbench.planners.ppo.symmetry import SQUARE_SYMMETRIES
-
-            self._perms = np.stack([g.action_permutation(spec.actions.moves)
-                                    for g in SQUARE_SYMMETRIES])
 
     def action_log_probs(self, ctx: PlanningContext) -> np.ndarray:
         """Masked policy log-probabilities for ``ctx``, shape ``(n_actions,)``; ``-inf`` at
-        invalid actions. With ``symmetrize`` the policy is averaged over the eight
-        symmetries of the square (:mod:`ippbench.planners.ppo.symmetry`)."""
+        invalid actions."""
         import torch
 
         from ippbench.observations import build_observation
-        from ippbench.planners.ppo.symmetry import (
-            average_log_probs,
-            masked_log_softmax,
-            symmetric_batch,
-        )
 
         if self._policy is None:
             if getattr(self, "spec", None) is None:
@@ -169,19 +157,11 @@ class RLPlanner(Planner):
             self._load(self.spec, self.formulation)  # unpickled mid-mission
         sig = self._meta["observation_signature"]
         obs = build_observation(self.formulation, ctx.belief, ctx.position, ctx.budget_left_s,
-                                sig["obs_size"], sig["pose_channel"],
-                                sig.get("egocentric", False))
-        mask = np.asarray(ctx.valid_mask, bool)
-        if self.params.symmetrize:
-            grids, vectors = symmetric_batch(obs["grid"], obs["vector"])
-        else:
-            grids, vectors = obs["grid"][None], obs["vector"][None]
+                                sig["obs_size"], sig["pose_channel"])
         with torch.inference_mode():
-            logits = self._policy(torch.from_numpy(grids), torch.from_numpy(vectors))
-        logits = logits.numpy().astype(float)
-        if self.params.symmetrize:
-            return average_log_probs(logits, self._perms, mask)
-        return masked_log_softmax(logits[0], mask)
+            logits = self._policy(torch.from_numpy(obs["grid"][None]),
+                                  torch.from_numpy(obs["vector"][None]))
+        return masked_log_softmax(logits.numpy().astype(float)[0], ctx.valid_mask)
 
     def plan(self, ctx: PlanningContext) -> int:
         logp = self.action_log_probs(ctx)

@@ -192,9 +192,9 @@ def test_all_invalid_agent_terminates_with_the_documented_cost(feature):
 def test_refusing_an_over_budget_move_charges_the_shortest_move():
     """With 3.2 s left the 2-step moves (3.674 s) are masked, the 1-step ones (2.582 s) not:
     refusing a 2-step move leaves 3.2 - 2.582 = 0.618 s, too little for any move. The
-    integral objective weighs the penalty by the budget share held, (3.2 + 0.618) / 2 / 100.
+    penalty is scaled like any reward: feature weight x 10 / n_cells.
     """
-    env = IPPEnv(sampler("discrete"), "ours", reward_objective="integral",
+    env = IPPEnv(sampler("discrete"), "ours",
                  invalid_action_penalty=0.5, feature_weights={"discrete": 4.0})
     env.reset(seed=0)
     env.mission.position = (5, 5)  # interior: every move stays on the lattice
@@ -205,7 +205,7 @@ def test_refusing_an_over_budget_move_charges_the_shortest_move():
     _, r, term, _, info = env.step(two_step[0])
     assert info["invalid_action"] and term
     assert info["budget_left_s"] == pytest.approx(3.2 - SHORTEST_MOVE_S, abs=1e-12)
-    assert r == pytest.approx(-0.5 * 4.0 * 10 / 1024 * (3.2 + 0.6180111) / 2 / 100, rel=1e-6)
+    assert r == pytest.approx(-0.5 * 4.0 * 10 / 1024, rel=1e-12)
 
 
 def test_raise_mode_and_actions_outside_the_space():
@@ -335,30 +335,6 @@ def test_bad_arguments():
 
 
 @pytest.mark.parametrize("feature", ["continuous", "discrete"])
-def test_egocentric_observation_is_the_map_shifted_to_the_uav(feature):
-    mission = small_mission(feature, 2)
-    mission.reset(3)
-    mission.step(int(np.flatnonzero(mission.valid_mask())[0]))
-    form = make_formulation("ours", mission.spec)
-    args = (form, mission.belief, mission.position, mission.budget_left_s, 8)
-    plain = build_observation(*args, pose_channel=True)
-    ego = build_observation(*args, pose_channel=True, egocentric=True)
-    assert ego["grid"].shape == (3, 15, 15)
-    np.testing.assert_array_equal(ego["vector"], plain["vector"])
-    row, col = np.argwhere(plain["grid"][-1] == 1.0)[0]  # the UAV's cell in the map frame
-    inside = ego["grid"][-1]
-    assert inside.sum() == 64  # the whole 8x8 map is in view
-    r0, c0 = 7 - row, 7 - col  # the UAV's cell lands on the window centre (7, 7)
-    np.testing.assert_array_equal(ego["grid"][:2, r0:r0 + 8, c0:c0 + 8], plain["grid"][:2])
-    assert np.all(inside[r0:r0 + 8, c0:c0 + 8] == 1.0)
-    assert np.all(ego["grid"][:, inside == 0] == 0.0)
-    env = IPPEnv(sampler(feature), "ours", egocentric=True)
-    assert env.signature["channels"][-1] == "inside" and env.signature["egocentric"]
-    assert env.observation_space["grid"].shape == (3, 31, 31)
-    check_env(env, skip_render_check=True)
-
-
-@pytest.mark.parametrize("feature", ["continuous", "discrete"])
 def test_feature_weights_scale_only_their_feature(feature):
     plain = IPPEnv(sampler(feature), "ours")
     weighted = IPPEnv(sampler(feature), "ours", feature_weights={"discrete": 8.0})
@@ -371,23 +347,6 @@ def test_feature_weights_scale_only_their_feature(feature):
         _, r_weighted, _, _, info_w = weighted.step(a)
         assert info_w["raw_reward"] == info["raw_reward"]  # same mission, same noise
         assert r_weighted == pytest.approx(factor * r_plain)
-
-
-def test_integral_reward_weighs_by_the_budget_share_held():
-    step = IPPEnv(sampler("discrete"), "ours")
-    integral = IPPEnv(sampler("discrete"), "ours", reward_objective="integral")
-    for env in (step, integral):
-        env.reset(seed=5)
-    budget = step.mission.spec.budget_s
-    for _ in range(3):
-        a = int(np.flatnonzero(step.action_masks())[0])
-        b_before = step.mission.budget_left_s
-        _, r_step, _, _, _ = step.step(a)
-        _, r_int, _, _, _ = integral.step(a)
-        cost = b_before - step.mission.budget_left_s
-        assert r_int == pytest.approx(r_step * (b_before - cost / 2) / budget)
-    with pytest.raises(IppbenchError, match="reward_objective"):
-        IPPEnv(sampler("discrete"), "ours", reward_objective="rate")
 
 
 @pytest.mark.parametrize("weights", [{"discrete": 0.0}, {"discrete": float("nan")},

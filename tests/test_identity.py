@@ -43,7 +43,7 @@ def test_rows_carry_config_hash_params_and_mission(capsys, tmp_path):
         assert (df["label"] == "greedy").all()
         assert (df["checkpoint_sha256"] == "").all()
     params = json.loads(ep["planner_params"].iloc[0])
-    assert params == {"per_cost": True, "objective": "rate", "opportunity": None}
+    assert params == {"per_cost": True}
     assert json.loads(ep["formulation_params"].iloc[0]) == {"beta": 0.5,
                                                             "undecided_margin": 0.05}
     assert ep["mission_hash"].nunique() == 1 and len(ep["mission_hash"].iloc[0]) == 8

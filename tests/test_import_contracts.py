@@ -53,13 +53,13 @@ def test_import_contracts_are_kept(tmp_path):
 
 
 def test_import_contracts_catch_upward_imports_and_cycles(tmp_path):
-    """A core module importing a planner, and the trainer's warm start importing the
-    trainer back (the cycle this contract was written to remove), are both reported."""
+    """A core module importing a planner, and the checkpoint module importing the trainer
+    back (the trainer imports it: a cycle), are both reported."""
     layout = installed_layout(tmp_path)
     pkg = layout / "ippbench"
     with open(pkg / "runner.py", "a") as f:
         f.write("\nimport ippbench.planners.greedy\n")
-    with open(pkg / "planners" / "ppo" / "warmstart.py", "a") as f:
+    with open(pkg / "planners" / "ppo" / "checkpoint.py", "a") as f:
         f.write("\nimport ippbench.planners.ppo.train\n")
     res = lint_imports(layout)
     assert res.returncode == 1, res.stdout + res.stderr

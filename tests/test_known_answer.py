@@ -81,9 +81,8 @@ def trap_instances(feature: str, n_wanted: int = 2, max_tries: int = 40,
                 mission.step(a)
                 ctx = mission.context()
         best = brute_force(ctx, formulation, DEPTH, objective)
-        greedy = registry.make("greedy", objective=objective, opportunity=0.25)
-        greedy.reset(mission.spec, formulation, np.random.default_rng(0))
-        g = greedy.plan(ctx)
+        one_step = brute_force(ctx, formulation, 1, objective)  # greedy under objective
+        g = max(one_step, key=one_step.get)
         opt = max(best, key=best.get)
         runner_up = max((v for a, v in best.items() if a != opt), default=-np.inf)
         clear = best[opt] > 1.02 * runner_up  # the optimum beats every other first action
@@ -98,7 +97,7 @@ def check_mcts_finds(instances, objective: str = "rate", backup: str = "max") ->
     for ctx, formulation, opt, g in instances:
         mcts = registry.make("mcts", n_simulations=3000, depth=DEPTH, gamma=1.0, c=0.3,
                              pw_k=100.0, epsilon_expand=0.0, epsilon_rollout=0.0,
-                             discrete_observations="expected", objective=objective,
+                             objective=objective,
                              opportunity=0.25, backup=backup)
         mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
         assert mcts.plan(ctx) == opt, f"MCTS missed the optimum {opt} (greedy took {g})"

@@ -1,4 +1,4 @@
-"""Planning objectives (planners/objectives.py) and their use by greedy and MCTS."""
+"""Planning objectives (planners/objectives.py) and their use by MCTS."""
 
 from __future__ import annotations
 
@@ -19,7 +19,6 @@ pytestmark = pytest.mark.unit
 def test_step_values_by_hand():
     r, c = np.array([2.0, 3.0]), np.array([4.0, 5.0])
     np.testing.assert_allclose(step_values("rate", r, c, 50.0, 50.0), [0.5, 0.6])
-    np.testing.assert_allclose(step_values("rate", r, c, 50.0, 50.0, per_cost=False), r)
     # held from the middle of the move (b - c/2 = 48 and 47.5 s) over b0 = 50 s
     np.testing.assert_allclose(step_values("integral", r, c, 50.0, 50.0), [1.92, 2.85])
 
@@ -46,8 +45,11 @@ def contexts(feature: str, n: int = 3):
 @pytest.mark.parametrize(("feature", "opportunity", "expected"),
                          [("continuous", 0.25, 0.25), ("discrete", 0.25, 0.25),
                           ("continuous", None, 0.5), ("discrete", None, 1.0)])
-def test_greedy_integral_ranks_by_hand_formula(feature, opportunity, expected):
-    """``opportunity=None`` is the per-feature default: 0.5 continuous, 1.0 discrete."""
+def test_depth_one_mcts_integral_ranks_by_hand_formula(feature, opportunity, expected):
+    """At depth 1 every valid move becomes a root child (progressive widening allows
+    ceil(4 N^0.75) >= 12 of them within 100 simulations) whose value is exact, so MCTS takes
+    the best move of the hand-written one-step integral objective. ``opportunity=None`` is
+    the per-feature default: 0.5 continuous, 1.0 discrete."""
     for mission, ctx in contexts(feature):
         form = make_formulation("ours", mission.spec)
         valid = np.flatnonzero(ctx.valid_mask)
@@ -56,30 +58,28 @@ def test_greedy_integral_ranks_by_hand_formula(feature, opportunity, expected):
                       for a in valid])
         rho = expected * max((r / c).max(), 0.0)
         by_hand = r * (b - c / 2) / b + rho * (b - c) ** 2 / (2 * b)
-        greedy = registry.make("greedy", objective="integral", opportunity=opportunity)
-        greedy.reset(mission.spec, form, np.random.default_rng(0))
-        assert greedy.plan(ctx) == valid[int(np.argmax(by_hand))]
+        mcts = registry.make("mcts", objective="integral", opportunity=opportunity, depth=1)
+        mcts.reset(mission.spec, form, np.random.default_rng(0))
+        assert mcts.plan(ctx) == valid[int(np.argmax(by_hand))]
 
 
-def test_mcts_depth_one_is_greedy_under_the_same_objective():
-    """At depth 1 (exact continuous look-ahead, highest-value decision) MCTS's integral
-    objective is exactly greedy's: same action."""
+def test_mcts_depth_one_is_greedy_under_the_rate_objective():
+    """At depth 1 (exact continuous look-ahead, highest-value decision) MCTS's rate
+    objective is exactly greedy's reward per second: same action."""
     for mission, ctx in contexts("continuous", n=4):
         form = make_formulation("ours", mission.spec)
-        greedy = registry.make("greedy", objective="integral", opportunity=0.25)
-        mcts = registry.make("mcts", objective="integral", opportunity=0.25, depth=1,
-                             gamma=1.0, final_action="value")
+        greedy = registry.make("greedy")
+        mcts = registry.make("mcts", objective="rate", depth=1, gamma=1.0)
         for p in (greedy, mcts):
             p.reset(mission.spec, form, np.random.default_rng(0))
         assert mcts.plan(ctx) == greedy.plan(ctx)
 
 
-@pytest.mark.parametrize("name", ["greedy", "mcts"])
-def test_bad_objective_is_a_clear_error(name):
+def test_bad_objective_is_a_clear_error():
     with pytest.raises(IppbenchError, match="objective must be one of rate, integral"):
-        registry.make(name, objective="ii")
+        registry.make("mcts", objective="ii")
     with pytest.raises(IppbenchError, match="opportunity"):
-        registry.make(name, opportunity=-1.0)
+        registry.make("mcts", opportunity=-1.0)
 
 
 def test_opportunity_defaults_per_feature():

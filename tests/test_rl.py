@@ -212,12 +212,14 @@ def test_discrete_reward_weight_balances_mixed_training_only():
 
 def test_shipped_policies_record_a_config_that_rebuilds():
     """Each shipped yaml's train_config is a valid TrainConfig of its own planner (so the
-    README's `ippbench train` recipe reproduces it), with the reward weight it resolves to."""
+    README's `ippbench train` recipe reproduces it), with the reward weight it resolves to;
+    a record with a retired option at another value than today's behaviour is refused."""
     import yaml
 
     from ippbench.planners.ppo.train import (
         MIXED_DISCRETE_WEIGHT,
         check_config,
+        config_from_record,
         discrete_reward_weight,
     )
 
@@ -225,11 +227,15 @@ def test_shipped_policies_record_a_config_that_rebuilds():
         meta = shipped_checkpoint(name).with_suffix(".yaml")
         if not meta.is_file():
             continue
-        cfg = TrainConfig(**yaml.safe_load(meta.read_text())["train_config"])
+        cfg = config_from_record(yaml.safe_load(meta.read_text())["train_config"])
         check_config(cfg)
         assert cfg.planner == name
         want = MIXED_DISCRETE_WEIGHT if name == "rl_ours" else 1.0
         assert discrete_reward_weight(cfg) == want
+    with pytest.raises(IppbenchError, match=r"retired options \{'warmstart_steps': 100\}"):
+        config_from_record({"planner": "rl_ours", "warmstart_steps": 100})
+    with pytest.raises(IppbenchError, match="unknown training settings"):
+        config_from_record({"planner": "rl_ours", "symmetrise": True})
 
 
 def test_train_cli_rejects_bad_values(tmp_path, capsys):
@@ -377,12 +383,6 @@ class TestRLOurs(_RLConformance):
     planner_name = "rl_ours"
     formulations: ClassVar[tuple[str, ...]] = ("ours",)
     planner_params: ClassVar[dict[str, Any]] = {}
-
-
-class TestRLOursSymmetrized(_RLConformance):
-    planner_name = "rl_ours"
-    formulations: ClassVar[tuple[str, ...]] = ("ours",)
-    planner_params: ClassVar[dict[str, Any]] = {"symmetrize": True}
 
 
 class TestRLBaseC(_RLConformance):

@@ -11,7 +11,7 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
 from ippbench.planners.ppo.cli import register_configs
-from ippbench.planners.ppo.train import TrainConfig
+from ippbench.planners.ppo.train import TrainConfig, config_from_record
 from ippbench.resources import conf_dir, package_path
 
 #: Where and how a training ran, not what it trains.
@@ -31,6 +31,7 @@ def test_recipe_reproduces_the_shipped_training_config(name):
     shipped = yaml.safe_load((package_path("ippbench.planners") / "checkpoints" / f"{name}.yaml")
                              .read_text())["train_config"]
     got = composed(name)
+    shipped = dataclasses.asdict(config_from_record(shipped))  # retired options: today's value
     differ = {k: (got[k], v) for k, v in shipped.items()
               if k not in RUN_KEYS and k in got and got[k] != v}
     assert not differ, f"recipe={name} differs from the shipped config: {differ}"

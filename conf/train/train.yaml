@@ -25,18 +25,13 @@ vf_coef: 0.5
 max_grad_norm: 0.5
 obs_size: 16
 pose_channel: true
-egocentric: false       # true: UAV-centred (2S-1)x(2S-1) grid, no pose channel
 reward_scale: null      # null: 10 / n_cells
-reward_objective: step    # step (eq. 6) | integral (x share of the mission the information is held)
 discrete_reward_weight: null  # null: 8 for rl_ours (mixed feature types), else 1
 cnn_channels: [16, 32, 32]
 cnn_features: 256
 vector_features: 64
 head_units: [64]
 activation: relu        # relu | tanh (tanh heads saturate on the IMPALA features; see TrainConfig)
-warmstart_steps: 0      # >0: clone this many env steps of the teacher before PPO (0: off)
-warmstart_teacher: greedy
-warmstart_epochs: 10
 beta: 1.0               # prev-C confidence factor (rl_base_c)
 undecided_margin: 0.05  # prev-D undecided band (rl_base_d)
 normalise: step         # ours: eq. 6 as printed (step) | prior-normalised (prior); rl_ours

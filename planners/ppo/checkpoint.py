@@ -30,7 +30,6 @@ from pathlib import Path
 from typing import Any
 
 from ippbench.errors import IppbenchError
-from ippbench.observations import grid_side
 from ippbench.provenance import code_version
 
 FORMAT = "ippbench-policy-v1"
@@ -158,7 +157,7 @@ def check_signature(data: dict[str, Any], expected: dict[str, Any], feature: str
     net = data["network"]
     if net.get("in_channels") != len(got["channels"]) or net.get("n_actions") != \
             got["n_actions"] or net.get("vector_dim") != got["vector_dim"] or \
-            net.get("obs_size") != grid_side(got):
+            net.get("obs_size") != int(got["obs_size"]):
         raise IppbenchError(f"policy checkpoint {str(path)!r} is inconsistent: its network "
                             f"{net} does not fit its own observation signature")
 

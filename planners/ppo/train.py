@@ -27,9 +27,6 @@ re-seeded with ``seed + num_timesteps``, so a resumed run is reproducible but no
 to an uninterrupted one. ``resume.zip`` is SB3's own format, which SB3 loads with pickle:
 resume only from files you made.
 
-With ``warmstart_steps > 0`` the fresh policy is first fitted to a search planner's
-decisions (:mod:`ippbench.planners.ppo.warmstart`) and evaluated at step 0.
-
 Outputs in ``out_dir``: ``train_config.yaml``, ``progress.csv`` (SB3 logger; TensorBoard
 events as well when ``tensorboard`` is installed), ``eval.csv``, ``resume.zip``, and unless
 ``export_dir`` says otherwise the policy ``<planner>.pt`` + ``.sha256`` + ``<planner>.yaml``
@@ -61,15 +58,8 @@ import numpy as np
 import yaml
 
 from ippbench.errors import IppbenchError, unknown_name_error
-from ippbench.gym_env import REWARD_OBJECTIVES, IPPEnv
+from ippbench.gym_env import IPPEnv
 from ippbench.missions.sampler import MissionSampler
-from ippbench.observations import grid_side
-from ippbench.planners.ppo.warmstart import (
-    DEMO_SEED_OFFSET,
-    Demonstrations,
-    behaviour_clone,
-    collect_demonstrations,
-)
 from ippbench.threads import one_blas_thread
 
 log = logging.getLogger(__name__)
@@ -104,12 +94,7 @@ class TrainConfig:
     max_grad_norm: float = 0.5  # gradient clipping
     obs_size: int = 16  # observation grid side (the 32×32 map is average-pooled to it)
     pose_channel: bool = True  # add a one-hot UAV-position channel to the grid
-    egocentric: bool = False  # UAV-centred (2S-1)^2 grid instead (ippbench.gym_env)
     reward_scale: float | None = None  # None: 10 / n_cells (ippbench.gym_env)
-    reward_objective: str = "step"  # step (eq. 6 per step) | integral (x share of the mission
-    # the information is held for; ippbench.gym_env.IPPEnv). Measured for rl_ours (700k
-    # steps, root seeds 6-8, 30 paired missions per cell): integral - step = -1.26 / -0.54 II
-    # continuous static / varying, +0.21 / 0.00 discrete, so step stays the default
     discrete_reward_weight: float | None = None  # extra factor on discrete missions' rewards;
     # None: 8 (the measured continuous/discrete return ratio) where the training missions mix
     # both feature types (rl_ours), else 1 (a constant factor on one feature type only
@@ -118,17 +103,10 @@ class TrainConfig:
     cnn_features: int = 256  # linear layer after the CNN
     vector_features: int = 64  # linear layer over the state vector
     head_units: list[int] = field(default_factory=lambda: [64])  # policy / value MLP heads
-    activation: str = "relu"  # head activation: relu | tanh. The IMPALA features are
-    # non-negative with a large common offset, so tanh heads start saturated (|pre-activation|
-    # ~2, state-to-state spread ~0.4): behaviour cloning cannot fit even 83 greedy decisions
-    # with them (accuracy stays at the majority action's share), and PPO on rl_base_d reached
-    # held-out II 0.176 at 250k steps with relu vs 0.154 with tanh (its best: 0.174 at 650k).
-    # rl_ours is the exception: its relu run (700k steps, selected 400k) scored 0.185 on 160
-    # held-out missions against 0.191 for the tanh run, so rl_ours ships with activation=tanh
-    warmstart_steps: int = 0  # env steps of teacher demonstrations cloned into the policy
-    # before PPO starts (ippbench.planners.ppo.warmstart); 0: PPO from a random policy, as the paper
-    warmstart_teacher: str = "greedy"  # registered planner that flies the demonstrations
-    warmstart_epochs: int = 10  # passes of behaviour cloning over the demonstrations
+    # MLP head activation: relu | tanh. The IMPALA features are non-negative with a large
+    # common offset, so tanh heads start saturated; the shipped rl_ours nevertheless uses
+    # tanh (its recipe says so), the baselines relu
+    activation: str = "relu"
     beta: float = 1.0  # prev-C confidence factor (formulation prev only)
     undecided_margin: float = 0.05  # prev-D undecided band (formulation prev only)
     normalise: str = "step"  # ours: eq. 6 as printed (step) or prior-normalised (prior)
@@ -171,9 +149,6 @@ def check_config(cfg: TrainConfig) -> None:
         v = getattr(cfg, name)
         if not lo < v <= hi:
             raise IppbenchError(f"train.{name} must be in ({lo}, {hi}], got {v!r}")
-    if cfg.reward_objective not in REWARD_OBJECTIVES:
-        raise IppbenchError(f"train.reward_objective must be one of {list(REWARD_OBJECTIVES)}, "
-                            f"got {cfg.reward_objective!r}")
     w = cfg.discrete_reward_weight
     if w is not None and not (math.isfinite(w) and w > 0):
         raise IppbenchError(f"train.discrete_reward_weight must be a finite number > 0 or "
@@ -185,31 +160,35 @@ def check_config(cfg: TrainConfig) -> None:
                             f"got {cfg.cnn_channels!r}")
     if int(cfg.seed) < 0:
         raise IppbenchError(f"train.seed must be >= 0, got {cfg.seed!r}")
-    for name in ("warmstart_steps", "warmstart_epochs"):
-        v = getattr(cfg, name)
-        if int(v) != v or v < 0:
-            raise IppbenchError(f"train.{name} must be an integer >= 0, got {v!r}")
-    if cfg.warmstart_steps:
-        check_teacher(cfg)
 
 
-def check_teacher(cfg: TrainConfig) -> None:
-    """Raise unless ``cfg.warmstart_teacher`` is a registered, non-learned planner that flies
-    every feature type of ``cfg.planner``'s training missions."""
-    from ippbench.registry import registry
+#: Options deleted from :class:`TrainConfig` (experiments that lost), with the value that is
+#: today's behaviour. Records of older trainings still carry them (the shipped policies'
+#: ``<planner>.yaml``); :func:`config_from_record` accepts a record only where they hold it.
+RETIRED_OPTIONS: dict[str, Any] = {"egocentric": False, "reward_objective": "step",
+                                   "warmstart_steps": 0, "warmstart_teacher": "greedy",
+                                   "warmstart_epochs": 10}
 
-    name = cfg.warmstart_teacher
-    if name not in registry.names():
-        raise unknown_name_error("train.warmstart_teacher planner", name, registry.names())
-    cls = registry.get(name)
-    if cls.needs_checkpoint:
-        raise IppbenchError(f"train.warmstart_teacher must be a search planner, not the "
-                            f"learned planner {name!r}")
-    missing = set(TRAINING_DISTRIBUTIONS[cfg.planner][2]) - set(cls.feature_types)
-    if missing:
-        raise IppbenchError(f"train.warmstart_teacher {name!r} cannot fly "
-                            f"{'/'.join(sorted(missing))} missions, which {cfg.planner} "
-                            f"trains on")
+
+def config_from_record(record: dict[str, Any]) -> TrainConfig:
+    """The :class:`TrainConfig` of a recorded training (``train_config`` of a
+    ``<planner>.yaml`` or ``train_config.yaml``).
+
+    Raises:
+        IppbenchError: If the record used a retired option with another value than today's
+            behaviour (this version cannot reproduce that training) or has unknown keys.
+    """
+    retired = {k: v for k, v in record.items() if k in RETIRED_OPTIONS}
+    changed = {k: v for k, v in retired.items() if v != RETIRED_OPTIONS[k]}
+    if changed:
+        raise IppbenchError(f"the training was recorded with retired options {changed} "
+                            f"(this version supports only {RETIRED_OPTIONS}); use the "
+                            "ippbench version that trained it")
+    known = {f.name for f in dataclasses.fields(TrainConfig)}
+    unknown = sorted(set(record) - known - set(RETIRED_OPTIONS))
+    if unknown:
+        raise IppbenchError(f"unknown training settings {unknown} in the record")
+    return TrainConfig(**{k: v for k, v in record.items() if k in known})
 
 
 def config_dict(cfg: TrainConfig) -> dict[str, Any]:
@@ -246,10 +225,8 @@ def make_env(cfg: TrainConfig, sampler: MissionSampler | None = None) -> IPPEnv:
     form = TRAINING_DISTRIBUTIONS[cfg.planner][0]
     return IPPEnv(sampler or training_sampler(cfg.planner, cfg.seed), form,
                   obs_size=cfg.obs_size, pose_channel=cfg.pose_channel,
-                  egocentric=cfg.egocentric,
                   reward_scale=cfg.reward_scale,
                   feature_weights={"discrete": discrete_reward_weight(cfg)},
-                  reward_objective=cfg.reward_objective,
                   formulation_params=formulation_params(cfg))
 
 
@@ -284,7 +261,7 @@ def export_policy(model, cfg: TrainConfig, path: Path, training: dict[str, Any])
     from ippbench.planners.ppo.network import actor_state_dict, network_config
 
     sig = model.get_env().get_attr("signature", indices=[0])[0]
-    net = network_config(len(sig["channels"]), grid_side(sig), sig["vector_dim"],
+    net = network_config(len(sig["channels"]), int(sig["obs_size"]), sig["vector_dim"],
                          sig["n_actions"], cfg.cnn_channels, cfg.cnn_features,
                          cfg.vector_features, cfg.head_units, cfg.activation)
     return save_checkpoint(path, planner=cfg.planner,
@@ -370,8 +347,6 @@ def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any
         n = int(model.num_timesteps)
         elapsed = state["wall_s_before"] + time.perf_counter() - state["t0"]
         training = {"num_timesteps": n, "wall_time_s": elapsed, "eval": state["evals"]}
-        if state.get("warmstart"):
-            training["warmstart"] = state["warmstart"]
         export_policy(model, cfg, ckpt, training)
         res = evaluate(ckpt, cfg) if cfg.n_eval_missions else {}
         torch.set_num_threads(cfg.torch_threads)  # the planner pinned one thread
@@ -554,7 +529,6 @@ def train(cfg: TrainConfig) -> Path:
         try:
             vec = make_vec_env(cfg)
             state: dict[str, Any] = {"evals": [], "wall_s_before": 0.0}
-            cloned = False
             if cfg.resume and resume_file.is_file():
                 try:
                     model = MaskablePPO.load(resume_file, env=vec, device="cpu")
@@ -567,7 +541,6 @@ def train(cfg: TrainConfig) -> Path:
                 prev = read_run_record(ckpt)
                 state["evals"] = prev.get("eval", [])
                 state["wall_s_before"] = float(prev.get("wall_time_s", 0.0))
-                state["warmstart"] = prev.get("warmstart")
                 state["best"] = best_so_far(out_dir / "best" / ckpt.name)
                 log_dir = out_dir / f"resumed-{model.num_timesteps}"
             else:
@@ -587,9 +560,6 @@ def train(cfg: TrainConfig) -> Path:
                                                 "vf": list(cfg.head_units)},
                                    "activation_fn": ACTIVATIONS[cfg.activation]})
                 log_dir = out_dir
-                if cfg.warmstart_steps:
-                    state["warmstart"] = warm_start(model, cfg)
-                    cloned = True
             formats = ["csv"]
             import importlib.util
 
@@ -599,8 +569,6 @@ def train(cfg: TrainConfig) -> Path:
             callbacks, checkpoint_now = _callbacks(cfg, out_dir, ckpt, state)
             remaining = int(cfg.total_timesteps) - int(model.num_timesteps)
             state["t0"] = time.perf_counter()
-            if cloned and cfg.n_eval_missions:
-                checkpoint_now(model)  # step 0: the cloned policy joins model selection
             if remaining > 0:
                 model.learn(total_timesteps=remaining, callback=callbacks,
                             reset_num_timesteps=not (cfg.resume and resume_file.is_file()
@@ -615,33 +583,6 @@ def train(cfg: TrainConfig) -> Path:
             torch.set_num_threads(threads)
             torch.use_deterministic_algorithms(deterministic)
     return ckpt
-
-
-def demonstrations(cfg: TrainConfig, n_steps: int, teacher: str) -> Demonstrations:
-    """``teacher``'s demonstrations on at least ``n_steps`` steps of ``cfg.planner``'s
-    training distribution, from root seed ``DEMO_SEED_OFFSET + cfg.seed`` (disjoint from the
-    training and the evaluation missions)."""
-    root = DEMO_SEED_OFFSET + int(cfg.seed)
-    env = make_env(cfg, training_sampler(cfg.planner, root))
-    try:
-        return collect_demonstrations(env, n_steps, teacher, root, float(cfg.gamma))
-    finally:
-        env.close()
-
-
-def warm_start(model, cfg: TrainConfig) -> dict[str, Any]:
-    """Clone ``cfg.warmstart_teacher`` into ``model``'s policy (ippbench.planners.ppo.warmstart) and
-    return what was done (recorded in the run's training record)."""
-    t0 = time.perf_counter()
-    demos = demonstrations(cfg, int(cfg.warmstart_steps), cfg.warmstart_teacher)
-    t1 = time.perf_counter()
-    stats = behaviour_clone(model.policy, demos, int(cfg.warmstart_epochs), int(cfg.batch_size),
-                            float(cfg.vf_coef), int(cfg.seed))
-    stats.update(teacher=cfg.warmstart_teacher, collect_s=round(t1 - t0, 1),
-                 clone_s=round(time.perf_counter() - t1, 1))
-    if cfg.progress:
-        log.info("[%s] warm start from %s: %s", cfg.planner, cfg.warmstart_teacher, stats)
-    return stats
 
 
 def best_so_far(best: Path) -> dict[str, Any] | None:
@@ -667,9 +608,7 @@ def select_best(ckpt: Path, out_dir: Path, cfg: TrainConfig, state: dict[str, An
                                "wall_time_s": last["wall_time_s"], "eval": evals,
                                "selected": {"num_timesteps": chosen["num_timesteps"],
                                             "ii": chosen["ii"],
-                                            "rule": "highest held-out eval II"},
-                               **({"warmstart": state["warmstart"]}
-                                  if state.get("warmstart") else {})})
+                                            "rule": "highest held-out eval II"}})
 
 
 def read_run_record(ckpt: Path) -> dict[str, Any]:
