@@ -21,11 +21,16 @@ streams); the mean information integral is logged (``eval/ii``, per feature too)
 ``resume.zip`` (SB3 model + optimiser + step count) is saved, atomically, as it is every
 ``resume_every_steps`` between evaluations. ``resume=True`` continues from ``resume.zip`` in
 ``out_dir`` with the step count it had, and only with the settings the training started
-with (``out_dir/train_config.yaml``; :func:`check_resume` refuses changed ones, and a fresh
+with (``out_dir/train_config.yaml``; :func:`~ippbench.planners.ppo.records.check_resume` refuses changed ones, and a fresh
 training refuses a folder holding another one's ``resume.zip``); the env streams are then
 re-seeded with ``seed + num_timesteps``, so a resumed run is reproducible but not identical
 to an uninterrupted one. ``resume.zip`` is SB3's own format, which SB3 loads with pickle:
 resume only from files you made.
+
+:func:`train` reads in four steps: settings and folders; envs and model; the SB3 callbacks
+(:mod:`ippbench.planners.ppo.callbacks`: held-out evaluation with keep-best as its
+``callback_on_new_best``, resume saves, progress bar); learning, the final evaluation and the
+choice of the exported policy. The files it writes are :mod:`ippbench.planners.ppo.records`'.
 
 Outputs in ``out_dir``: ``train_config.yaml``, ``progress.csv`` (SB3 logger; TensorBoard
 events as well when ``tensorboard`` is installed), ``eval.csv``, ``resume.zip``, and unless
@@ -40,15 +45,12 @@ on one machine give the same policy.
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import logging
 import math
 import random
 import shutil
-import sys
-import time
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -57,9 +59,21 @@ from typing import Any
 import numpy as np
 import yaml
 
+from ippbench.atomic import atomic_write_bytes
 from ippbench.errors import IppbenchError, unknown_name_error
 from ippbench.gym_env import IPPEnv
 from ippbench.missions.sampler import MissionSampler
+from ippbench.planners.ppo.records import (
+    RECORD_NAME,
+    best_so_far,
+    check_resume,
+    copy_checkpoint,
+    read_run_record,
+    save_resume_file,
+    select_best,
+    write_eval_row,
+    write_run_yaml,
+)
 from ippbench.threads import one_blas_thread
 
 log = logging.getLogger(__name__)
@@ -308,218 +322,48 @@ def evaluate(checkpoint: Path, cfg: TrainConfig) -> dict[str, float]:
     return out
 
 
-def _callbacks(cfg: TrainConfig, out_dir: Path, ckpt: Path, state: dict[str, Any]):
-    """Evaluation/checkpoint callback and the tqdm progress callback."""
-    import torch
-    from stable_baselines3.common.callbacks import BaseCallback
-
-    class EvalCheckpoint(BaseCallback):
-        """At the end of a rollout past the next multiple of ``eval_every_steps``: export,
-        evaluate, log, save ``resume.zip``; past ``resume_every_steps`` since the last
-        save: save ``resume.zip``."""
-
-        def __init__(self) -> None:
-            super().__init__()
-            self.next_eval = None
-            self.next_resume = None
-
-        def _on_training_start(self) -> None:
-            n = self.model.num_timesteps
-            self.next_eval = (n // cfg.eval_every_steps + 1) * cfg.eval_every_steps
-            self.next_resume = n + cfg.resume_every_steps
-
-        def _on_step(self) -> bool:
-            return True
-
-        def _on_rollout_end(self) -> None:
-            n = self.model.num_timesteps
-            if n >= self.next_eval:
-                checkpoint_now(self.model, self.logger)
-                self.next_eval = (n // cfg.eval_every_steps + 1) * cfg.eval_every_steps
-                self.next_resume = n + cfg.resume_every_steps
-            elif cfg.resume_every_steps and n >= self.next_resume:
-                # between evaluations: the policy, optimiser and step count only; the
-                # evaluation record a resume reads is the last evaluation's, as before
-                save_resume_file(self.model, out_dir / "resume.zip")
-                self.next_resume = n + cfg.resume_every_steps
-
-    def checkpoint_now(model, logger=None) -> dict[str, float]:
-        n = int(model.num_timesteps)
-        elapsed = state["wall_s_before"] + time.perf_counter() - state["t0"]
-        training = {"num_timesteps": n, "wall_time_s": elapsed, "eval": state["evals"]}
-        export_policy(model, cfg, ckpt, training)
-        res = evaluate(ckpt, cfg) if cfg.n_eval_missions else {}
-        torch.set_num_threads(cfg.torch_threads)  # the planner pinned one thread
-        row = {"num_timesteps": n, "wall_time_s": round(elapsed, 3), **res}
-        state["evals"].append(row)
-        training["eval"] = state["evals"]
-        export_policy(model, cfg, ckpt, training)  # again, now with this evaluation
-        save_resume_file(model, out_dir / "resume.zip")
-        write_eval_row(out_dir / "eval.csv", row)
-        ii = res.get("ii", float("nan"))
-        if cfg.keep_best and math.isfinite(ii) and (state.get("best") is None
-                                                    or ii > state["best"]["ii"]):
-            state["best"] = row
-            copy_checkpoint(ckpt, out_dir / "best" / ckpt.name)
-        write_run_yaml(ckpt, cfg, training)
-        if logger is not None:
-            for k, v in res.items():
-                logger.record(f"eval/{k}", v)
-        if cfg.progress:
-            msg = ", ".join(f"{k} {v:.3f}" for k, v in res.items())
-            log.info("[%s] step %d: eval %s", cfg.planner, n, msg)
-        return res
-
-    class Progress(BaseCallback):
-        def _on_training_start(self) -> None:
-            from tqdm import tqdm
-
-            self.bar = tqdm(total=cfg.total_timesteps, initial=self.model.num_timesteps,
-                            unit="step", desc=f"train {cfg.planner}", file=sys.stderr,
-                            smoothing=0.05)
-
-        def _on_step(self) -> bool:
-            self.bar.update(self.training_env.num_envs)
-            return True
-
-        def _on_training_end(self) -> None:
-            self.bar.close()
-
-    cbs = [EvalCheckpoint()]
-    if cfg.progress:
-        cbs.append(Progress())
-    return cbs, checkpoint_now
-
-
-def copy_checkpoint(src: Path, dst: Path) -> None:
-    """Copy a checkpoint and its ``.sha256`` sidecar (each file atomically, sidecar last)."""
-    from ippbench.planners.ppo.checkpoint import sidecar
-
-    dst.parent.mkdir(parents=True, exist_ok=True)
-    for a, b in ((src, dst), (sidecar(src), sidecar(dst))):
-        tmp = b.with_name(b.name + ".tmp")
-        shutil.copyfile(a, tmp)
-        tmp.replace(b)
-
-
-def write_eval_row(path: Path, row: dict[str, Any]) -> None:
-    new = not path.is_file()
-    fields = ["num_timesteps", "wall_time_s", "ii", "ii_continuous", "ii_discrete",
-              "n_unscored"]
-    with open(path, "a", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
-        if new:
-            w.writeheader()
-        w.writerow(row)
-
-
-def write_run_yaml(ckpt: Path, cfg: TrainConfig, training: dict[str, Any]) -> Path:
-    """``<planner>.yaml`` beside the checkpoint: resolved config, seed and training record."""
-    from omegaconf import OmegaConf
-
-    from ippbench.provenance import code_version
-
-    n = max(int(training.get("num_timesteps", 0)), 1)
-    wall = float(training.get("wall_time_s", 0.0))
-    doc = {"planner": cfg.planner, "seed": int(cfg.seed), "checkpoint": ckpt.name,
-           "train_config": config_dict(cfg),
-           "training": {**training, "steps_per_s": round(n / wall, 1) if wall else None},
-           "code_version": code_version()}
-    path = ckpt.with_suffix(".yaml")
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(OmegaConf.to_yaml(OmegaConf.create(json.loads(json.dumps(doc)))))
-    tmp.replace(path)
-    if training.get("eval"):
-        from ippbench.planners.ppo.curves import plot_training_curve
-
-        plot_training_curve(path)  # <planner>.png: held-out II against env steps
-    return path
-
-
-#: Settings a resumed training may change: how long it runs, how it reports, where its
-#: folder is. Any other change would train the rest of the run with other settings than
-#: its record shows, so :func:`check_resume` refuses it.
-RESUMABLE_KEYS = ("total_timesteps", "resume", "progress", "torch_threads", "out_dir")
-#: The training's settings, written into ``out_dir`` when it starts.
-RECORD_NAME = "train_config.yaml"
-
-
-def check_resume(cfg: TrainConfig, out_dir: Path, ckpt: Path) -> None:
-    """Refuse to mix two trainings in one ``out_dir``.
-
-    ``resume=true`` continues only with the settings recorded when the training started
-    (``out_dir/train_config.yaml``; for runs older than that record, the config in the
-    exported ``<planner>.yaml``), except :data:`RESUMABLE_KEYS`. A fresh training
-    (``resume=false``) refuses an ``out_dir`` that holds another training's ``resume.zip``.
-
-    Raises:
-        IppbenchError: Naming the changed settings, or the folder in use, and what to do.
-    """
-    from omegaconf import OmegaConf
-
-    resume_file = out_dir / "resume.zip"
-    if not resume_file.is_file():
-        return
-    if not cfg.resume:
-        raise IppbenchError(
-            f"out_dir {str(out_dir)!r} holds another training (resume.zip): continue it with "
-            "resume=true, or choose another out_dir (or hydra.run.dir), or remove the folder "
-            "to start again")
-    record = out_dir / RECORD_NAME
-    try:
-        if record.is_file():
-            old = OmegaConf.to_container(OmegaConf.load(record))
-        else:
-            doc = OmegaConf.to_container(OmegaConf.load(ckpt.with_suffix(".yaml")))
-            old = doc["train_config"]
-    except Exception as exc:  # a missing or damaged record: nothing to check against
-        raise IppbenchError(
-            f"cannot resume the training in {str(out_dir)!r}: neither {RECORD_NAME} nor "
-            f"{ckpt.with_suffix('.yaml').name} records its settings ({type(exc).__name__}); "
-            "start it again in another out_dir") from None
-    new = config_dict(cfg)
-    changed = [f"{k}: {old.get(k)!r} -> {new[k]!r}" for k in new
-               if k not in RESUMABLE_KEYS and old.get(k, new[k]) != new[k]]
-    if changed:
-        raise IppbenchError(
-            f"cannot resume the training in {str(out_dir)!r} with changed settings "
-            f"({'; '.join(changed)}): the rest of the run would train with other settings "
-            "than its record shows; resume with the recorded values, or train afresh in "
-            "another out_dir")
-
-
-def save_resume_file(model, path: Path) -> None:
-    """Save the SB3 model (policy, optimiser, step count) atomically: a run killed while
-    saving keeps its previous ``resume.zip``."""
-    import io
-
-    from ippbench.atomic import atomic_write_bytes
-
-    buf = io.BytesIO()
-    model.save(buf)
-    atomic_write_bytes(path, buf.getvalue())
-
-
-def train(cfg: TrainConfig) -> Path:
-    """Train ``cfg.planner`` and return the path of its exported checkpoint."""
-    import torch
+def new_model(cfg: TrainConfig, env):
+    """A fresh ``MaskablePPO`` with the IMPALA-CNN policy of ``cfg``."""
     from sb3_contrib import MaskablePPO
     from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
-    from stable_baselines3.common.logger import configure
 
     from ippbench.planners.ppo.network import ACTIVATIONS, IPPFeaturesExtractor
 
-    check_config(cfg)
-    out_dir = Path(cfg.out_dir).expanduser()
-    out_dir.mkdir(parents=True, exist_ok=True)
-    ckpt = Path(cfg.export_dir or out_dir).expanduser() / f"{cfg.planner}.pt"
-    resume_file = out_dir / "resume.zip"
-    check_resume(cfg, out_dir, ckpt)
-    if not (cfg.resume and resume_file.is_file()):
-        from ippbench.atomic import atomic_write_bytes
+    return MaskablePPO(
+        MaskableActorCriticPolicy, env, learning_rate=cfg.learning_rate,
+        n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
+        gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, clip_range=cfg.clip_range,
+        ent_coef=cfg.ent_coef, vf_coef=cfg.vf_coef, max_grad_norm=cfg.max_grad_norm,
+        seed=int(cfg.seed), device="cpu", verbose=0,
+        policy_kwargs={"features_extractor_class": IPPFeaturesExtractor,
+                       "features_extractor_kwargs": {"cnn_channels": list(cfg.cnn_channels),
+                                                     "cnn_features": cfg.cnn_features,
+                                                     "vector_features": cfg.vector_features},
+                       "net_arch": {"pi": list(cfg.head_units), "vf": list(cfg.head_units)},
+                       "activation_fn": ACTIVATIONS[cfg.activation]})
 
-        atomic_write_bytes(out_dir / RECORD_NAME, yaml.safe_dump(
-            config_dict(cfg), sort_keys=False).encode())
+
+def resumed_model(cfg: TrainConfig, env, resume_file: Path):
+    """The ``MaskablePPO`` saved in ``resume_file``, re-seeded with ``seed + num_timesteps``."""
+    from sb3_contrib import MaskablePPO
+
+    try:
+        model = MaskablePPO.load(resume_file, env=env, device="cpu")
+    except Exception as exc:  # zipfile, torch and pickle errors of a bad file
+        raise IppbenchError(
+            f"cannot resume from {str(resume_file)!r}: it is damaged or not a training save "
+            f"({type(exc).__name__}: {exc}); restore it, or delete it to train from "
+            "scratch") from None
+    model.set_random_seed(int(cfg.seed) + int(model.num_timesteps))
+    return model
+
+
+@contextmanager
+def reproducible_torch(cfg: TrainConfig):
+    """Deterministic torch with ``cfg.seed`` and ``cfg.torch_threads``, one BLAS thread, and
+    the global RNGs SB3 reseeds restored on exit."""
+    import torch
+
     threads = torch.get_num_threads()
     deterministic = torch.are_deterministic_algorithms_enabled()
     with preserved_global_rng(), one_blas_thread():
@@ -527,96 +371,99 @@ def train(cfg: TrainConfig) -> Path:
         torch.use_deterministic_algorithms(True)
         torch.manual_seed(int(cfg.seed))
         try:
-            vec = make_vec_env(cfg)
-            state: dict[str, Any] = {"evals": [], "wall_s_before": 0.0}
-            if cfg.resume and resume_file.is_file():
-                try:
-                    model = MaskablePPO.load(resume_file, env=vec, device="cpu")
-                except Exception as exc:  # zipfile, torch and pickle errors of a bad file
-                    raise IppbenchError(
-                        f"cannot resume from {str(resume_file)!r}: it is damaged or not a "
-                        f"training save ({type(exc).__name__}: {exc}); restore it, or delete "
-                        "it to train from scratch") from None
-                model.set_random_seed(int(cfg.seed) + int(model.num_timesteps))
-                prev = read_run_record(ckpt)
-                state["evals"] = prev.get("eval", [])
-                state["wall_s_before"] = float(prev.get("wall_time_s", 0.0))
-                state["best"] = best_so_far(out_dir / "best" / ckpt.name)
-                log_dir = out_dir / f"resumed-{model.num_timesteps}"
-            else:
-                shutil.rmtree(out_dir / "best", ignore_errors=True)  # never a stale best
-                model = MaskablePPO(
-                    MaskableActorCriticPolicy, vec, learning_rate=cfg.learning_rate,
-                    n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
-                    gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, clip_range=cfg.clip_range,
-                    ent_coef=cfg.ent_coef, vf_coef=cfg.vf_coef, max_grad_norm=cfg.max_grad_norm,
-                    seed=int(cfg.seed), device="cpu", verbose=0,
-                    policy_kwargs={"features_extractor_class": IPPFeaturesExtractor,
-                                   "features_extractor_kwargs": {
-                                       "cnn_channels": list(cfg.cnn_channels),
-                                       "cnn_features": cfg.cnn_features,
-                                       "vector_features": cfg.vector_features},
-                                   "net_arch": {"pi": list(cfg.head_units),
-                                                "vf": list(cfg.head_units)},
-                                   "activation_fn": ACTIVATIONS[cfg.activation]})
-                log_dir = out_dir
-            formats = ["csv"]
-            import importlib.util
-
-            if importlib.util.find_spec("tensorboard") is not None:
-                formats.append("tensorboard")
-            model.set_logger(configure(str(log_dir), formats))
-            callbacks, checkpoint_now = _callbacks(cfg, out_dir, ckpt, state)
-            remaining = int(cfg.total_timesteps) - int(model.num_timesteps)
-            state["t0"] = time.perf_counter()
-            if remaining > 0:
-                model.learn(total_timesteps=remaining, callback=callbacks,
-                            reset_num_timesteps=not (cfg.resume and resume_file.is_file()
-                                                     and model.num_timesteps > 0))
-            last = state["evals"][-1]["num_timesteps"] if state["evals"] else -1
-            if last != model.num_timesteps:
-                checkpoint_now(model)
-            if cfg.keep_best:
-                select_best(ckpt, out_dir, cfg, state)
-            vec.close()
+            yield
         finally:
             torch.set_num_threads(threads)
             torch.use_deterministic_algorithms(deterministic)
+
+
+def sb3_logger(log_dir: Path):
+    """SB3's logger writing ``progress.csv`` (and TensorBoard events when installed)."""
+    import importlib.util
+
+    from stable_baselines3.common.logger import configure
+
+    formats = ["csv"]
+    if importlib.util.find_spec("tensorboard") is not None:
+        formats.append("tensorboard")
+    return configure(str(log_dir), formats)
+
+
+def train(cfg: TrainConfig) -> Path:
+    """Train ``cfg.planner`` and return the path of its exported checkpoint."""
+    import torch
+    from stable_baselines3.common.callbacks import CallbackList
+
+    from ippbench.planners.ppo.callbacks import (
+        HeldOutEvaluation,
+        ProgressBar,
+        ResumeSaves,
+        SaveBestPolicy,
+        TrainingRecord,
+    )
+
+    # 1. settings, folders, and what an earlier training left there
+    check_config(cfg)
+    config = config_dict(cfg)
+    out_dir = Path(cfg.out_dir).expanduser()
+    out_dir.mkdir(parents=True, exist_ok=True)
+    ckpt = Path(cfg.export_dir or out_dir).expanduser() / f"{cfg.planner}.pt"
+    resume_file, best_file = out_dir / "resume.zip", out_dir / "best" / f"{cfg.planner}.pt"
+    check_resume(config, out_dir, ckpt)
+    resuming = cfg.resume and resume_file.is_file()
+    if not resuming:
+        atomic_write_bytes(out_dir / RECORD_NAME, yaml.safe_dump(config, sort_keys=False).encode())
+        shutil.rmtree(out_dir / "best", ignore_errors=True)  # never a stale best
+
+    with reproducible_torch(cfg):
+        # 2. envs and model
+        env = make_vec_env(cfg)
+        if resuming:
+            model = resumed_model(cfg, env, resume_file)
+            prev = read_run_record(ckpt)
+            record = TrainingRecord(evals=prev.get("eval", []),
+                                    wall_s_before=float(prev.get("wall_time_s", 0.0)),
+                                    best=best_so_far(best_file))
+            model.set_logger(sb3_logger(out_dir / f"resumed-{model.num_timesteps}"))
+        else:
+            model = new_model(cfg, env)
+            record = TrainingRecord()
+            model.set_logger(sb3_logger(out_dir))
+
+        # 3. callbacks: held-out evaluation (+ keep-best), resume saves, progress bar
+        resume_saves = ResumeSaves(cfg.resume_every_steps,
+                                   lambda m: save_resume_file(m, resume_file))
+
+        def held_out_ii() -> dict[str, float]:
+            scores = evaluate(ckpt, cfg)
+            torch.set_num_threads(cfg.torch_threads)  # the RL planner pinned one thread
+            return scores
+
+        def after_eval(m, row: dict[str, Any]) -> None:
+            resume_saves.save_now(m)
+            write_eval_row(out_dir / "eval.csv", row)
+            write_run_yaml(ckpt, config, record.training(m.num_timesteps))
+
+        evaluation = HeldOutEvaluation(
+            cfg.eval_every_steps, record,
+            export=lambda m, training: export_policy(m, cfg, ckpt, training),
+            evaluate=held_out_ii if cfg.n_eval_missions else None, after_eval=after_eval,
+            callback_on_new_best=SaveBestPolicy(lambda: copy_checkpoint(ckpt, best_file))
+            if cfg.keep_best else None, label=cfg.planner, verbose=cfg.progress)
+        callbacks = [evaluation, resume_saves]
+        if cfg.progress:
+            callbacks.append(ProgressBar(cfg.total_timesteps, f"train {cfg.planner}"))
+
+        # 4. learn, evaluate the final policy, keep the best
+        remaining = int(cfg.total_timesteps) - int(model.num_timesteps)
+        if remaining > 0:
+            model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
+                        reset_num_timesteps=not (resuming and model.num_timesteps > 0))
+        last = record.evals[-1]["num_timesteps"] if record.evals else -1
+        if last != model.num_timesteps:
+            evaluation.init_callback(model)  # a no-op run never initialised it
+            evaluation.evaluate_now()
+        if cfg.keep_best:
+            select_best(ckpt, out_dir, config, record)
+        env.close()
     return ckpt
-
-
-def best_so_far(best: Path) -> dict[str, Any] | None:
-    """The evaluation row of the policy saved in ``best`` (None if there is none): the last
-    row of the training record it was exported with."""
-    if not best.is_file():
-        return None
-    from ippbench.planners.ppo.checkpoint import load_checkpoint
-
-    evals = (load_checkpoint(best).get("training") or {}).get("eval") or []
-    return evals[-1] if evals and math.isfinite(evals[-1].get("ii", float("nan"))) else None
-
-
-def select_best(ckpt: Path, out_dir: Path, cfg: TrainConfig, state: dict[str, Any]) -> None:
-    """Replace the exported policy by the evaluation-best one and record which it is
-    (``training.num_timesteps`` stays the length of the run, ``selected`` names the policy)."""
-    best, chosen, evals = out_dir / "best" / ckpt.name, state.get("best"), state["evals"]
-    if chosen is None or not best.is_file() or not evals:
-        return
-    copy_checkpoint(best, ckpt)
-    last = evals[-1]
-    write_run_yaml(ckpt, cfg, {"num_timesteps": last["num_timesteps"],
-                               "wall_time_s": last["wall_time_s"], "eval": evals,
-                               "selected": {"num_timesteps": chosen["num_timesteps"],
-                                            "ii": chosen["ii"],
-                                            "rule": "highest held-out eval II"}})
-
-
-def read_run_record(ckpt: Path) -> dict[str, Any]:
-    """The ``training`` record of ``<planner>.yaml`` beside ``ckpt`` (empty if none)."""
-    path = ckpt.with_suffix(".yaml")
-    if not path.is_file():
-        return {}
-    from omegaconf import OmegaConf
-
-    doc = OmegaConf.to_container(OmegaConf.load(path))
-    return dict(doc.get("training", {}) or {})
