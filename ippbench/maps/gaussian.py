@@ -13,6 +13,12 @@ Look-ahead (:class:`GaussianView`) uses ``P = P_t − U Uᵀ`` with one column o
 simulated measurement, so a simulated measurement costs ``O(n·k)`` and no dense ``n×n``
 matrix is ever formed. The covariance update does not depend on measured values, so the
 simulated variance is exact; the simulated mean is the current mean (its expectation).
+
+Over 400 lines on purpose: the beliefs and their look-ahead views are one model. The view
+builds on the beliefs' covariance accessors (``cov_grid_sites``, ``path_covariances``) and
+the beliefs hand out views (``simulate*``), so splitting them apart would make two modules
+import each other, and the tests that hold the look-ahead equal to the update to 1e-10
+check exactly this file.
 """
 
 from __future__ import annotations
