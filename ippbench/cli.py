@@ -62,6 +62,10 @@ COMMANDS: dict[str, Command] = {
     "tables": Command("ippbench.commands:tables", "tables PATH... [--out DIR]",
                       "LaTeX fragments shaped like the paper's Tables I and III, and a\n"
                       "markdown comparison with the paper's reference numbers"),
+    "reproduce": Command("ippbench.reproduce:reproduce",
+                         "reproduce table1|table2|table3 [--quick] [--out DIR] [OVERRIDES]",
+                         "run one table of the paper (resumable) and write its .tex,\n"
+                         "comparison, paired differences and figures"),
 }
 
 

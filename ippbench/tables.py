@@ -1,4 +1,4 @@
-"""LaTeX tables shaped like the paper's Tables I and III, generated from episode tables.
+"""LaTeX tables shaped like the paper's Tables I–III, generated from episode tables.
 
 Every number comes from results (mean over missions per seed, then mean and std over seeds,
 accuracy ×100); nothing is typed in. Rows are row labels (``label``: ``planner.label``, by
@@ -33,6 +33,13 @@ PLANNER_TEX = {"rl_ours": "RL-Ours", "rl_base_c": "RL-Base-C", "rl_base_d": "RL-
 PLANNER_ORDER = ("rl_ours", "rl_base_c", "rl_base_d", "mcts", "cmaes", "greedy", "coverage")
 #: Table III's order (the paper's): the online planners, then any other by label.
 TABLE3_ORDER = ("greedy", "mcts", "cmaes")
+#: Table III's formulation rows (as results record them): the map-specific baseline, eq. 6
+#: as printed, and eq. 6 normalised by the prior's uncertainty ``H_0``
+#: (``formulation=ours formulation.normalise=prior``).
+TABLE3_FORMULATIONS = ("prev", "ours", "ours-H0")
+FORMULATION_TEX = {"ours": "ours", "ours-H0": r"ours ($H_0$)"}
+#: Table II's metrics per mission column (the paper's).
+TABLE2_METRICS = ("ii", "unc")
 #: Planners whose plan is fixed before the flight: no replanning time is reported.
 NO_REPLANNING = ("coverage",)
 #: Mission names listed first (the synthetic missions), then any other in sorted order.
@@ -211,7 +218,8 @@ def table3_labels(episodes: pd.DataFrame, agg: pd.DataFrame, mission: str,
 
 
 def render_table3(episodes: pd.DataFrame, protocol: str = "varying") -> str:
-    """Table III: ``ours`` vs ``prev`` per online planner (marks within each planner)."""
+    """Table III: ``prev`` vs ``ours`` (and ``ours-H0`` where it ran) per online planner
+    (marks within each planner)."""
     agg = _agg(episodes)
     lines = [r"\begin{tabular}{@{}lllcccc@{}}", r"\toprule"]
     for mission, feature in missions_in(episodes):
@@ -224,25 +232,93 @@ def render_table3(episodes: pd.DataFrame, protocol: str = "varying") -> str:
                   " & ".join(METRIC_TEX[m] for m in metrics) + r" \\", r"\midrule"]
         for lab in labels:
             stats = {f: _lookup(agg, mission=mission, protocol=protocol, label=lab,
-                                formulation=f) for f in ("prev", "ours")}
-            cols = {f: [] for f in stats}
+                                formulation=f) for f in TABLE3_FORMULATIONS}
+            stats = {f: st for f, st in stats.items() if st is not None or f != "ours-H0"}
+            cols: dict[str, list[str]] = {f: [] for f in stats}
             for m in metrics:
-                means = [s[f"{m}_mean"] * 100 if s is not None else np.nan
-                         for s in stats.values()]
-                stds = [s[f"{m}_std"] * 100 if s is not None else np.nan
-                        for s in stats.values()]
+                means = [st[f"{m}_mean"] * 100 if st is not None else np.nan
+                         for st in stats.values()]
+                stds = [st[f"{m}_std"] * 100 if st is not None else np.nan
+                        for st in stats.values()]
                 for f, mean, std, mk in zip(stats, means, stds,
                                             marks(means, stds, DIRECTION[m]), strict=True):
                     cols[f].append(cell(mean, std, mk, 2 if m == "rmse" else 1))
             planner = agg.loc[agg["label"] == lab, "planner"].iloc[0]
-            for f in ("prev", "ours"):
+            for f in stats:
                 name = display_label(lab, planner) if f == "prev" else ""
-                lines.append(f" & {name} & {variant if f == 'prev' else 'ours'} & " +
-                             " & ".join(cols[f]) + r" \\")
+                ipp = variant if f == "prev" else FORMULATION_TEX[f]
+                lines.append(f" & {name} & {ipp} & " + " & ".join(cols[f]) + r" \\")
             lines.append(r"\cmidrule(l){2-7}" if lab != labels[-1] else r"\midrule")
     lines[-1] = r"\bottomrule"
     lines.append(r"\end{tabular}")
     return "\n".join(lines) + "\n"
+
+
+def _table2_rows(episodes: pd.DataFrame) -> list[tuple[str, list[tuple[str, str]]]]:
+    """Table II's rows: ``(tex name, [(label, formulation), ...])`` in the paper's order.
+
+    ``rl_base_c`` and ``rl_base_d`` share the row ``RL-Base`` (each serves its own feature
+    type); a label run under several formulations gets one row per formulation."""
+    pairs = episodes[["label", "planner", "formulation"]].drop_duplicates()
+    rank = {p: i for i, p in enumerate(PLANNER_ORDER)}
+    rows: dict[str, list[tuple[str, str]]] = {}
+    order: dict[str, tuple] = {}
+    for lab, planner, form in pairs.itertuples(index=False):
+        n_forms = pairs[pairs["label"] == lab]["formulation"].nunique()
+        if planner in ("rl_base_c", "rl_base_d") and lab == planner:
+            name = "RL-Base"
+        else:
+            name = display_label(lab, planner) + (
+                f" ({FORMULATION_TEX.get(form, tex_escape(form))})" if n_forms > 1 else "")
+        rows.setdefault(name, []).append((lab, form))
+        order[name] = (rank.get(planner, 99), name)
+    return [(name, rows[name]) for name in sorted(rows, key=order.get)]
+
+
+def render_table2(episodes: pd.DataFrame, protocol: str = "static") -> str:
+    """Table II: approaches × missions (the real-terrain missions), II and Unc. per mission
+    (marks within each mission's column), + median replanning time."""
+    episodes = episodes[episodes["protocol"] == protocol]
+    agg = _agg(episodes)
+    missions = [m for m, _ in missions_in(episodes)]
+    rows = _table2_rows(episodes)
+    head = " & ".join(rf"\multicolumn{{2}}{{c}}{{{mission_title(m)}}}" for m in missions)
+    sub = " & ".join(" & ".join(METRIC_TEX[k] for k in TABLE2_METRICS) for _ in missions)
+    lines = [r"\begin{tabular}{@{}l" + "cc" * len(missions) + r" c@{}}", r"\toprule",
+             rf"Approach & {head} & Replanning \\", rf" & {sub} & time [s]$\downarrow$ \\",
+             r"\midrule"]
+    body: dict[str, list[str]] = {name: [] for name, _ in rows}
+    for mission in missions:
+        for m in TABLE2_METRICS:
+            stats = []
+            for _, members in rows:
+                hit = [_lookup(agg, mission=mission, label=lab, formulation=f)
+                       for lab, f in members]
+                stats.append(next((h for h in hit if h is not None), None))
+            means = [st[f"{m}_mean"] * 100 if st is not None else np.nan for st in stats]
+            stds = [st[f"{m}_std"] * 100 if st is not None else np.nan for st in stats]
+            for (name, _), mean, std, mk in zip(rows, means, stds,
+                                                marks(means, stds, DIRECTION[m]), strict=True):
+                body[name].append(cell(mean, std, mk) if np.isfinite(mean) else "-")
+    for name, members in rows:
+        sel = episodes[pd.concat([(episodes["label"] == lab) & (episodes["formulation"] == f)
+                                  for lab, f in members], axis=1).any(axis=1)]
+        fixed_plan = sel["planner"].iloc[0] in NO_REPLANNING
+        t = float(sel["replan_time_median_s"].mean())
+        lines.append(f"{name} & " + " & ".join(body[name]) +
+                     (r" & - \\" if fixed_plan else f" & {t:.3f} \\\\"))
+    lines += [r"\bottomrule", r"\end{tabular}"]
+    return "\n".join(lines) + "\n"
+
+
+#: The renderer of each table of the paper.
+TABLE_RENDERERS = {"table1": lambda e: render_table1(e), "table2": lambda e: render_table2(e),
+                   "table3": lambda e: render_table3(e)}
+
+
+def render_table(name: str, episodes: pd.DataFrame) -> str:
+    """The LaTeX tabular of the paper's table ``name`` (``table1`` | ``table2`` | ``table3``)."""
+    return TABLE_RENDERERS[name](episodes)
 
 
 def comparison_markdown(episodes: pd.DataFrame, reference: Path = REFERENCE_CSV) -> str:

@@ -1,0 +1,293 @@
+"""``ippbench reproduce table1|table2|table3``: one command per table of the paper.
+
+An experiment is a config, ``conf/experiment/<name>.yaml`` (schema :class:`Experiment`):
+the sweeps that make the table (each a set of ``ippbench run -m`` overrides whose values
+are comma lists, expanded as Hydra expands them), the root seeds and missions per cell, and
+a ``quick`` profile. ``reproduce`` runs every sweep with ``ippbench run -m`` into
+``<out>/results`` (so the run directories, their resume and their locks are the ones of
+``ippbench run``: re-running the command completes what is missing and recomputes nothing),
+then selects the experiment's own episodes from everything there and writes the table's
+``.tex``, ``comparison.md``, ``paired.md``, the figures and a ``README.md`` saying exactly
+what was run into ``<out>/<name>/``.
+
+Selection is by identity, never by directory: an episode belongs to the experiment when
+its planner, formulation (and any ``formulation.*`` / ``planner.params.*`` / ``planner.label``
+override), mission, protocol and root seed are those of one of its jobs, and its mission
+index is below the experiment's ``n_missions``; several experiments (or a quick and a full
+run) can share one results folder, and results gathered from several machines merge there.
+
+Extra arguments are Hydra overrides passed to every sweep, e.g. ``hydra/launcher=
+submitit_slurm`` for a cluster, or ``hydra.launcher.n_jobs=2``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NoReturn
+
+import pandas as pd
+
+from ippbench.errors import IppbenchError, unknown_name_error
+from ippbench.resources import conf_dir
+
+#: Override keys an experiment job may set and the episodes column each selects by.
+SELECT_COLUMNS = {"planner": "planner", "formulation": "formulation", "mission": "mission",
+                  "protocol": "protocol", "planner.label": "label"}
+#: Prefixes of overrides selected through a JSON column of the episodes.
+SELECT_JSON = {"formulation.": "formulation_params", "planner.params.": "planner_params"}
+
+
+@dataclass
+class Profile:
+    """Root seeds and missions per cell of one profile (full or quick)."""
+
+    seeds: list[int] = field(default_factory=lambda: [3, 4, 5])
+    n_missions: int = 100
+
+
+@dataclass
+class Experiment:
+    """One table of the paper: its sweeps and how many missions they run."""
+
+    name: str
+    title: str
+    tables: list[str]  # what to render: table1 | table2 | table3
+    runs: list[dict[str, str]]  # each: override key -> value or comma list
+    full: Profile = field(default_factory=Profile)
+    quick: Profile = field(default_factory=lambda: Profile(seeds=[3], n_missions=3))
+
+    def profile(self, quick: bool) -> Profile:
+        return self.quick if quick else self.full
+
+
+def experiment_names() -> list[str]:
+    return sorted(p.stem for p in (conf_dir() / "experiment").glob("*.yaml"))
+
+
+def load_experiment(name: str) -> Experiment:
+    """``conf/experiment/<name>.yaml``, validated.
+
+    Raises:
+        IppbenchError: For an unknown name (listing the known ones) or a malformed file.
+    """
+    import yaml
+
+    names = experiment_names()
+    if name not in names:
+        raise unknown_name_error("experiment", name, names)
+    path = conf_dir() / "experiment" / f"{name}.yaml"
+    doc = yaml.safe_load(path.read_text())
+    try:
+        exp = Experiment(name=name, title=str(doc["title"]), tables=list(doc["tables"]),
+                         runs=[{str(k): str(v) for k, v in r.items()} for r in doc["runs"]],
+                         full=Profile(**doc.get("full", {})),
+                         quick=Profile(**doc.get("quick", {"seeds": [3], "n_missions": 3})))
+    except (KeyError, TypeError, AttributeError) as exc:
+        raise IppbenchError(f"experiment config {str(path)!r} is malformed "
+                            f"({type(exc).__name__}: {exc})") from None
+    for run in exp.runs:
+        for key in run:
+            if key not in SELECT_COLUMNS and not key.startswith(tuple(SELECT_JSON)):
+                raise IppbenchError(
+                    f"experiment {name!r}: a job cannot set {key!r} (allowed: "
+                    f"{', '.join(SELECT_COLUMNS)}, formulation.*, planner.params.*), since "
+                    "its episodes could not be told apart from other runs")
+    return exp
+
+
+def jobs(exp: Experiment) -> list[dict[str, str]]:
+    """Every job of the experiment's sweeps (one dict of overrides per job, seeds apart)."""
+    out = []
+    for run in exp.runs:
+        keys = list(run)
+        for values in itertools.product(*(run[k].split(",") for k in keys)):
+            out.append(dict(zip(keys, (v.strip() for v in values), strict=True)))
+    return out
+
+
+def sweep_commands(exp: Experiment, quick: bool, results: Path, extra: list[str]
+                   ) -> list[list[str]]:
+    """The ``ippbench run -m`` command of each sweep of ``exp`` (in ``exp.runs`` order).
+
+    Without a ``hydra/launcher=`` override the jobs run with joblib on every core (each job
+    pins itself to one BLAS thread)."""
+    prof = exp.profile(quick)
+    launcher = [] if any(a.startswith("hydra/launcher=") for a in extra) else \
+        ["hydra/launcher=joblib", f"hydra.launcher.n_jobs={os.cpu_count() or 1}"]
+    return [[sys.executable, "-m", "ippbench.cli", "run", "-m",
+             *(f"{k}={v}" for k, v in run.items()),
+             f"seed={','.join(map(str, prof.seeds))}", f"n_missions={prof.n_missions}",
+             f"results_dir={results}", "progress=false", *launcher, *extra]
+            for run in exp.runs]
+
+
+def _defaults(job: dict[str, str]) -> dict[str, dict]:
+    """Default planner and formulation parameters of ``job`` (before its overrides)."""
+    import dataclasses
+
+    from ippbench.config import FormulationConfig
+    from ippbench.identity import formulation_params
+    from ippbench.registry import registry
+
+    form = dataclasses.asdict(FormulationConfig(name=job.get("formulation", "ours")))
+    planner = dataclasses.asdict(registry.get(job["planner"]).Params())
+    return {"formulation_params": formulation_params(form), "planner_params": planner}
+
+
+def _matches(episodes: pd.DataFrame, job: dict[str, str]) -> pd.Series:
+    """Rows of ``job``: its columns equal, and its planner and formulation parameters the
+    defaults except where the job overrides them (so a variant run with other parameters in
+    the same folder is not taken for the job)."""
+    import yaml
+
+    keep = pd.Series(True, index=episodes.index)
+    expected = _defaults(job)
+    for key, value in job.items():
+        want = yaml.safe_load(value)  # "prior" -> str, "0.5" -> float, "true" -> bool
+        if key == "formulation":  # results record ours normalised by H_0 as "ours-H0"
+            prior = str(job.get("formulation.normalise", "step")) == "prior"
+            keep &= episodes["formulation"] == ("ours-H0" if want == "ours" and prior else want)
+        elif key in SELECT_COLUMNS:
+            keep &= episodes[SELECT_COLUMNS[key]].astype(str) == str(want)
+        else:
+            prefix = next(p for p in SELECT_JSON if key.startswith(p))
+            expected[SELECT_JSON[prefix]][key[len(prefix):]] = want
+    for col, want in expected.items():
+        def agrees(params: str, want=want) -> bool:
+            got = json.loads(params)
+            return all(got[k] == v for k, v in want.items() if k in got)
+        keep &= episodes[col].map(agrees)
+    return keep
+
+
+def select(episodes: pd.DataFrame, exp: Experiment, quick: bool) -> pd.DataFrame:
+    """The experiment's own episodes among ``episodes`` (module docstring).
+
+    Jobs that leave ``planner.label`` unset select the planner's default label only, so a
+    labelled variant in the same folder is not mistaken for the default.
+    """
+    prof = exp.profile(quick)
+    base = episodes["seed"].isin(prof.seeds) & (episodes["mission_index"] < prof.n_missions)
+    keep = pd.Series(False, index=episodes.index)
+    for job in jobs(exp):
+        if "planner.label" not in job:
+            job = {**job, "planner.label": job["planner"]}
+        keep |= _matches(episodes, job)
+    return episodes[base & keep].reset_index(drop=True)
+
+
+def missing_cells(episodes: pd.DataFrame, exp: Experiment, quick: bool) -> list[str]:
+    """Jobs × seeds with fewer episodes than the profile asks for, described."""
+    prof = exp.profile(quick)
+    out = []
+    for job in jobs(exp):
+        sel = episodes[_matches(episodes, {**job, "planner.label": job.get(
+            "planner.label", job["planner"])})]
+        for seed in prof.seeds:
+            n = int((sel["seed"] == seed).sum())
+            if n < prof.n_missions:
+                out.append(f"{' '.join(f'{k}={v}' for k, v in job.items())} seed={seed}: "
+                           f"{n}/{prof.n_missions} missions")
+    return out
+
+
+def render(exp: Experiment, episodes: pd.DataFrame, steps: pd.DataFrame | None,
+           out: Path) -> list[Path]:
+    """Write the experiment's tables, comparisons, paired differences and figures."""
+    from ippbench.atomic import atomic_write_bytes
+    from ippbench.tables import comparison_markdown, paired_markdown, render_table
+
+    files = {f"{t}.tex": render_table(t, episodes) for t in exp.tables}
+    files["comparison.md"] = comparison_markdown(episodes)
+    files["paired.md"] = paired_markdown(episodes)
+    paths = []
+    for name, text in files.items():
+        atomic_write_bytes(out / name, text.encode())
+        paths.append(out / name)
+    return paths
+
+
+def write_readme(exp: Experiment, out: Path, argv: list[str], quick: bool, wall_s: float,
+                 episodes: pd.DataFrame, files: list[Path]) -> Path:
+    """``README.md`` of the output: the exact command, code version, profile and wall time."""
+    from ippbench.atomic import atomic_write_bytes
+    from ippbench.provenance import code_version
+
+    prof = exp.profile(quick)
+    ver = code_version()
+    lines = [f"# {exp.title}", "",
+             "Produced by", "", "```bash", "ippbench reproduce " + " ".join(argv), "```", "",
+             f"- code: {json.dumps(ver)}",
+             f"- profile: {'quick' if quick else 'full'}: root seeds {prof.seeds}, "
+             f"{prof.n_missions} missions per seed and cell "
+             f"({len(episodes)} episodes selected)",
+             f"- wall time of this invocation: {wall_s / 60:.1f} min on {os.cpu_count()} "
+             "cores (runs finished by an earlier invocation are reused, not re-timed)",
+             "- replanning times come from jobs that ran side by side and are inflated when "
+             "jobs shared cores; `benchmarks/bench_replanning.py` measures them alone", "",
+             "Sweeps (each `ippbench run -m` with the seeds and missions above):", ""]
+    lines += [f"- `{' '.join(f'{k}={v}' for k, v in run.items())}`" for run in exp.runs]
+    lines += ["", "Files:", ""] + [f"- `{p.relative_to(out)}`" for p in files]
+    path = out / "README.md"
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
+    return path
+
+
+def reproduce(args: list[str]) -> None:
+    """``ippbench reproduce NAME [--quick] [--out DIR] [--render-only] [overrides…]``."""
+    from ippbench.results import load_episodes
+
+    ap = argparse.ArgumentParser(prog="ippbench reproduce",
+                                 description="reproduce one table of the paper")
+    ap.add_argument("name", help=f"experiment: {', '.join(experiment_names())}")
+    ap.add_argument("--quick", action="store_true", help="smoke profile (minutes)")
+    ap.add_argument("--out", type=Path, default=Path("reproduce"),
+                    help="output folder (default: ./reproduce; results in <out>/results)")
+    ap.add_argument("--render-only", action="store_true",
+                    help="do not run anything; render from the results already there")
+    ap.add_argument("overrides", nargs="*", help="Hydra overrides for every sweep")
+
+    def error(message: str) -> NoReturn:
+        raise IppbenchError(f"reproduce: {message} (usage: ippbench reproduce "
+                            f"{'|'.join(experiment_names())} [--quick] [--out DIR] "
+                            "[overrides...])")
+
+    ap.error = error  # type: ignore[method-assign]
+    ns = ap.parse_args(args)
+    exp = load_experiment(ns.name)
+    bad = [o for o in ns.overrides if "=" not in o]
+    if bad:
+        raise IppbenchError(f"reproduce: {bad[0]!r} is not a Hydra override (KEY=VALUE)")
+    results = (ns.out / "results").resolve()
+    t0 = time.perf_counter()
+    if not ns.render_only:
+        failed = []
+        for run, cmd in zip(exp.runs, sweep_commands(exp, ns.quick, results, ns.overrides),
+                            strict=True):
+            print("ippbench reproduce: " + " ".join(cmd[3:]), file=sys.stderr, flush=True)
+            if subprocess.run(cmd, check=False).returncode != 0:
+                failed.append(" ".join(f"{k}={v}" for k, v in run.items()))
+        if failed:
+            raise IppbenchError(f"reproduce {exp.name}: {len(failed)} sweep(s) did not "
+                                f"finish ({'; '.join(failed)}); see the messages above; "
+                                "re-running the same command completes what is missing")
+    episodes = select(load_episodes([results]), exp, ns.quick)
+    gaps = missing_cells(episodes, exp, ns.quick)
+    if gaps:
+        raise IppbenchError(f"reproduce {exp.name}: results are incomplete "
+                            f"({len(gaps)} job(s), e.g. {gaps[0]}); run without "
+                            "--render-only to complete them")
+    out = ns.out / exp.name
+    files = render(exp, episodes, None, out)
+    readme = write_readme(exp, out, args, ns.quick, time.perf_counter() - t0, episodes,
+                          files)
+    for p in [*files, readme]:
+        print(p)
