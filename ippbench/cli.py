@@ -7,6 +7,7 @@
     ippbench planners                     list the registered planners and capabilities
     ippbench summarize PATH...            aggregate the episodes.parquet files under PATH
     ippbench tables PATH... [--out DIR]   paper-style LaTeX tables + comparison with the paper
+    ippbench data list | fetch NAME...    the real-raster catalogue and its download cache
     ippbench --version
 
 Subcommands are *registered* in :data:`COMMANDS` as lazy ``"module:function"`` targets and
@@ -62,6 +63,9 @@ COMMANDS: dict[str, Command] = {
     "tables": Command("ippbench.commands:tables", "tables PATH... [--out DIR]",
                       "LaTeX fragments shaped like the paper's Tables I and III, and a\n"
                       "markdown comparison with the paper's reference numbers"),
+    "data": Command("ippbench.commands:data", "data list|fetch NAME",
+                    "the catalogue of real rasters; fetch downloads one into the\n"
+                    "cache ($IPPBENCH_DATA, default ~/.cache/ippbench/data)"),
 }
 
 

@@ -1,4 +1,5 @@
-"""The core subcommands of ``ippbench``: ``run``, ``planners``, ``summarize``, ``tables``.
+"""The core subcommands of ``ippbench``: ``run``, ``planners``, ``summarize``, ``tables``,
+``data``.
 
 Each command is a function ``(args: list[str]) -> None`` registered by name in
 :data:`ippbench.cli.COMMANDS`; nothing here imports the dispatcher or a planner (planners
@@ -247,3 +248,49 @@ def tables(args: list[str]) -> None:
         print(path)
 
 
+
+
+def list_datasets() -> str:
+    """The dataset catalogue as a table: name, feature, source package, ground cell size,
+    mission config and whether the verified file is here (``cached``), still to fetch
+    (``-``) or installed with a dependency (``shipped``)."""
+    from ippbench import datasets
+
+    lines = [f"{'name':<18} {'feature':<10} {'source':<20} {'ground cell':<13} "
+             f"{'mission':<18} status"]
+    for entry in datasets.catalogue().values():
+        ns, ew = entry.ground_cell_m
+        cached = datasets.is_cached(entry)
+        status = ("shipped" if cached else "shipped, CORRUPTED") if entry.shipped \
+            else ("cached" if cached else "-")
+        lines.append(f"{entry.name:<18} {entry.feature:<10} {entry.requirement:<20} "
+                     f"{f'{ns:g}x{ew:g} m':<13} {entry.mission:<18} {status}")
+    lines.append(f"cache: {datasets.cache_dir()} (${datasets.CACHE_ENV} overrides); "
+                 f"details: {datasets.catalogue_path()}")
+    return "\n".join(lines)
+
+
+def data(args: list[str]) -> None:
+    """``ippbench data list`` | ``ippbench data fetch NAME...``: the real-raster catalogue
+    (:mod:`ippbench.datasets`)."""
+    from ippbench import datasets
+
+    usage = "usage: ippbench data list | ippbench data fetch NAME..."
+    if not args or args[0] not in ("list", "fetch"):
+        got = f"got {args[0]!r}" if args else "got nothing"
+        raise IppbenchError(f"data needs 'list' or 'fetch NAME...', {got} ({usage})")
+    action, names = args[0], args[1:]
+    if action == "list":
+        if names:
+            raise IppbenchError(f"data list takes no arguments, got {' '.join(names)!r} "
+                                f"({usage})")
+        print(list_datasets())
+        return
+    if not names:
+        raise IppbenchError(f"data fetch needs a dataset name; known: "
+                            f"{', '.join(datasets.catalogue())} ({usage})")
+    for name in names:
+        datasets.get(name)  # every name checked before anything is downloaded
+    for name in names:
+        path, done = datasets.fetch(name)
+        print(f"{name}: {path} ({done})")

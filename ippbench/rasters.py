@@ -47,12 +47,15 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from ippbench import datasets
 from ippbench.errors import IppbenchError, check_positive
 
 SUFFIXES = (".npy", ".npz", ".png", ".tif", ".tiff")
 
 #: Path prefix for rasters shipped inside matplotlib's ``mpl-data`` folder.
 MPL_DATA = "mpl-data:"
+#: Path prefix for a catalogued raster, ``data:NAME`` (:mod:`ippbench.datasets`).
+DATA = datasets.DATA_SCHEME
 
 #: A continuous raster whose valid values are all integers with at most this many distinct
 #: values looks like a class map (land cover ids, a label image) and is refused.
@@ -65,8 +68,13 @@ MIN_VALID_FRACTION = 0.5
 
 
 def resolve_path(path: str | Path) -> Path:
-    """Resolve ``mpl-data:<relative path>`` inside matplotlib's data folder; expand ``~``."""
+    """Resolve ``mpl-data:<relative path>`` inside matplotlib's data folder and
+    ``data:NAME`` to the verified cached file of a catalogued raster
+    (:func:`ippbench.datasets.dataset_path`: an error naming ``ippbench data fetch NAME``
+    when it is not cached); expand ``~``."""
     text = str(path)
+    if text.startswith(DATA):
+        return datasets.dataset_path(text[len(DATA):])
     if text.startswith(MPL_DATA):
         import matplotlib
 
