@@ -284,16 +284,22 @@ def download_wheel(requirement: str, dest: Path) -> Path:
 
 
 def ndvi(raw, red_band: int, nir_band: int, nodata: float | None):
-    """NDVI ``(nir - red) / (nir + red)`` of a ``(H, W, C)`` or ``(C, H, W)`` raster.
+    """NDVI ``(nir - red) / (nir + red)`` of a ``(H, W, C)`` raster (bands last, as
+    tifffile reads a pixel-interleaved multi-band GeoTIFF).
 
     Returns:
         ``(H, W)`` float32; NaN where either band is NaN, ``nodata`` or ``nir + red == 0``.
+
+    Raises:
+        IppbenchError: ``raw`` is not ``(H, W, C)`` with both bands in ``0..C-1``.
     """
     import numpy as np
 
     a = np.asarray(raw, dtype=np.float64)
-    bands_last = a.ndim == 3 and a.shape[2] < a.shape[0]
-    red, nir = (a[..., red_band], a[..., nir_band]) if bands_last else (a[red_band], a[nir_band])
+    if a.ndim != 3 or not (0 <= red_band < a.shape[2] and 0 <= nir_band < a.shape[2]):
+        raise IppbenchError(f"ndvi needs an (H, W, C) raster holding bands {red_band} and "
+                            f"{nir_band}, got shape {a.shape}")
+    red, nir = a[..., red_band], a[..., nir_band]
     bad = ~np.isfinite(red) | ~np.isfinite(nir) | (red + nir == 0)
     if nodata is not None:
         bad |= (red == nodata) | (nir == nodata)
