@@ -5,8 +5,9 @@ For a continuous raster mission the map prior's mean and variance (``prior_mean`
 truth as the missions see it: the normalised field pooled over the valid map cells of
 ``--windows`` missions (default 300) built exactly as ``ippbench run`` builds them, with the
 calibration root seed 1000 (never the evaluation seeds 0-5) under the Static protocol
-(window positions come from the mission's terrain stream). For a discrete one it prints the
-share of each class over the same cells (what a uniform categorical prior faces).
+(window positions come from the mission's terrain stream), and, to compare with the
+protocol's ``l_GP``, a Matérn-3/2 lengthscale fitted to the fields' correlogram. For a
+discrete one it prints the share of each class over the same cells.
 
 Usage (the raster must be cached: ``ippbench data fetch NAME``)::
 
@@ -41,6 +42,52 @@ def pooled_cells(name: str, windows: int, seed: int = PRIOR_SEED) -> np.ndarray:
     return np.concatenate(cells)
 
 
+def matern32(r: np.ndarray, lengthscale: float) -> np.ndarray:
+    """Matérn-3/2 correlation at distances ``r`` (the map prior's kernel, unit variance)."""
+    a = np.sqrt(3.0) * r / lengthscale
+    return (1.0 + a) * np.exp(-a)
+
+
+def correlation_length(name: str, windows: int, seed: int = PRIOR_SEED,
+                       max_lag: int = 12) -> float:
+    """Matérn-3/2 lengthscale (fraction of the mission side) fitted by least squares to the
+    empirical correlogram of the ground truth, pooled over ``windows`` missions.
+
+    The correlogram at lag ``d`` map cells (rows and columns, valid pairs only) uses each
+    window's own mean and variance (the spatial structure within a mission, not the spread
+    between windows, which ``signal_var`` covers); the fit is over a grid of lengthscales
+    0.01..1.5.
+    """
+    cfg = load_mission_config(name)
+    g = int(cfg.grid_size)
+    fields, masks = [], []
+    for i in range(windows):
+        m = build_mission(cfg, ProtocolConfig(), seed, i)
+        fields.append(m.truth.reshape(g, g))
+        masks.append(np.ones((g, g), bool) if m.valid is None else m.valid.reshape(g, g))
+    f, ok = np.array(fields), np.array(masks)
+    z = np.zeros_like(f)
+    for i in range(len(f)):
+        v = f[i][ok[i]]
+        if v.std() > 0:
+            z[i] = (f[i] - v.mean()) / v.std()
+        else:
+            ok[i] = False  # a flat window has no correlogram
+    rho = []
+    for d in range(1, max_lag + 1):
+        prods, n = 0.0, 0
+        for a, b, va, vb in ((z[:, d:, :], z[:, :-d, :], ok[:, d:, :], ok[:, :-d, :]),
+                             (z[:, :, d:], z[:, :, :-d], ok[:, :, d:], ok[:, :, :-d])):
+            both = va & vb
+            prods += float((a * b)[both].sum())
+            n += int(both.sum())
+        rho.append(prods / n)
+    lags = np.arange(1, max_lag + 1) / g  # in units of the mission side
+    grid = np.linspace(0.01, 1.5, 1491)
+    err = [np.sum((matern32(lags, ell) - rho) ** 2) for ell in grid]
+    return float(grid[int(np.argmin(err))])
+
+
 def raster_missions() -> list[str]:
     """Names of the mission configs whose terrain is a raster."""
     names = []
@@ -62,7 +109,9 @@ def main() -> None:
         head = f"{name}: {ns.windows} windows, root seed {PRIOR_SEED}, {v.size} valid cells"
         if cfg.feature == "continuous":
             # population variance (ddof=0): the prior's marginal variance of one cell
-            print(f"{head}: prior_mean {v.mean():.3f}  signal_var {v.var():.4f}")
+            ell = correlation_length(name, ns.windows)
+            print(f"{head}: prior_mean {v.mean():.3f}  signal_var {v.var():.4f}  "
+                  f"fitted Matern-3/2 l {ell:.2f} of the side")
         else:
             shares = np.bincount(v.astype(int), minlength=cfg.n_classes) / v.size
             print(f"{head}: class shares " + "  ".join(f"{c}: {s:.3f}"
