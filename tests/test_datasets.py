@@ -181,7 +181,7 @@ def test_fetch_offline_is_one_error_and_caches_nothing(fake, monkeypatch, tmp_pa
     code, _, err = cli(capsys, "data", "fetch", "fake")
     assert_user_error(code, err, "cannot download fakepkg==1.0 with pip (offline")
     assert "pip says:" in err
-    assert not (cache / "fake" / "field.npy").exists()
+    assert not (cache / "fake").exists()  # no empty dataset folder left behind
 
 
 def test_fetch_refuses_a_bad_checksum_and_removes_the_file(fake, capsys):
@@ -190,7 +190,7 @@ def test_fetch_refuses_a_bad_checksum_and_removes_the_file(fake, capsys):
     want = sha(npy_bytes(FIELD))
     assert_user_error(code, err, f"SHA-256 {want} does not match the catalogue's {'0' * 64}")
     assert "removed" in err
-    assert list((cache / "fake").iterdir()) == []
+    assert not (cache / "fake").exists()
 
 
 def test_a_corrupted_cached_file_is_refused_then_fetched_again(fake):

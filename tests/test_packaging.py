@@ -84,8 +84,9 @@ def test_wheel_holds_one_import_name_and_the_package_data(installed):
             "assert catalogue()\n"
             "print(ippbench.__file__, ippbench.planners.__file__, ippbench.missions.__file__,"
             " conf_dir() / 'config.yaml', conf_dir() / 'train' / 'train.yaml',"
-            " paper_reference_csv(), catalogue_path(), *(shipped_checkpoint(n) for n in ('rl_ours', 'rl_base_c',"
-            " 'rl_base_d')), shipped_checkpoint('rl_ours').with_suffix('.pt.sha256'),"
+            " paper_reference_csv(), catalogue_path(),"
+            " *(shipped_checkpoint(n) for n in ('rl_ours', 'rl_base_c', 'rl_base_d')),"
+            " shipped_checkpoint('rl_ours').with_suffix('.pt.sha256'),"
             " source_root(), sep='\\n')")
     res = _run([str(venv / "bin" / "python"), "-c", code], empty, env)
     assert res.returncode == 0, res.stderr
