@@ -149,8 +149,8 @@ def parse_catalogue(data: dict) -> dict[str, Dataset]:
     out = {}
     for name, raw in entries.items():
         given = set(raw) if isinstance(raw, dict) else set()
-        missing = sorted(set(FIELDS) - {"name"} - given)
-        unknown = sorted(given - set(FIELDS))
+        keys = set(FIELDS) - {"name"}  # the name is the entry's key
+        missing, unknown = sorted(keys - given), sorted(given - keys)
         if missing or unknown:
             raise IppbenchError(f"catalogue entry {name!r}: missing fields {missing}, unknown "
                                 f"fields {unknown} ({catalogue_path()})")

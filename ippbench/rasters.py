@@ -1,7 +1,9 @@
 """Load, validate and normalise real rasters; cut each mission's terrain out of them.
 
 Supported files: ``.npy``, ``.npz`` (``npz_key`` names the array when there are several),
-``.png`` (via Pillow), ``.tif``/``.tiff`` (via tifffile). Every problem is an
+``.png`` (via Pillow), ``.tif``/``.tiff`` (via tifffile; compressed GeoTIFFs through
+imagecodecs); a path ``data:NAME`` names a catalogued raster (:mod:`ippbench.datasets`),
+``mpl-data:PATH`` a file of matplotlib's sample data. Every problem is an
 :class:`~ippbench.errors.IppbenchError` naming the file and what is wrong:
 unsupported suffix, missing file, wrong shape, multi-band data without ``band``, only
 no-data/NaN values, a constant continuous raster, a class map run as a continuous field,
