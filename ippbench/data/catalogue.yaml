@@ -76,7 +76,7 @@ datasets:
     npz_key: null
     band: null
     nodata: 65535
-    ground_cell_m: [234.2, 232.6]
+    ground_cell_m: [234.1, 233.3]
     class_map: null
     class_names: null
     interesting: null
