@@ -7,6 +7,7 @@
     ippbench planners                     list the registered planners and capabilities
     ippbench summarize PATH...            aggregate the episodes.parquet files under PATH
     ippbench tables PATH... [--out DIR]   paper-style LaTeX tables + comparison with the paper
+    ippbench data list | fetch NAME...    the real-raster catalogue and its download cache
     ippbench --version
 
 Subcommands are *registered* in :data:`COMMANDS` as lazy ``"module:function"`` targets and
@@ -66,6 +67,9 @@ COMMANDS: dict[str, Command] = {
                          "reproduce table1|table2|table3 [--quick] [--out DIR] [OVERRIDES]",
                          "run one table of the paper (resumable) and write its .tex,\n"
                          "comparison, paired differences and figures"),
+    "data": Command("ippbench.commands:data", "data list|fetch NAME",
+                    "the catalogue of real rasters; fetch downloads one into the\n"
+                    "cache ($IPPBENCH_DATA, default ~/.cache/ippbench/data)"),
 }
 
 

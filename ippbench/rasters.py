@@ -1,7 +1,9 @@
 """Load, validate and normalise real rasters; cut each mission's terrain out of them.
 
 Supported files: ``.npy``, ``.npz`` (``npz_key`` names the array when there are several),
-``.png`` (via Pillow), ``.tif``/``.tiff`` (via tifffile). Every problem is an
+``.png`` (via Pillow), ``.tif``/``.tiff`` (via tifffile; compressed GeoTIFFs through
+imagecodecs); a path ``data:NAME`` names a catalogued raster (:mod:`ippbench.datasets`),
+``mpl-data:PATH`` a file of matplotlib's sample data. Every problem is an
 :class:`~ippbench.errors.IppbenchError` naming the file and what is wrong:
 unsupported suffix, missing file, wrong shape, multi-band data without ``band``, only
 no-data/NaN values, a constant continuous raster, a class map run as a continuous field,
@@ -47,12 +49,15 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from ippbench import datasets
 from ippbench.errors import IppbenchError, check_positive
 
 SUFFIXES = (".npy", ".npz", ".png", ".tif", ".tiff")
 
 #: Path prefix for rasters shipped inside matplotlib's ``mpl-data`` folder.
 MPL_DATA = "mpl-data:"
+#: Path prefix for a catalogued raster, ``data:NAME`` (:mod:`ippbench.datasets`).
+DATA = datasets.DATA_SCHEME
 
 #: A continuous raster whose valid values are all integers with at most this many distinct
 #: values looks like a class map (land cover ids, a label image) and is refused.
@@ -65,8 +70,13 @@ MIN_VALID_FRACTION = 0.5
 
 
 def resolve_path(path: str | Path) -> Path:
-    """Resolve ``mpl-data:<relative path>`` inside matplotlib's data folder; expand ``~``."""
+    """Resolve ``mpl-data:<relative path>`` inside matplotlib's data folder and
+    ``data:NAME`` to the verified cached file of a catalogued raster
+    (:func:`ippbench.datasets.dataset_path`: an error naming ``ippbench data fetch NAME``
+    when it is not cached); expand ``~``."""
     text = str(path)
+    if text.startswith(DATA):
+        return datasets.dataset_path(text[len(DATA):])
     if text.startswith(MPL_DATA):
         import matplotlib
 
