@@ -18,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from ippbench.errors import IppbenchError
+from ippbench.statistics import paired_statistics, stratified_bootstrap
 
 #: Metrics and whether they are scaled ×100 in reports.
 METRICS = {"ii": True, "unc": True, "rmse": True, "mll": True, "miou": True, "f1": True,
@@ -153,7 +154,12 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
     seed's mean difference — the paired counterpart of the paper's "std over three seeds".
     Missions are paired by :data:`PAIR_KEYS` (mission name and config hash, protocol, seed,
     mission index), which identify the same terrain, start and noise (common random
-    numbers).
+    numbers). The interval is a bootstrap stratified by root seed (each seed's missions are
+    resampled among themselves, :func:`ippbench.statistics.stratified_bootstrap`).
+
+    Beside these, the robust statistics of :func:`ippbench.statistics.paired_statistics`
+    with their intervals (same resampling): ``iqm_a``, ``iqm_b``, ``iqm_diff`` (``iqm_lo``,
+    ``iqm_hi``) and ``poi`` = ``P(A > B)`` over the pairs, ties ½ (``poi_lo``, ``poi_hi``).
 
     Raises:
         IppbenchError: If ``a`` or ``b`` selects more than one row for one mission (two
@@ -180,20 +186,31 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
     m = m[scored]
     d = (m[f"{metric}_a"] - m[f"{metric}_b"]).to_numpy()
     if len(d) == 0:
-        return {"mean": float("nan"), "lo": float("nan"), "hi": float("nan"), "n": 0,
-                "n_seeds": 0, "seed_std": float("nan"), "n_unscored": n_unscored}
-    lo, hi = bootstrap_mean_ci(d, n_boot, seed)
-    per_seed = pd.Series(d).groupby(m["seed"].to_numpy()).mean()
+        nan = float("nan")
+        return {"mean": nan, "lo": nan, "hi": nan, "n": 0, "n_seeds": 0, "seed_std": nan,
+                "n_unscored": n_unscored, **dict.fromkeys(ROBUST_KEYS, nan)}
+    seeds = m["seed"].to_numpy()
+    lo, hi = bootstrap_mean_ci(d, n_boot, seed, strata=seeds)
+    per_seed = pd.Series(d).groupby(seeds).mean()
     seed_std = float(per_seed.std(ddof=1)) if len(per_seed) > 1 else float("nan")
+    robust = paired_statistics(m[f"{metric}_a"].to_numpy(), m[f"{metric}_b"].to_numpy(),
+                               seeds, n_boot=n_boot, seed=seed)
     return {"mean": float(d.mean()), "lo": float(lo), "hi": float(hi), "n": len(d),
-            "n_seeds": len(per_seed), "seed_std": seed_std, "n_unscored": n_unscored}
+            "n_seeds": len(per_seed), "seed_std": seed_std, "n_unscored": n_unscored,
+            **robust}
 
 
-def bootstrap_mean_ci(d: np.ndarray, n_boot: int = 2000, seed: int = 0) -> tuple[float, float]:
-    """95 % percentile-bootstrap interval of the mean of ``d`` (shape ``(n,)``, n >= 1)."""
-    rng = np.random.default_rng(seed)
-    boots = rng.choice(d, size=(n_boot, len(d)), replace=True).mean(axis=1)
-    lo, hi = np.quantile(boots, [0.025, 0.975])
+#: The robust statistics :func:`paired_difference` reports beside the mean difference.
+ROBUST_KEYS = ("iqm_a", "iqm_b", "iqm_diff", "iqm_lo", "iqm_hi", "poi", "poi_lo", "poi_hi")
+
+
+def bootstrap_mean_ci(d: np.ndarray, n_boot: int = 2000, seed: int = 0,
+                      strata: np.ndarray | None = None) -> tuple[float, float]:
+    """95 % percentile-bootstrap interval of the mean of ``d`` (shape ``(n,)``, n >= 1),
+    resampling within ``strata`` (shape ``(n,)``; ``None``: all of ``d`` is one stratum)
+    by :func:`ippbench.statistics.stratified_bootstrap`."""
+    _, lo, hi = stratified_bootstrap(np.asarray(d, float), lambda x: x.mean(axis=-1), strata,
+                                     n_boot=n_boot, seed=seed)
     return float(lo), float(hi)
 
 

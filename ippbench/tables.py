@@ -289,11 +289,16 @@ def paired_markdown(episodes: pd.DataFrame, metric: str = "ii") -> str:
     """Markdown table of :data:`PAIRED_COMPARISONS` (as ``(label, formulation)``) per mission
     and protocol: mean of ``A − B`` over paired missions with its 95 % bootstrap interval and
     the std over seeds of the per-seed mean difference (×100), beside each side's mean (std
-    over seeds)."""
+    over seeds); then the robust statistics (:func:`ippbench.statistics.paired_statistics`):
+    each side's interquartile mean, the difference of the IQMs with its 95 % interval, and
+    the probability that A scores better than B on a mission (ties ½; "better" follows the
+    metric's direction) with its 95 % interval. Every interval resamples missions within
+    their root seed, both sides of a mission together."""
     agg = _agg(episodes)
     out = [f"| A − B ({metric} ×100) | mission | protocol | pairs | seeds | A mean (std) | "
-           "B mean (std) | A − B [95 % CI] | seed std of A − B |",
-           "|---|---|---|---|---|---|---|---|---|"]
+           "B mean (std) | A − B [95 % CI] | seed std of A − B | IQM A, B | "
+           "IQM A − IQM B [95 % CI] | P(A better) [95 % CI] |",
+           "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for (pa, fa), (pb, fb) in PAIRED_COMPARISONS:
         for mission, _feature in missions_in(episodes):
             for protocol in ("static", "varying"):
@@ -312,8 +317,21 @@ def paired_markdown(episodes: pd.DataFrame, metric: str = "ii") -> str:
                 out.append(f"| {pa} ({fa}) − {pb} ({fb}) | {mission} | {protocol} | "
                            f"{pairs} | {res['n_seeds']} | {side[0]} | {side[1]} | "
                            f"{res['mean'] * 100:+.2f} [{res['lo'] * 100:+.2f}, "
-                           f"{res['hi'] * 100:+.2f}] | {res['seed_std'] * 100:.2f} |")
+                           f"{res['hi'] * 100:+.2f}] | {res['seed_std'] * 100:.2f} | "
+                           f"{robust_cells(res, DIRECTION.get(metric, 1))}")
     return "\n".join(out) + "\n"
+
+
+def robust_cells(res: dict, direction: int) -> str:
+    """The IQM and probability-of-improvement cells of a :func:`paired_difference` result
+    (IQMs ×100; ``P(A better)`` is ``P(A > B)`` for a higher-is-better metric, ``1 −`` it,
+    interval mirrored, for a lower-is-better one)."""
+    poi, lo, hi = res["poi"], res["poi_lo"], res["poi_hi"]
+    if direction < 0:
+        poi, lo, hi = 1 - poi, 1 - hi, 1 - lo
+    return (f"{res['iqm_a'] * 100:.2f}, {res['iqm_b'] * 100:.2f} | "
+            f"{res['iqm_diff'] * 100:+.2f} [{res['iqm_lo'] * 100:+.2f}, "
+            f"{res['iqm_hi'] * 100:+.2f}] | {poi:.2f} [{lo:.2f}, {hi:.2f}] |")
 
 
 def write_tables(episodes: pd.DataFrame, out_dir: Path) -> list[Path]:

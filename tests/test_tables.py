@@ -136,3 +136,25 @@ def test_paired_difference_leaves_out_and_counts_unscored_missions():
     res = paired_difference(pd.DataFrame(rows), "ii", {"label": "a"}, {"label": "b"})
     assert res["n"] == 2 and res["n_unscored"] == 1
     assert res["mean"] == pytest.approx(0.2)
+
+
+def test_paired_markdown_robust_columns_by_hand():
+    """mcts beats greedy (continuous, ours) by 0.02 on every pair: each side's IQM is its
+    mean here (IQM of 0.236, 0.238, 0.246, 0.248 keeps the middle two: 0.242; greedy 0.222
+    -> "24.20, 22.20"), the IQM difference is +2.00 with a point interval, and A is better
+    on every mission: P = 1. Unc. (= 1 − 1.5·II) is lower-is-better, so the same missions
+    make mcts better there too: P(A better) = 1, not P(A > B) = 0."""
+    from ippbench.tables import paired_markdown
+
+    eps = synthetic_episodes()
+    row = next(line for line in paired_markdown(eps).splitlines()
+               if line.startswith("| mcts (ours) − greedy (ours) | continuous | static"))
+    assert row.endswith("| 23.60, 21.60 | +2.00 [+2.00, +2.00] | 1.00 [1.00, 1.00] |")
+    unc = next(line for line in paired_markdown(eps, "unc").splitlines()
+               if line.startswith("| mcts (ours) − greedy (ours) | continuous | static"))
+    assert unc.endswith("| -3.00 [-3.00, -3.00] | 1.00 [1.00, 1.00] |")  # −1.5 · 2.00
+    # a tie on every mission: P = ½ exactly
+    tied = eps.assign(ii=0.25)
+    row = next(line for line in paired_markdown(tied).splitlines()
+               if line.startswith("| mcts (ours) − greedy (ours) | continuous | static"))
+    assert row.endswith("| 0.50 [0.50, 0.50] |")
