@@ -7,6 +7,7 @@
     ippbench planners                     list the registered planners and capabilities
     ippbench summarize PATH...            aggregate the episodes.parquet files under PATH
     ippbench tables PATH... [--out DIR]   paper-style LaTeX tables + comparison with the paper
+    ippbench plot PATH... [--out DIR] [--mission-index N]   figures (PNG + PDF)
     ippbench --version
 
 Subcommands are *registered* in :data:`COMMANDS` as lazy ``"module:function"`` targets and
@@ -62,6 +63,10 @@ COMMANDS: dict[str, Command] = {
     "tables": Command("ippbench.commands:tables", "tables PATH... [--out DIR]",
                       "LaTeX fragments shaped like the paper's Tables I and III, and a\n"
                       "markdown comparison with the paper's reference numbers"),
+    "plot": Command("ippbench.commands:plot", "plot PATH... [--out DIR] [--mission-index N]",
+                    "figures as PNG and PDF: Unc. over budget per planner with bootstrap\n"
+                    "bands, a replayed mission's maps and path, a forest plot of the\n"
+                    "paired comparisons"),
 }
 
 

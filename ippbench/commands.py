@@ -1,4 +1,5 @@
-"""The core subcommands of ``ippbench``: ``run``, ``planners``, ``summarize``, ``tables``.
+"""The core subcommands of ``ippbench``: ``run``, ``planners``, ``summarize``, ``tables``,
+``plot``.
 
 Each command is a function ``(args: list[str]) -> None`` registered by name in
 :data:`ippbench.cli.COMMANDS`; nothing here imports the dispatcher or a planner (planners
@@ -247,3 +248,34 @@ def tables(args: list[str]) -> None:
         print(path)
 
 
+
+
+def plot(args: list[str]) -> None:
+    """``ippbench plot PATH... [--out DIR] [--mission-index N]``: the figures of the results
+    under the paths (:func:`ippbench.figures.make_figures`); prints every file written."""
+    from ippbench.figures import make_figures
+
+    usage = "usage: ippbench plot PATH... [--out DIR] [--mission-index N]"
+    ap = argparse.ArgumentParser(prog="ippbench plot",
+                                 description="draw figures from results")
+    ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="output folder (default: <first path>/figures)")
+    ap.add_argument("--mission-index", type=str, default="0",
+                    help="the mission of every run drawn as a map panel (default 0)")
+
+    def error(message: str) -> NoReturn:
+        raise IppbenchError(f"plot: {message} ({usage})")
+
+    ap.error = error  # type: ignore[method-assign]
+    ns = ap.parse_args(args)
+    try:
+        index = int(ns.mission_index)
+    except ValueError:
+        index = -1
+    if index < 0:
+        raise IppbenchError(f"--mission-index must be an integer >= 0, got "
+                            f"{ns.mission_index!r}")
+    out = ns.out or (ns.paths[0] if ns.paths[0].is_dir() else ns.paths[0].parent) / "figures"
+    for path in make_figures(ns.paths, out, index):
+        print(path)

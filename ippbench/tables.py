@@ -299,6 +299,29 @@ def paired_markdown(episodes: pd.DataFrame, metric: str = "ii") -> str:
            "B mean (std) | A − B [95 % CI] | seed std of A − B | IQM A, B | "
            "IQM A − IQM B [95 % CI] | P(A better) [95 % CI] |",
            "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for (pa, fa), (pb, fb), mission, protocol, res in paired_results(episodes, metric):
+        cell_ = {"mission": mission, "protocol": protocol}
+        sa = _lookup(agg, **cell_, label=pa, formulation=fa)
+        sb = _lookup(agg, **cell_, label=pb, formulation=fb)
+        side = [f"{s[f'{metric}_mean'] * 100:.2f} ({s[f'{metric}_std'] * 100:.2f})"
+                for s in (sa, sb)]
+        pairs = f"{res['n']}" + (f" (+{res['n_unscored']} empty ROI)"
+                                 if res.get("n_unscored") else "")
+        out.append(f"| {pa} ({fa}) − {pb} ({fb}) | {mission} | {protocol} | "
+                   f"{pairs} | {res['n_seeds']} | {side[0]} | {side[1]} | "
+                   f"{res['mean'] * 100:+.2f} [{res['lo'] * 100:+.2f}, "
+                   f"{res['hi'] * 100:+.2f}] | {res['seed_std'] * 100:.2f} | "
+                   f"{robust_cells(res, DIRECTION.get(metric, 1))}")
+    return "\n".join(out) + "\n"
+
+
+def paired_results(episodes: pd.DataFrame, metric: str = "ii"
+                   ) -> list[tuple[tuple[str, str], tuple[str, str], str, str, dict]]:
+    """:func:`~ippbench.aggregate.paired_difference` of every one of
+    :data:`PAIRED_COMPARISONS` in every mission and protocol where both sides ran on the same
+    missions: ``(A, B, mission, protocol, result)`` with ``A``, ``B`` as ``(label,
+    formulation)``, in the order of the comparisons, then of :func:`missions_in`."""
+    out = []
     for (pa, fa), (pb, fb) in PAIRED_COMPARISONS:
         for mission, _feature in missions_in(episodes):
             for protocol in ("static", "varying"):
@@ -306,20 +329,9 @@ def paired_markdown(episodes: pd.DataFrame, metric: str = "ii") -> str:
                 res = paired_difference(episodes, metric, {**cell_, "label": pa,
                                                            "formulation": fa},
                                         {**cell_, "label": pb, "formulation": fb})
-                if res["n"] == 0:
-                    continue
-                sa = _lookup(agg, **cell_, label=pa, formulation=fa)
-                sb = _lookup(agg, **cell_, label=pb, formulation=fb)
-                side = [f"{s[f'{metric}_mean'] * 100:.2f} ({s[f'{metric}_std'] * 100:.2f})"
-                        for s in (sa, sb)]
-                pairs = f"{res['n']}" + (f" (+{res['n_unscored']} empty ROI)"
-                                         if res.get("n_unscored") else "")
-                out.append(f"| {pa} ({fa}) − {pb} ({fb}) | {mission} | {protocol} | "
-                           f"{pairs} | {res['n_seeds']} | {side[0]} | {side[1]} | "
-                           f"{res['mean'] * 100:+.2f} [{res['lo'] * 100:+.2f}, "
-                           f"{res['hi'] * 100:+.2f}] | {res['seed_std'] * 100:.2f} | "
-                           f"{robust_cells(res, DIRECTION.get(metric, 1))}")
-    return "\n".join(out) + "\n"
+                if res["n"]:
+                    out.append(((pa, fa), (pb, fb), mission, protocol, res))
+    return out
 
 
 def robust_cells(res: dict, direction: int) -> str:
