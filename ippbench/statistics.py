@@ -151,16 +151,16 @@ def paired_statistics(a: np.ndarray, b: np.ndarray, strata: np.ndarray | None = 
         sides of a mission are resampled together.
     """
     pairs = np.stack([np.asarray(a, float), np.asarray(b, float)])
-    iqm, iqm_lo, iqm_hi = stratified_bootstrap(
-        pairs, lambda x: interquartile_mean(x[0]) - interquartile_mean(x[1]), strata,
-        n_boot=n_boot, seed=seed)
-    poi, poi_lo, poi_hi = stratified_bootstrap(
-        pairs, lambda x: probability_of_improvement(x[0], x[1]), strata,
-        n_boot=n_boot, seed=seed)
-    return {"iqm_a": float(interquartile_mean(pairs[0])),
-            "iqm_b": float(interquartile_mean(pairs[1])),
-            "iqm_diff": iqm, "iqm_lo": iqm_lo, "iqm_hi": iqm_hi,
-            "poi": poi, "poi_lo": poi_lo, "poi_hi": poi_hi}
+
+    def both(x: np.ndarray) -> np.ndarray:  # (2, ..., n) -> (2, ...): one resampling for both
+        iqm = interquartile_mean(x)
+        return np.stack([iqm[0] - iqm[1], probability_of_improvement(x[0], x[1])])
+
+    est, lo, hi = stratified_bootstrap(pairs, both, strata, n_boot=n_boot, seed=seed)
+    iqm = interquartile_mean(pairs)
+    return {"iqm_a": float(iqm[0]), "iqm_b": float(iqm[1]),
+            "iqm_diff": float(est[0]), "iqm_lo": float(lo[0]), "iqm_hi": float(hi[0]),
+            "poi": float(est[1]), "poi_lo": float(lo[1]), "poi_hi": float(hi[1])}
 
 
 __all__ = ["interquartile_mean", "paired_statistics", "probability_of_improvement",

@@ -64,8 +64,9 @@ def plot_mission_panel(replay: Replay, title: str) -> Figure:
         im = show(axes[0], mission.truth, "ground truth (— f ≥ f_th)", cmap="viridis",
                   vmin=0.0, vmax=1.0)
         fig.colorbar(im, ax=axes[0], shrink=0.8)
-        axes[0].contour(_grid(mission.truth, g), levels=[spec.f_th], colors="white",
-                        linewidths=1.0, origin="lower", extent=extent)
+        truth = np.ma.masked_array(_grid(mission.truth, g), _grid(invalid, g) > 0)
+        axes[0].contour(truth, levels=[spec.f_th], colors="white", linewidths=1.0,
+                        origin="lower", extent=extent)
         im = show(axes[1], belief.mean, "map mean", cmap="viridis", vmin=0.0, vmax=1.0)
         fig.colorbar(im, ax=axes[1], shrink=0.8)
         uncertainty, unc_name = np.asarray(belief.variance), "map variance"
