@@ -310,3 +310,14 @@ def test_plot_refuses_a_run_whose_replay_departs(capsys, results, tmp_path):
     code, out, err = cli(capsys, "plot", str(run), "--out", str(tmp_path / "out"))
     assert_user_error(code, err, "step 1 flies to")
     assert out == "" and not (tmp_path / "out").exists()  # refused before any figure
+
+
+def test_file_names_and_display_names_of_user_labels():
+    from ippbench.figures.output import display_name, file_stem
+
+    # labels and mission names are user input: only [A-Za-z0-9._+-] reach a file name
+    assert file_stem("panel", "my mission/2", "greedy raw-ours", "seed0") == \
+        "panel_my-mission-2_greedy-raw-ours_seed0"
+    assert file_stem("../..", "") == "..-.._x"  # never a path, never empty
+    assert display_name("rl_ours", "rl_ours", "ours") == "RL-Ours (ours)"
+    assert display_name("greedy-raw", "greedy") == "greedy-raw"  # a variant keeps its label
