@@ -131,7 +131,7 @@ def _rgb(colour: str) -> np.ndarray:
 
 @pytest.mark.parametrize("cell,variant", [("continuous-static", "greedy-ours"),
                                           ("discrete-static", "greedy-ours")])
-def test_panel_draws_the_path_where_it_flew(results, tmp_path, cell, variant):
+def test_panel_draws_the_path_where_it_flew(results, cell, variant):
     run = run_dir(results, cell, variant)
     expected = _recorded_path(run, 1)
     assert len(expected) > 3  # a path worth checking
@@ -151,7 +151,8 @@ def test_panel_draws_the_path_where_it_flew(results, tmp_path, cell, variant):
     assert dist.max() < 1e-9
 
     # the PNG's pixels: path colour at every waypoint, not at lattice points far from the path
-    png = save_figure(fig, tmp_path, "panel")[0]
+    png = io.BytesIO()  # as save_figure renders its PNG (the PDF is not needed here)
+    fig.savefig(png, format="png", dpi=DPI)
     with Image.open(png) as im:
         pixels = np.asarray(im.convert("RGB")).astype(int)
     assert pixels.shape[:2] == (round(fig.get_figheight() * DPI),
