@@ -8,6 +8,7 @@
     ippbench summarize PATH...            aggregate the episodes.parquet files under PATH
     ippbench tables PATH... [--out DIR]   paper-style LaTeX tables + comparison with the paper
     ippbench data list | fetch NAME...    the real-raster catalogue and its download cache
+    ippbench plot PATH... [--out DIR] [--mission-index N]   figures (PNG + PDF)
     ippbench --version
 
 Subcommands are *registered* in :data:`COMMANDS` as lazy ``"module:function"`` targets and
@@ -70,6 +71,10 @@ COMMANDS: dict[str, Command] = {
     "data": Command("ippbench.commands:data", "data list|fetch NAME",
                     "the catalogue of real rasters; fetch downloads one into the\n"
                     "cache ($IPPBENCH_DATA, default ~/.cache/ippbench/data)"),
+    "plot": Command("ippbench.commands:plot", "plot PATH... [--out DIR] [--mission-index N]",
+                    "figures as PNG and PDF: Unc. over budget per planner with bootstrap\n"
+                    "bands, a replayed mission's maps and path, a forest plot of the\n"
+                    "paired comparisons"),
 }
 
 
