@@ -8,6 +8,10 @@ planner's name), never by planner name alone, and only rows of one variant: a gr
 whose rows differ in any of :data:`VARIANT_KEYS` (planner, its version and resolved
 parameters, policy checksum, formulation version and parameters, mission config) is an
 error that says how to label the variants apart (:func:`check_variants`).
+
+Results of one sweep may lie in several directories (its jobs split over machines, or one
+config run twice): :func:`merge_by_identity` pools them by what each row is a result *of*,
+its run's config hash and mission index, never by where it lies.
 """
 
 from __future__ import annotations
@@ -28,6 +32,100 @@ VARIANT_KEYS = ("planner", "planner_id", "planner_params", "checkpoint_sha256",
                 "formulation", "formulation_id", "formulation_params", "mission_hash")
 #: Columns identifying one mission (terrain, start, noise) across variants.
 PAIR_KEYS = ["mission", "mission_hash", "protocol", "seed", "mission_index"]
+#: Columns identifying one mission of one run: the same ``(config_hash, mission_index)`` is
+#: the same mission flown by the same variant (the hash digests every config value that
+#: changes results, the root seed included), wherever its row was written.
+MISSION_IDENTITY = ["config_hash", "mission_index"]
+#: Columns read off the wall clock: two runs of one config differ in them, so they are not
+#: compared when two copies of a mission meet.
+WALL_CLOCK_COLUMNS = ("replan_time_median_s", "replan_time_mean_s")
+
+
+def merge_by_identity(tables: list[tuple[str, pd.DataFrame]]) -> pd.DataFrame:
+    """Pool episode tables from several places into one table with each mission once.
+
+    A mission is identified by :data:`MISSION_IDENTITY` (run config hash, mission index),
+    not by the directory it was found in, so one sweep split over machines, a run copied
+    elsewhere or the same config run twice pool into the same rows. A mission found in more
+    than one place is kept once, from the place listed first, if every column agrees
+    (floats to a relative :data:`SAME_VALUE_RTOL`, NaN equals NaN) except the
+    :data:`WALL_CLOCK_COLUMNS`, whose values are that place's.
+
+    Args:
+        tables: ``(place, episodes)`` pairs, ``place`` naming where the rows were read
+            (a file path), in order of preference.
+
+    Returns:
+        The rows of all tables, each mission once, in the order found.
+
+    Raises:
+        IppbenchError: If the identity columns are missing, or one mission has different
+            values in two places (naming both places, the mission and the first differing
+            columns).
+    """
+    frames = [df.assign(_place=place) for place, df in tables if len(df)]
+    if not frames:
+        return pd.concat([df for _, df in tables], ignore_index=True) if tables \
+            else pd.DataFrame()
+    rows = pd.concat(frames, ignore_index=True)
+    missing = [c for c in MISSION_IDENTITY if c not in rows]
+    if missing:
+        raise IppbenchError(f"episode rows lack the identity columns {', '.join(missing)}; "
+                            "read result files with ippbench.results.load_episodes")
+    twice = rows.duplicated(MISSION_IDENTITY, keep=False)
+    if twice.any():
+        compared = [c for c in rows if c not in (*WALL_CLOCK_COLUMNS, "_place")]
+        for _, copies in rows[twice].groupby(MISSION_IDENTITY, sort=False):
+            first = copies.iloc[0]
+            for _, other in copies.iloc[1:].iterrows():
+                differ = [c for c in compared if not _same(first[c], other[c])]
+                if differ:
+                    raise _copies_differ(first, other, differ)
+    kept = rows[~rows.duplicated(MISSION_IDENTITY, keep="first")]
+    return kept.drop(columns="_place").reset_index(drop=True)
+
+
+def _copies_differ(first: pd.Series, other: pd.Series, differ: list[str]) -> IppbenchError:
+    """The error for one mission of one run found with different ``differ`` columns in
+    two places."""
+    shown = "; ".join(f"{c}: {_shown(first[c])} vs {_shown(other[c])}" for c in differ[:3])
+    more = f" and {len(differ) - 3} more" if len(differ) > 3 else ""
+    if differ == ["label"]:
+        fix = ("give both copies one label (re-run one with planner.label=NAME: its rows are "
+               "relabelled, not recomputed) or leave one place out")
+    else:
+        fix = ("one config gave two results, so the copies come from different code or "
+               "libraries (compare their provenance.json) or one was altered; leave one "
+               "place out")
+    return IppbenchError(
+        f"mission {int(first['mission_index'])} of run {first['config_hash']} (label "
+        f"{first['label']!r}, seed {first['seed']}) is in both {first['_place']!r} and "
+        f"{other['_place']!r} with different values ({shown}{more}); {fix}")
+
+
+def _shown(value) -> str:
+    """A cell as the message shows it: floats and integers as Python prints them."""
+    if isinstance(value, float | np.floating):
+        return repr(float(value))
+    if isinstance(value, np.integer):
+        return str(int(value))
+    return repr(value)
+
+
+#: Relative tolerance between two copies' floats: the same config on another machine may
+#: sum in another order (another BLAS kernel), which moves the last digits, not the ninth.
+SAME_VALUE_RTOL = 1e-9
+
+
+def _same(a, b) -> bool:
+    """Equal values, floats to :data:`SAME_VALUE_RTOL`, NaN equal to NaN (a metric that
+    does not apply is NaN in both)."""
+    if pd.isna(a) or pd.isna(b):
+        return bool(pd.isna(a) and pd.isna(b))
+    if isinstance(a, float | np.floating) and isinstance(b, float | np.floating):
+        return bool(np.isclose(a, b, rtol=SAME_VALUE_RTOL, atol=0.0))
+    return bool(a == b)
+
 
 
 def _variant_difference(a: pd.Series, b: pd.Series) -> list[str]:

@@ -135,7 +135,10 @@ def _run_task(cfg) -> None:
         data = {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()
                 if k != "hydra"}
         check_known_keys(data, dataclasses.asdict(obj))
-        execute_run(obj, run_dir, data, sys.argv[1:])
+        # a sweep job records its own overrides: they reproduce it as a single run, and a
+        # launcher's worker (joblib, submitit) has an argv of its own, not the command's
+        argv = list(hc.overrides.task) if hc.mode == RunMode.MULTIRUN else sys.argv[1:]
+        execute_run(obj, run_dir, data, argv)
     except IppbenchError as exc:
         clean()
         if not in_sweep:
@@ -179,10 +182,18 @@ def run(args: list[str]) -> None:
             main_fn()
         return
     with hydra_errors_raised():
-        n_jobs, invalid, results_dir = sweep.prevalidate(list(ns.overrides), conf)
-    with sweep.records(invalid) as folder, hydra_errors_raised():
-        main_fn()
-        sweep.finish(folder, n_jobs, results_dir)
+        n_jobs, meta, results_dir = sweep.prevalidate(list(ns.overrides), conf)
+    with sweep.records(meta, results_dir) as folder, hydra_errors_raised():
+        sys.argv.append(sweep.records_override(folder))
+        try:
+            main_fn()
+        except Exception as exc:
+            if not sweep.is_launcher_failure(exc):
+                raise
+            # a job the cluster killed: report every job, recorded or not, and exit 2
+            sweep.finish(folder, n_jobs, results_dir, f"{type(exc).__name__}: {exc}")
+        else:
+            sweep.finish(folder, n_jobs, results_dir)
 
 
 def list_planners() -> str:

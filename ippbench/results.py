@@ -426,31 +426,41 @@ def _ids(indices: Any) -> str:
 
 def load_episodes(paths: list[Path]) -> pd.DataFrame:
     """Every ``episodes.parquet`` under ``paths`` (directories are searched recursively,
-    files taken as they are), concatenated.
+    files taken as they are), pooled by run identity
+    (:func:`ippbench.aggregate.merge_by_identity`): a mission found in two places (one
+    sweep split over machines, the same run copied or re-run elsewhere) counts once.
 
     Rows written before episodes carried their identity get the identity columns from
     their run directory's ``config.yaml`` (:func:`backfill_identity`).
 
     Raises:
-        IppbenchError: A path that does not exist, no file found, an unreadable file, or
-            an old file without a readable ``config.yaml`` beside it.
+        IppbenchError: A path that does not exist, no file found, an unreadable file, an
+            old file without a readable ``config.yaml`` beside it, or one mission with
+            different values in two places.
     """
+    from ippbench.aggregate import merge_by_identity
+
     for p in paths:
         if not Path(p).exists():
             raise IppbenchError(f"{str(p)!r} does not exist")
-    files = sorted({f for p in paths for f in (Path(p).rglob("episodes.parquet")
-                                               if Path(p).is_dir() else [Path(p)])})
+    found = [f for p in paths for f in (sorted(Path(p).rglob("episodes.parquet"))
+                                        if Path(p).is_dir() else [Path(p)])]
+    files, seen = [], set()
+    for f in found:  # one file reached through two paths (DIR and DIR/sub) is read once
+        if f.resolve() not in seen:
+            seen.add(f.resolve())
+            files.append(f)
     if not files:
         raise IppbenchError(f"no episodes.parquet under {', '.join(map(str, paths))}")
-    frames = []
+    tables = []
     for f in files:
         try:
             df = pd.read_parquet(f)
         except Exception as exc:  # pyarrow raises several types for a damaged file
             raise IppbenchError(f"cannot read {str(f)!r}: {exc}") from None
         missing = [c for c in IDENTITY_COLUMNS if c not in df]
-        frames.append(backfill_identity(df, f, missing) if missing else df)
-    return pd.concat(frames, ignore_index=True)
+        tables.append((str(f), backfill_identity(df, f, missing) if missing else df))
+    return merge_by_identity(tables)
 
 
 def backfill_identity(df: pd.DataFrame, path: Path, missing: list[str]) -> pd.DataFrame:

@@ -11,11 +11,19 @@ basic sweeper does (its own syntax included: ``a,b``, ``choice(â€¦)``, ``range(â
   and skipped when its turn comes; the other jobs run.
 
 While the sweep runs, every job writes a record (finished, invalid or failed, with its
-overrides, run directory and error) into a folder named by :data:`RECORDS_ENV`, which the
-launcher's worker processes inherit. A job that fails at run time, with a user error or a
-bug, is recorded and the sweep goes on. :func:`finish` then prints one summary, keeps the
-records as ``<results_dir>/sweeps/<time>.json`` and raises if any job did not finish, so the
-sweep's exit status is non-zero.
+overrides, run directory and error) into the sweep's records folder. The folder lies on the
+results directory (``<results_dir>/sweeps/.<time>-<pid>.records/``), not in ``/tmp``,
+because a launcher may run the jobs on other machines (``hydra/launcher=submitit_slurm``):
+there the results directory is the one place the submitting process and the jobs share.
+Its path travels in every job's own config as ``hydra.job.env_set`` (:func:`records_override`),
+which Hydra puts into :data:`RECORDS_ENV` while the job runs, whatever the launcher: in
+this process (basic), in worker processes (joblib, submitit_local), or on a cluster node,
+where the submitting shell's environment may not be exported. A job that fails at run
+time, with a user error or a bug, is recorded and the sweep goes on. :func:`finish` then
+prints one summary, keeps the records as ``<results_dir>/sweeps/<time>-<pid>.json`` and
+raises if any job did not finish, so the sweep's exit status is non-zero; a job the
+launcher lost (killed by the cluster's time limit, a node failure) has no record and is
+listed as not run, with the launcher's error.
 """
 
 from __future__ import annotations
@@ -111,7 +119,8 @@ def prevalidate(overrides: list[str], conf_dir: Path) -> tuple[int, dict[str, An
     Returns:
         The number of jobs; the sweep's ``meta`` for :func:`records`: ``invalid``, ``{job
         number: error}`` of the jobs with a bad value (printed here, skipped when
-        launched), and ``varying``, the swept keys; the folder the sweep's record goes to.
+        launched), ``varying``, the swept keys, and ``names``, each job's swept overrides
+        (to name a job that left no record); the folder the sweep's record goes to.
 
     Raises:
         IppbenchError: If a job cannot be composed (naming it); nothing is launched then.
@@ -145,26 +154,49 @@ def prevalidate(overrides: list[str], conf_dir: Path) -> tuple[int, dict[str, An
             log.warning("ippbench: sweep job %d (%s) is invalid and will be skipped: %s",
                         num, name(job), exc)
     return len(jobs), {"invalid": {str(k): v for k, v in invalid.items()},
-                       "varying": varying}, results_dir
+                       "varying": varying, "names": [name(job) for job in jobs]}, results_dir
 
 
 @contextlib.contextmanager
-def records(meta: dict[str, Any]) -> Iterator[Path]:
-    """A temporary folder for the job records, announced to the jobs through
-    :data:`RECORDS_ENV` (with :func:`prevalidate`'s ``meta`` in ``meta.json``); removed
-    afterwards."""
-    folder = Path(tempfile.mkdtemp(prefix="ippbench-sweep-"))
-    (folder / "meta.json").write_text(json.dumps(meta))
-    old = os.environ.get(RECORDS_ENV)
-    os.environ[RECORDS_ENV] = str(folder)
+def records(meta: dict[str, Any], results_dir: Path) -> Iterator[Path]:
+    """A fresh folder for the job records under ``<results_dir>/sweeps/`` (absolute, with
+    :func:`prevalidate`'s ``meta`` in ``meta.json``); removed afterwards. Pass
+    :func:`records_override` of it to the launcher so the jobs find it.
+
+    Raises:
+        IppbenchError: If the folder cannot be created (nothing has been launched then).
+    """
+    from ippbench.errors import io_error
+
+    parent = Path(results_dir).resolve() / "sweeps"
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        folder = Path(tempfile.mkdtemp(prefix=f".{stamp}-{os.getpid()}-", suffix=".records",
+                                       dir=parent))
+        (folder / "meta.json").write_text(json.dumps(meta))
+    except OSError as exc:
+        raise io_error("cannot create the sweep's records folder in", parent, exc) from None
     try:
         yield folder
     finally:
-        if old is None:
-            os.environ.pop(RECORDS_ENV, None)
-        else:
-            os.environ[RECORDS_ENV] = old
         shutil.rmtree(folder, ignore_errors=True)
+
+
+def records_override(folder: Path) -> str:
+    """The Hydra override that hands ``folder`` to every job of the sweep: Hydra sets
+    :data:`RECORDS_ENV` from ``hydra.job.env_set`` while it runs the job, in whichever
+    process or machine the launcher runs it (the value quoted, so any path parses)."""
+    from hydra.core.override_parser.types import Quote, QuotedString
+
+    quoted = QuotedString(text=str(folder), quote=Quote.single).with_quotes()
+    return f"++hydra.job.env_set.{RECORDS_ENV}={quoted}"
+
+
+def is_launcher_failure(exc: BaseException) -> bool:
+    """Whether ``exc`` is a launcher's report that a job ended without returning (submitit:
+    killed at the time limit, its node lost, cancelled), rather than a config error."""
+    return type(exc).__module__.split(".")[0] == "submitit"
 
 
 def active() -> Path | None:
@@ -196,8 +228,12 @@ def record(num: int, job: list[str], status: str, run_dir: Path | None = None,
     tmp.replace(folder / f"job{num}.json")
 
 
-def finish(folder: Path, n_jobs: int, results_dir: Path) -> None:
+def finish(folder: Path, n_jobs: int, results_dir: Path,
+           launcher_error: str | None = None) -> None:
     """Print the sweep's summary, keep its record under ``results_dir/sweeps/``.
+
+    ``launcher_error``: what the launcher raised when it stopped waiting for a job (a job
+    killed on the cluster); the jobs without a record are listed with it.
 
     Raises:
         IppbenchError: If any job did not finish (the CLI then exits with status 2).
@@ -207,8 +243,12 @@ def finish(folder: Path, n_jobs: int, results_dir: Path) -> None:
     recs = sorted((json.loads(p.read_text()) for p in folder.glob("job*.json")),
                   key=lambda r: r["job"])
     done = {r["job"] for r in recs}
-    recs += [{"job": n, "overrides": "?", "status": "not run", "run_dir": None,
-              "error": "the launcher never started it"} for n in range(n_jobs) if n not in done]
+    lost = (f"no record: the launcher reported {launcher_error}" if launcher_error
+            else "the launcher never started it")
+    names = json.loads((folder / "meta.json").read_text()).get("names", [])
+    recs += [{"job": n, "overrides": names[n] if n < len(names) else "?",
+              "status": "not run", "run_dir": None,
+              "error": lost} for n in range(n_jobs) if n not in done]
     bad = [r for r in recs if r["status"] != "finished"]
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     path = results_dir / "sweeps" / f"{stamp}-{os.getpid()}.json"
