@@ -114,3 +114,92 @@ def test_joblib_launcher_runs_one_job_per_core_by_default():
     n_jobs = cfg.hydra.launcher.n_jobs
     assert n_jobs == -1
     assert joblib.effective_n_jobs(n_jobs) == joblib.cpu_count() == len(os.sched_getaffinity(0))
+
+
+# --- SLURM, with stand-ins for its commands ----------------------------------------------------
+FAKE_SBATCH = r"""#!/bin/bash
+# sbatch: runs every array task of the script here, at once, in an EMPTY environment (as a
+# cluster that exports nothing to its nodes would), and keeps each task's state for sacct;
+# the task numbered $FAKE_SLURM_KILL is "killed at its time limit" before it starts
+state=$FAKE_SLURM_STATE; script=$(mktemp); cp "${@: -1}" "$script"; jid=4242
+range=$(grep -oP '^#SBATCH --array=\K[0-9]+-[0-9]+' "$script")
+for i in $(seq ${range%-*} ${range#*-}); do
+  if [ "$i" = "${FAKE_SLURM_KILL:-}" ]; then echo TIMEOUT > $state/${jid}_$i; continue; fi
+  echo RUNNING > $state/${jid}_$i
+  ( env -i PATH="$PATH" SLURM_JOB_ID=$((jid + i + 1)) SLURM_ARRAY_JOB_ID=$jid \
+      SLURM_ARRAY_TASK_ID=$i SLURM_NTASKS=1 SLURM_JOB_NUM_NODES=1 SLURM_NODEID=0 \
+      SLURM_PROCID=0 SLURM_LOCALID=0 SLURM_JOB_NODELIST=node$i bash "$script" \
+      && echo COMPLETED > $state/${jid}_$i || echo FAILED > $state/${jid}_$i
+  ) </dev/null >/dev/null 2>&1 &
+done
+echo "Submitted batch job $jid"
+"""
+FAKE_SRUN = r"""#!{python}
+# srun: the command, its output in the --output/--error files (%A %a %t substituted)
+import os, subprocess, sys
+args, files = sys.argv[1:], {{}}
+while args[0].startswith("-"):
+    flag = args.pop(0)
+    if flag in ("--output", "--error"):
+        path = args.pop(0)
+        for k, v in (("%A", "SLURM_ARRAY_JOB_ID"), ("%a", "SLURM_ARRAY_TASK_ID")):
+            path = path.replace(k, os.environ[v])
+        files[flag] = path.replace("%t", "0")
+os.makedirs(os.path.dirname(files["--output"]), exist_ok=True)
+with open(files["--output"], "w") as out, open(files["--error"], "w") as err:
+    sys.exit(subprocess.call(args, stdout=out, stderr=err))
+"""
+FAKE_SACCT = r"""#!/bin/bash
+echo "JobID|State|NodeList"
+for f in $FAKE_SLURM_STATE/*; do echo "$(basename $f)|$(cat $f)|node"; done
+"""
+
+
+@pytest.fixture
+def fake_slurm(tmp_path, monkeypatch):
+    """``sbatch``, ``srun``, ``sacct`` and ``scancel`` stand-ins on the PATH."""
+    import sys
+
+    bin_dir, state = tmp_path / "slurm-bin", tmp_path / "slurm-state"
+    bin_dir.mkdir()
+    state.mkdir()
+    for name, text in (("sbatch", FAKE_SBATCH), ("srun", FAKE_SRUN.format(python=sys.executable)),
+                       ("sacct", FAKE_SACCT), ("scancel", "#!/bin/bash\n")):
+        (bin_dir / name).write_text(text)
+        (bin_dir / name).chmod(0o755)
+    monkeypatch.setenv("PATH", f"{bin_dir}{os.pathsep}{os.environ['PATH']}")
+    monkeypatch.setenv("FAKE_SLURM_STATE", str(state))
+    monkeypatch.delenv(sweep.RECORDS_ENV, raising=False)
+    return monkeypatch
+
+
+#: The README's "Cluster sweeps" settings.
+SLURM = ["hydra/launcher=submitit_slurm", "hydra.launcher.partition=cpu",
+         "hydra.launcher.cpus_per_task=1", "hydra.launcher.mem_gb=2",
+         "hydra.launcher.timeout_min=120", "hydra.launcher.array_parallelism=2"]
+
+
+@pytest.mark.slow
+def test_submitit_slurm_sweep_records_every_job_from_nodes_that_share_only_the_results_dir(
+        capsys, tmp_path, fake_slurm):
+    code, _, err = cli(capsys, "run", "-m", *SLURM, f"results_dir={tmp_path / 'res'}", *JOB,
+                       "seed=0,1")
+    assert code == 0, err
+    assert "sweep: 2 jobs: 2 finished; record: " in err
+    assert len(run_dirs(tmp_path / "res")) == 2
+    (script,) = (tmp_path / "res" / ".submitit").glob("*/*_submission.sh")
+    assert {"#SBATCH --cpus-per-task=1", "#SBATCH --partition=cpu", "#SBATCH --mem=2GB",
+            "#SBATCH --time=120", "#SBATCH --array=0-1%2"} <= set(script.read_text().splitlines())
+
+
+@pytest.mark.slow
+def test_a_job_slurm_killed_is_listed_as_not_run_and_the_sweep_exits_2(
+        capsys, tmp_path, fake_slurm):
+    fake_slurm.setenv("FAKE_SLURM_KILL", "1")
+    code, _, err = cli(capsys, "run", "-m", *SLURM, f"results_dir={tmp_path / 'res'}", *JOB,
+                       "seed=0,1")
+    assert_user_error(code, err, "1 of 2 sweep jobs did not finish")
+    assert "sweep: 2 jobs: 1 finished, 1 not run; record: " in err
+    assert "  job 1 not run (seed=1): no record: the launcher reported UncompletedJobError: " \
+           "Job 4242_1" in err and "(state: TIMEOUT)" in err
+    assert [d.name.split("-")[0] for d in run_dirs(tmp_path / "res")] == ["seed0"]
