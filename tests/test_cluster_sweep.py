@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import os
+from pathlib import Path
 
 import joblib
 import pandas as pd
@@ -28,7 +29,17 @@ WALL_CLOCK = ["replan_time_median_s", "replan_time_mean_s"]
 JOB = [*SMALL, "n_missions=1", "planner=coverage"]
 
 
-def test_submitit_local_sweep_lands_and_equals_plain_runs(capsys, tmp_path, monkeypatch):
+@pytest.fixture
+def jobs_import_tests(monkeypatch):
+    """Let job processes import the test modules: the launcher ships Hydra's config store to
+    them, which holds the schema of every registered planner, the planners that test modules
+    register included (as a user's own planner modules must be importable on the nodes)."""
+    path = [str(Path(__file__).parent), *filter(None, [os.environ.get("PYTHONPATH")])]
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join(path))
+
+
+def test_submitit_local_sweep_lands_and_equals_plain_runs(capsys, tmp_path, monkeypatch,
+                                                          jobs_import_tests):
     # Nothing in this process's environment names the records folder, and submitit's job
     # processes inherit only that environment: the jobs can find it only through their
     # configs (hydra.job.env_set), as on a cluster node.
@@ -118,15 +129,17 @@ def test_joblib_launcher_runs_one_job_per_core_by_default():
 
 # --- SLURM, with stand-ins for its commands ----------------------------------------------------
 FAKE_SBATCH = r"""#!/bin/bash
-# sbatch: runs every array task of the script here, at once, in an EMPTY environment (as a
-# cluster that exports nothing to its nodes would), and keeps each task's state for sacct;
+# sbatch: runs every array task of the script here, at once, in an environment of PATH and
+# PYTHONPATH only (as a cluster that exports nothing to its nodes but the setup it is
+# given), and keeps each task's state for sacct;
 # the task numbered $FAKE_SLURM_KILL is "killed at its time limit" before it starts
 state=$FAKE_SLURM_STATE; script=$(mktemp); cp "${@: -1}" "$script"; jid=4242
 range=$(grep -oP '^#SBATCH --array=\K[0-9]+-[0-9]+' "$script")
 for i in $(seq ${range%-*} ${range#*-}); do
   if [ "$i" = "${FAKE_SLURM_KILL:-}" ]; then echo TIMEOUT > $state/${jid}_$i; continue; fi
   echo RUNNING > $state/${jid}_$i
-  ( env -i PATH="$PATH" SLURM_JOB_ID=$((jid + i + 1)) SLURM_ARRAY_JOB_ID=$jid \
+  ( env -i PATH="$PATH" PYTHONPATH="${PYTHONPATH:-}" SLURM_JOB_ID=$((jid + i + 1)) \
+      SLURM_ARRAY_JOB_ID=$jid \
       SLURM_ARRAY_TASK_ID=$i SLURM_NTASKS=1 SLURM_JOB_NUM_NODES=1 SLURM_NODEID=0 \
       SLURM_PROCID=0 SLURM_LOCALID=0 SLURM_JOB_NODELIST=node$i bash "$script" \
       && echo COMPLETED > $state/${jid}_$i || echo FAILED > $state/${jid}_$i
@@ -156,7 +169,7 @@ for f in $FAKE_SLURM_STATE/*; do echo "$(basename $f)|$(cat $f)|node"; done
 
 
 @pytest.fixture
-def fake_slurm(tmp_path, monkeypatch):
+def fake_slurm(tmp_path, monkeypatch, jobs_import_tests):
     """``sbatch``, ``srun``, ``sacct`` and ``scancel`` stand-ins on the PATH."""
     import sys
 
