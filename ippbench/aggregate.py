@@ -39,6 +39,9 @@ MISSION_IDENTITY = ["config_hash", "mission_index"]
 #: Columns read off the wall clock: two runs of one config differ in them, so they are not
 #: compared when two copies of a mission meet.
 WALL_CLOCK_COLUMNS = ("replan_time_median_s", "replan_time_mean_s")
+#: Relative tolerance between two copies' floats: the same config on another machine may
+#: sum in another order (another BLAS kernel), which moves the last digits, not the ninth.
+SAME_VALUE_RTOL = 1e-9
 
 
 def merge_by_identity(tables: list[tuple[str, pd.DataFrame]]) -> pd.DataFrame:
@@ -112,11 +115,6 @@ def _shown(value) -> str:
     return repr(value)
 
 
-#: Relative tolerance between two copies' floats: the same config on another machine may
-#: sum in another order (another BLAS kernel), which moves the last digits, not the ninth.
-SAME_VALUE_RTOL = 1e-9
-
-
 def _same(a, b) -> bool:
     """Equal values, floats to :data:`SAME_VALUE_RTOL`, NaN equal to NaN (a metric that
     does not apply is NaN in both)."""
@@ -125,7 +123,6 @@ def _same(a, b) -> bool:
     if isinstance(a, float | np.floating) and isinstance(b, float | np.floating):
         return bool(np.isclose(a, b, rtol=SAME_VALUE_RTOL, atol=0.0))
     return bool(a == b)
-
 
 
 def _variant_difference(a: pd.Series, b: pd.Series) -> list[str]:

@@ -12,18 +12,18 @@ basic sweeper does (its own syntax included: ``a,b``, ``choice(â€¦)``, ``range(â
 
 While the sweep runs, every job writes a record (finished, invalid or failed, with its
 overrides, run directory and error) into the sweep's records folder. The folder lies on the
-results directory (``<results_dir>/sweeps/.<time>-<pid>.records/``), not in ``/tmp``,
-because a launcher may run the jobs on other machines (``hydra/launcher=submitit_slurm``):
-there the results directory is the one place the submitting process and the jobs share.
-Its path travels in every job's own config as ``hydra.job.env_set`` (:func:`records_override`),
-which Hydra puts into :data:`RECORDS_ENV` while the job runs, whatever the launcher: in
-this process (basic), in worker processes (joblib, submitit_local), or on a cluster node,
-where the submitting shell's environment may not be exported. A job that fails at run
-time, with a user error or a bug, is recorded and the sweep goes on. :func:`finish` then
-prints one summary, keeps the records as ``<results_dir>/sweeps/<time>-<pid>.json`` and
-raises if any job did not finish, so the sweep's exit status is non-zero; a job the
-launcher lost (killed by the cluster's time limit, a node failure) has no record and is
-listed as not run, with the launcher's error.
+results directory (``<results_dir>/sweeps/.<time>-<pid>-<random>.records/``), not in
+``/tmp``, because a launcher may run the jobs on other machines
+(``hydra/launcher=submitit_slurm``): there the results directory is the one place the
+submitting process and the jobs share. Its path travels in every job's own config as
+``hydra.job.env_set`` (:func:`records_override`), which Hydra puts into :data:`RECORDS_ENV`
+while the job runs, whatever the launcher: in this process (basic), in worker processes
+(joblib, submitit_local), or on a cluster node, where the submitting shell's environment may
+not be exported. A job that fails at run time, with a user error or a bug, is recorded and
+the sweep goes on. :func:`finish` then prints one summary, keeps the records as
+``<results_dir>/sweeps/<time>-<pid>.json`` and raises if any job did not finish, so the
+sweep's exit status is non-zero; a job the launcher lost (killed by the cluster's time
+limit, a node failure) has no record and is listed as not run, with the launcher's error.
 """
 
 from __future__ import annotations
@@ -194,9 +194,10 @@ def records_override(folder: Path) -> str:
 
 
 def is_launcher_failure(exc: BaseException) -> bool:
-    """Whether ``exc`` is a launcher's report that a job ended without returning (submitit:
-    killed at the time limit, its node lost, cancelled), rather than a config error."""
-    return type(exc).__module__.split(".")[0] == "submitit"
+    """Whether ``exc`` is a launcher's report that a job's process ended without returning
+    (submitit: killed at the time limit, its node lost, cancelled; joblib: a worker killed,
+    e.g. out of memory), rather than a config error or a bug of ippbench."""
+    return type(exc).__module__.split(".")[0] in ("submitit", "joblib")
 
 
 def active() -> Path | None:
@@ -245,9 +246,8 @@ def finish(folder: Path, n_jobs: int, results_dir: Path,
     done = {r["job"] for r in recs}
     lost = (f"no record: the launcher reported {launcher_error}" if launcher_error
             else "the launcher never started it")
-    names = json.loads((folder / "meta.json").read_text()).get("names", [])
-    recs += [{"job": n, "overrides": names[n] if n < len(names) else "?",
-              "status": "not run", "run_dir": None,
+    names = json.loads((folder / "meta.json").read_text())["names"]
+    recs += [{"job": n, "overrides": names[n], "status": "not run", "run_dir": None,
               "error": lost} for n in range(n_jobs) if n not in done]
     bad = [r for r in recs if r["status"] != "finished"]
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
