@@ -69,6 +69,9 @@ class MissionConfig:
     signal_var: float = 1.0 / 12.0
     prior_mean: float = 0.5
     n_classes: int = 3
+    # discrete: the classes the application looks for (a real class map's, e.g. its
+    # vegetation); None: the protocol draws F_I per mission from f_th
+    interesting_classes: list[int] | None = None
     sensor: SensorConfig = field(default_factory=SensorConfig)
     terrain: TerrainConfig = field(default_factory=TerrainConfig)
 

@@ -36,13 +36,30 @@ def _digest(data: Any) -> str:
                           ).hexdigest()[:8]
 
 
+#: Mission keys added after run directories were named, left out of the identity while
+#: they hold the default that reproduces the behaviour from before they existed, so those
+#: directories keep their names and their missions their hashes.
+LATER_MISSION_KEYS = {"interesting_classes": None}
+
+
 def identity_config(config: Mapping[str, Any]) -> dict[str, Any]:
-    """``config`` without the keys that do not change results: :data:`NON_IDENTITY_KEYS`
-    and ``planner.label`` (a name for the variant, not part of it)."""
+    """``config`` without the keys that do not change results: :data:`NON_IDENTITY_KEYS`,
+    ``planner.label`` (a name for the variant, not part of it) and
+    :data:`LATER_MISSION_KEYS` at their defaults."""
     data = {k: copy.deepcopy(v) for k, v in config.items() if k not in NON_IDENTITY_KEYS}
     if isinstance(data.get("planner"), dict):
         data["planner"].pop("label", None)
+    drop_later_keys(data)
     return data
+
+
+def drop_later_keys(data: dict[str, Any]) -> None:
+    """Remove :data:`LATER_MISSION_KEYS` at their defaults from ``data["mission"]`` (in place)."""
+    mission = data.get("mission")
+    if isinstance(mission, dict):
+        for key, default in LATER_MISSION_KEYS.items():
+            if key in mission and mission[key] == default:
+                del mission[key]
 
 
 def config_hash(config: Mapping[str, Any], checkpoint_sha256: str = "") -> str:
@@ -58,7 +75,9 @@ def mission_hash(config: Mapping[str, Any]) -> str:
     """8-hex digest of the mission and protocol config: the missions themselves. Two runs
     with equal ``(mission_hash, seed, mission_index)`` flew the same terrain, start and
     noise, so their results may be paired."""
-    return _digest({"mission": config.get("mission"), "protocol": config.get("protocol")})
+    data = {"mission": copy.deepcopy(config.get("mission")), "protocol": config.get("protocol")}
+    drop_later_keys(data)
+    return _digest(data)
 
 
 def formulation_params(formulation: Mapping[str, Any]) -> dict[str, Any]:

@@ -199,10 +199,38 @@ def missing_cells(episodes: pd.DataFrame, exp: Experiment, quick: bool) -> list[
     return out
 
 
-def render(exp: Experiment, episodes: pd.DataFrame, steps: pd.DataFrame | None,
-           out: Path) -> list[Path]:
-    """Write the experiment's tables, comparisons, paired differences and figures."""
+def fetch_rasters(exp: Experiment) -> None:
+    """Fetch (or verify) the catalogued rasters the experiment's missions fly
+    (``mission.terrain.path: data:NAME``), before any sweep starts."""
+    from ippbench import datasets
+    from ippbench.missions.sampler import load_mission_config
+
+    names = sorted({j["mission"] for j in jobs(exp) if "mission" in j})
+    for mission in names:
+        path = load_mission_config(mission).terrain.path or ""
+        if path.startswith(datasets.DATA_SCHEME):
+            where, done = datasets.fetch(path[len(datasets.DATA_SCHEME):])
+            print(f"ippbench reproduce: {mission}: {where} ({done})", file=sys.stderr)
+
+
+def run_files(results: Path, episodes: pd.DataFrame) -> list[Path]:
+    """The ``episodes.parquet`` files under ``results`` holding any of ``episodes``' runs
+    (by config hash, read from the files, not from directory names)."""
+    hashes = set(episodes["config_hash"])
+    out = []
+    for f in sorted(results.rglob("episodes.parquet")):
+        if set(pd.read_parquet(f, columns=["config_hash"])["config_hash"]) & hashes:
+            out.append(f)
+    return out
+
+
+def render(exp: Experiment, episodes: pd.DataFrame, runs: list[Path], out: Path,
+           panel_seed: int) -> list[Path]:
+    """Write the experiment's tables, comparisons, paired differences and figures
+    (Unc. curves, the forest plot, and a Fig. 3-like panel of mission 0 of every run of
+    root seed ``panel_seed``) into ``out``."""
     from ippbench.atomic import atomic_write_bytes
+    from ippbench.figures import make_figures
     from ippbench.tables import comparison_markdown, paired_markdown, render_table
 
     files = {f"{t}.tex": render_table(t, episodes) for t in exp.tables}
@@ -212,7 +240,7 @@ def render(exp: Experiment, episodes: pd.DataFrame, steps: pd.DataFrame | None,
     for name, text in files.items():
         atomic_write_bytes(out / name, text.encode())
         paths.append(out / name)
-    return paths
+    return paths + make_figures(runs, out / "figures", 0, panel_seed=panel_seed)
 
 
 def write_readme(exp: Experiment, out: Path, argv: list[str], quick: bool, wall_s: float,
@@ -261,7 +289,7 @@ def reproduce(args: list[str]) -> None:
                             "[overrides...])")
 
     ap.error = error  # type: ignore[method-assign]
-    ns = ap.parse_args(args)
+    ns = ap.parse_intermixed_args(args)  # options and overrides in any order
     exp = load_experiment(ns.name)
     bad = [o for o in ns.overrides if "=" not in o]
     if bad:
@@ -269,6 +297,7 @@ def reproduce(args: list[str]) -> None:
     results = (ns.out / "results").resolve()
     t0 = time.perf_counter()
     if not ns.render_only:
+        fetch_rasters(exp)
         failed = []
         for run, cmd in zip(exp.runs, sweep_commands(exp, ns.quick, results, ns.overrides),
                             strict=True):
@@ -279,6 +308,9 @@ def reproduce(args: list[str]) -> None:
             raise IppbenchError(f"reproduce {exp.name}: {len(failed)} sweep(s) did not "
                                 f"finish ({'; '.join(failed)}); see the messages above; "
                                 "re-running the same command completes what is missing")
+    if not results.is_dir():
+        raise IppbenchError(f"reproduce: no results under {str(results)!r} to render; run "
+                            "without --render-only")
     episodes = select(load_episodes([results]), exp, ns.quick)
     gaps = missing_cells(episodes, exp, ns.quick)
     if gaps:
@@ -286,7 +318,8 @@ def reproduce(args: list[str]) -> None:
                             f"({len(gaps)} job(s), e.g. {gaps[0]}); run without "
                             "--render-only to complete them")
     out = ns.out / exp.name
-    files = render(exp, episodes, None, out)
+    files = render(exp, episodes, run_files(results, episodes), out,
+                   exp.profile(ns.quick).seeds[0])
     readme = write_readme(exp, out, args, ns.quick, time.perf_counter() - t0, episodes,
                           files)
     for p in [*files, readme]:

@@ -38,7 +38,7 @@ import yaml
 
 from ippbench.atomic import atomic_write_bytes
 from ippbench.errors import IppbenchError, io_error
-from ippbench.identity import IDENTITY_COLUMNS, identity_columns
+from ippbench.identity import IDENTITY_COLUMNS, drop_later_keys, identity_columns
 from ippbench.provenance import provenance
 
 #: Columns identifying a run, repeated on every row of both tables: names and versions,
@@ -74,10 +74,15 @@ def atomic_write_parquet(path: Path, df: pd.DataFrame) -> None:
 
 def _comparable(config: dict[str, Any]) -> dict[str, Any]:
     """``config`` without what may change between invocations of one run: the
-    :data:`RESUMABLE_KEYS` and ``planner.label`` (a relabel rewrites the rows' label)."""
+    :data:`RESUMABLE_KEYS`, ``planner.label`` (a relabel rewrites the rows' label) and
+    mission keys added later at their defaults (:data:`~ippbench.identity.LATER_MISSION_KEYS`:
+    a run directory written before they existed is the same run)."""
     out = {k: v for k, v in config.items() if k not in RESUMABLE_KEYS}
     if isinstance(out.get("planner"), dict):
         out["planner"] = {k: v for k, v in out["planner"].items() if k != "label"}
+    if isinstance(out.get("mission"), dict):
+        out["mission"] = dict(out["mission"])
+        drop_later_keys(out)
     return out
 
 

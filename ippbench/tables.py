@@ -72,6 +72,8 @@ def missions_in(episodes: pd.DataFrame) -> list[tuple[str, str]]:
 
 def mission_title(mission: str) -> str:
     return tex_escape(mission[:1].upper() + mission[1:])
+
+
 REFERENCE_CSV = paper_reference_csv()
 
 

@@ -78,6 +78,16 @@ def check_raster_run(cfg: MissionConfig, protocol: ProtocolConfig) -> None:
                 "reaches (its valid pixels are min–max normalised to [0, 1] over the whole "
                 f"raster, then resampled to the {g}x{g} map grid): no mission would have a "
                 "cell of interest; lower it")
+    elif cfg.interesting_classes is not None:
+        k = int(cfg.n_classes)
+        wanted = sample_hyperparameters(protocol, "discrete", k, np.random.default_rng(0),
+                                        cfg.interesting_classes).interesting_classes
+        shown = rasters.reachable_classes(raster, g, n)
+        if not set(wanted) & set(shown):
+            raise IppbenchError(
+                f"raster {raster.name!r} shows classes {shown} of 0..{k - 1}, none of "
+                f"mission.interesting_classes={list(wanted)}: no mission would have a cell "
+                "of interest")
     elif protocol.f_th is not None:
         k = int(cfg.n_classes)
         n_int = len(sample_hyperparameters(protocol, "discrete", k,
@@ -240,7 +250,12 @@ def build_mission(cfg: MissionConfig, protocol: ProtocolConfig, root_seed: int,
     if cfg.feature not in ("continuous", "discrete"):
         raise IppbenchError(f"mission.feature must be 'continuous' or 'discrete', "
                             f"got {cfg.feature!r}")
-    hyper = sample_hyperparameters(protocol, cfg.feature, cfg.n_classes, stream("hyper"))
+    if cfg.interesting_classes is not None and cfg.feature != "discrete":
+        raise IppbenchError("mission.interesting_classes applies to discrete missions only "
+                            f"(continuous interest is values >= f_th), got "
+                            f"{cfg.interesting_classes!r} on a {cfg.feature} mission")
+    hyper = sample_hyperparameters(protocol, cfg.feature, cfg.n_classes, stream("hyper"),
+                                   cfg.interesting_classes)
     grid = Grid(float(cfg.side_m), int(cfg.grid_size))
     lattice = Lattice(float(cfg.side_m), float(cfg.lattice_spacing_m))
     field, desc, valid = terrain_field(cfg, stream("terrain"), hyper.l_gp)

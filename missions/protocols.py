@@ -14,7 +14,8 @@ import numpy as np
 from ippbench.config import ProtocolConfig
 from ippbench.errors import IppbenchError, check_positive, check_range
 
-__all__ = ["MissionHyper", "ProtocolConfig", "check_protocol", "sample_hyperparameters"]
+__all__ = ["MissionHyper", "ProtocolConfig", "check_protocol", "fixed_classes",
+           "sample_hyperparameters"]
 
 
 @dataclass(frozen=True)
@@ -55,9 +56,32 @@ def check_protocol(cfg: ProtocolConfig) -> None:
         _range("l_gp_range", cfg.l_gp_range, 1e-6, 100.0)
 
 
+def fixed_classes(classes, n_classes: int) -> tuple[int, ...]:
+    """``mission.interesting_classes`` checked: a non-empty set of ids in ``0..K-1``.
+
+    Raises:
+        IppbenchError: Naming the value and what is allowed.
+    """
+    try:
+        ids = sorted({int(c) for c in classes})
+        ok = bool(ids) and all(int(c) == c for c in classes)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok or ids[0] < 0 or ids[-1] >= n_classes:
+        raise IppbenchError(f"mission.interesting_classes must be a non-empty list of class "
+                            f"ids in 0..{n_classes - 1} (or null), got {classes!r}")
+    return tuple(ids)
+
+
 def sample_hyperparameters(cfg: ProtocolConfig, feature: str, n_classes: int,
-                           rng: np.random.Generator) -> MissionHyper:
-    """Draw (or take) ``f_th``, ``l_GP`` and, for discrete missions, ``F_I``."""
+                           rng: np.random.Generator,
+                           interesting_classes=None) -> MissionHyper:
+    """Draw (or take) ``f_th``, ``l_GP`` and, for discrete missions, ``F_I``.
+
+    ``interesting_classes`` (discrete, the mission config's) fixes ``F_I`` instead of the
+    draw from ``f_th``; ``f_th`` is then its encoding ``1 − |F_I|/K``. The stream is used
+    the same way either way, so the other draws of the mission do not change.
+    """
     check_protocol(cfg)
     # always draw both so the stream's use does not depend on which values are fixed
     u = rng.random(2)
@@ -70,5 +94,7 @@ def sample_hyperparameters(cfg: ProtocolConfig, feature: str, n_classes: int,
     if feature == "discrete":
         n_int = int(np.clip(np.round(n_classes * (1.0 - f_th)), 1, n_classes))
         classes = tuple(sorted(int(c) for c in order[:n_int]))
-        f_th = 1.0 - n_int / n_classes  # the encoding the unified state uses
+        if interesting_classes is not None:
+            classes = fixed_classes(interesting_classes, n_classes)
+        f_th = 1.0 - len(classes) / n_classes  # the encoding the unified state uses
     return MissionHyper(float(f_th), float(l_gp), classes)

@@ -10,9 +10,8 @@
 #   1 forest: 5 forest                                        (50 %)
 #   2 open vegetation: 2 agriculture, 3 herbaceous, 4 shrubland (18 %)
 # Interesting (the application, as the paper's "vegetation features are of interest"):
-# classes 1 and 2. The protocol, not this file, picks each mission's F_I: Static draws
-# round(K (1 - f_th)) = 2 of the 3 classes at random per mission (ippbench.missions.protocols),
-# so {1, 2} is one draw in three; a mission config cannot fix F_I (see the README).
+# classes 1 and 2, fixed by interesting_classes below (the protocol does not draw F_I; f_th
+# is its encoding 1 - 2/3).
 #
 # Scale: a scaled model: each 28.5 m pixel flown as 1.5625 m (cell_size_m = 50 m / 32), about
 # 1:18. Why 32 pixels per 50 m window: one real pixel per map cell (nearest neighbour takes
@@ -24,6 +23,7 @@ defaults:
   - _self_
 name: landcover_raleigh
 n_classes: 3
+interesting_classes: [1, 2]
 terrain:
   source: raster
   path: "data:landcover_raleigh"

@@ -7,9 +7,8 @@
 # Classes (K = 3, the soil map's own): 0 calcareous meadow soil (Rd10A, 54 % of the valid
 # pixels), 1 non-calcareous meadow soil (Rd90C/VII, 35 %), 2 red brick soil (Bkd26/VII, 11 %).
 # Interesting (the application): class 0, the river-bank soils where the Meuse's zinc
-# pollution lies (median topsoil zinc 549 ppm on them against 210 and 135 ppm). The protocol
-# draws each mission's F_I (Static: 2 of the 3 classes at random), as for every discrete
-# mission; a mission config cannot fix F_I.
+# pollution lies (median topsoil zinc 549 ppm on them against 210 and 135 ppm). Fixed by
+# interesting_classes below (the protocol does not draw F_I; f_th is its encoding 1 - 1/3).
 #
 # Scale: a scaled model: each 40 m pixel flown as 1.5625 m (cell_size_m = 50 m / 32), about
 # 1:26; one real pixel per map cell, as landcover_raleigh. A 32-pixel window is 1.28 km of
@@ -21,6 +20,7 @@ defaults:
   - _self_
 name: soil_meuse
 n_classes: 3
+interesting_classes: [0]
 terrain:
   source: raster
   path: "data:soil_meuse"

@@ -82,13 +82,15 @@ def load_runs(paths: list[Path]) -> tuple[pd.DataFrame, pd.DataFrame,
     return episodes_df, pd.concat(steps, ignore_index=True)[list(STEP_COLUMNS)], runs
 
 
-def make_figures(paths: list[Path], out_dir: Path, mission_index: int = 0) -> list[Path]:
+def make_figures(paths: list[Path], out_dir: Path, mission_index: int = 0,
+                 panel_seed: int | None = None) -> list[Path]:
     """Write every figure of the results under ``paths`` into ``out_dir``.
 
     * ``unc_curves_<mission>_<protocol>``: Unc. over budget per variant, per mission cell;
     * ``forest_ii``: the paired comparisons behind the paper's claims (where any ran);
     * ``panel_<mission>-<protocol>_<label>-<formulation>_seed<s>_m<N>``: mission
-      ``mission_index`` of every run directory that finished it, replayed.
+      ``mission_index`` of every run directory that finished it (with ``panel_seed``: of
+      that root seed only), replayed.
 
     Each as PNG and PDF, written atomically (an existing figure is replaced whole).
 
@@ -106,7 +108,8 @@ def make_figures(paths: list[Path], out_dir: Path, mission_index: int = 0) -> li
     if out_dir.exists() and not out_dir.is_dir():
         raise IppbenchError(f"--out {str(out_dir)!r} is a file, not a folder")
     episodes, steps, runs = load_runs(list(paths))
-    has_mission = [d for d, ep in runs.items() if (ep["mission_index"] == mission_index).any()]
+    has_mission = [d for d, ep in runs.items() if (ep["mission_index"] == mission_index).any()
+                   and (panel_seed is None or (ep["seed"] == panel_seed).all())]
     if not has_mission:
         finished = sorted(set(int(i) for i in episodes["mission_index"]))
         raise IppbenchError(f"--mission-index {mission_index}: no run under "

@@ -21,8 +21,9 @@ streams); the mean information integral is logged (``eval/ii``, per feature too)
 ``resume.zip`` (SB3 model + optimiser + step count) is saved, atomically, as it is every
 ``resume_every_steps`` between evaluations. ``resume=True`` continues from ``resume.zip`` in
 ``out_dir`` with the step count it had, and only with the settings the training started
-with (``out_dir/train_config.yaml``; :func:`~ippbench.planners.ppo.records.check_resume` refuses changed ones, and a fresh
-training refuses a folder holding another one's ``resume.zip``); the env streams are then
+with (``out_dir/train_config.yaml``; :func:`~ippbench.planners.ppo.records.check_resume`
+refuses changed ones, and a fresh training refuses a folder holding another one's
+``resume.zip``); the env streams are then
 re-seeded with ``seed + num_timesteps``, so a resumed run is reproducible but not identical
 to an uninterrupted one. ``resume.zip`` is SB3's own format, which SB3 loads with pickle:
 resume only from files you made.
