@@ -35,62 +35,73 @@ train_config:
   warmstart_epochs: 10
   beta: 1.0
   undecided_margin: 0.05
+  normalise: step
   seed: 0
-  out_dir: /tmp/relu_rl_base_c
+  out_dir: /work/train_runs/rl_base_c
   export_dir: null
   eval_every_steps: 50000
+  resume_every_steps: 5000
   n_eval_missions: 24
   keep_best: true
-  resume: true
-  progress: false
+  resume: false
+  progress: true
   torch_threads: 1
 training:
   num_timesteps: 450560
-  wall_time_s: 2847.672
+  wall_time_s: 2410.958
   eval:
   - num_timesteps: 50176
-    wall_time_s: 383.421
-    ii: 0.17649718322495214
-    ii_continuous: 0.17649718322495214
+    wall_time_s: 227.719
+    ii: 0.28044273615625825
+    ii_continuous: 0.28044273615625825
+    n_unscored: 0
   - num_timesteps: 100352
-    wall_time_s: 862.69
-    ii: 0.18171993062447334
-    ii_continuous: 0.18171993062447334
+    wall_time_s: 477.201
+    ii: 0.3374851465229614
+    ii_continuous: 0.3374851465229614
+    n_unscored: 0
   - num_timesteps: 150528
-    wall_time_s: 1369.489
-    ii: 0.1767244762019793
-    ii_continuous: 0.1767244762019793
+    wall_time_s: 697.953
+    ii: 0.3430803995982788
+    ii_continuous: 0.3430803995982788
+    n_unscored: 0
   - num_timesteps: 200704
-    wall_time_s: 1687.401
-    ii: 0.19028312408975956
-    ii_continuous: 0.19028312408975956
+    wall_time_s: 928.845
+    ii: 0.333162191144646
+    ii_continuous: 0.333162191144646
+    n_unscored: 0
   - num_timesteps: 250880
-    wall_time_s: 1935.976
-    ii: 0.18842381623611867
-    ii_continuous: 0.18842381623611867
+    wall_time_s: 1314.742
+    ii: 0.34656056157804693
+    ii_continuous: 0.34656056157804693
+    n_unscored: 0
   - num_timesteps: 300032
-    wall_time_s: 2145.435
-    ii: 0.18871094891967222
-    ii_continuous: 0.18871094891967222
+    wall_time_s: 1664.511
+    ii: 0.36861924811391145
+    ii_continuous: 0.36861924811391145
+    n_unscored: 0
   - num_timesteps: 350208
-    wall_time_s: 2400.79
-    ii: 0.19156063368652285
-    ii_continuous: 0.19156063368652285
+    wall_time_s: 1965.39
+    ii: 0.3865089897361451
+    ii_continuous: 0.3865089897361451
+    n_unscored: 0
   - num_timesteps: 400384
-    wall_time_s: 2616.237
-    ii: 0.19037833642652924
-    ii_continuous: 0.19037833642652924
+    wall_time_s: 2198.407
+    ii: 0.37665848831624443
+    ii_continuous: 0.37665848831624443
+    n_unscored: 0
   - num_timesteps: 450560
-    wall_time_s: 2847.672
-    ii: 0.18578668606634027
-    ii_continuous: 0.18578668606634027
+    wall_time_s: 2410.958
+    ii: 0.38440090535488247
+    ii_continuous: 0.38440090535488247
+    n_unscored: 0
   selected:
     num_timesteps: 350208
-    ii: 0.19156063368652285
+    ii: 0.3865089897361451
     rule: highest held-out eval II
-  steps_per_s: 158.2
+  steps_per_s: 186.9
 code_version:
   ippbench: 0.1.0
   git:
-    commit: 8ff59f28cbcfb00f1763043c187b8aa2d5091771
-    dirty: false
+    commit: null
+    dirty: null
