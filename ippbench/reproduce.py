@@ -83,16 +83,22 @@ def load_experiment(name: str) -> Experiment:
     names = experiment_names()
     if name not in names:
         raise unknown_name_error("experiment", name, names)
+    from ippbench.tables import TABLE_RENDERERS
+
     path = conf_dir() / "experiment" / f"{name}.yaml"
-    doc = yaml.safe_load(path.read_text())
     try:
+        doc = yaml.safe_load(path.read_text())
         exp = Experiment(name=name, title=str(doc["title"]), tables=list(doc["tables"]),
                          runs=[{str(k): str(v) for k, v in r.items()} for r in doc["runs"]],
                          full=Profile(**doc.get("full", {})),
                          quick=Profile(**doc.get("quick", {"seeds": [3], "n_missions": 3})))
-    except (KeyError, TypeError, AttributeError) as exc:
+    except (KeyError, TypeError, AttributeError, yaml.YAMLError) as exc:
         raise IppbenchError(f"experiment config {str(path)!r} is malformed "
                             f"({type(exc).__name__}: {exc})") from None
+    unknown = [t for t in exp.tables if t not in TABLE_RENDERERS]
+    if unknown:
+        raise IppbenchError(f"experiment {name!r}: unknown table {unknown[0]!r} (known: "
+                            f"{', '.join(TABLE_RENDERERS)})")
     for run in exp.runs:
         for key in run:
             if key not in SELECT_COLUMNS and not key.startswith(tuple(SELECT_JSON)):

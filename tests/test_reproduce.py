@@ -52,11 +52,18 @@ def test_unknown_experiment_and_bad_job_keys(tmp_path, monkeypatch):
     (tmp_path / "experiment" / "bad.yaml").write_text(
         "title: t\ntables: [table1]\nruns:\n  - {planner: greedy, seed: '1,2'}\n")
     (tmp_path / "experiment" / "broken.yaml").write_text("title: t\n")
+    (tmp_path / "experiment" / "table9.yaml").write_text(
+        "title: t\ntables: [table9]\nruns: []\n")
+    (tmp_path / "experiment" / "notyaml.yaml").write_text("title: [t\n")
     monkeypatch.setattr(rp, "conf_dir", lambda: tmp_path)
     with pytest.raises(IppbenchError, match="a job cannot set 'seed'"):
         rp.load_experiment("bad")
     with pytest.raises(IppbenchError, match=r"broken\.yaml' is malformed"):
         rp.load_experiment("broken")
+    with pytest.raises(IppbenchError, match="unknown table 'table9'"):
+        rp.load_experiment("table9")
+    with pytest.raises(IppbenchError, match=r"notyaml\.yaml' is malformed \(ParserError"):
+        rp.load_experiment("notyaml")
 
 
 def test_cli_usage_errors(capsys):
