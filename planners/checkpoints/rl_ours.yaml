@@ -17,9 +17,7 @@ train_config:
   max_grad_norm: 0.5
   obs_size: 16
   pose_channel: true
-  egocentric: false
   reward_scale: null
-  reward_objective: step
   discrete_reward_weight: null
   cnn_channels:
   - 16
@@ -30,14 +28,11 @@ train_config:
   head_units:
   - 64
   activation: tanh
-  warmstart_steps: 0
-  warmstart_teacher: greedy
-  warmstart_epochs: 10
   beta: 1.0
   undecided_margin: 0.05
-  normalise: step
+  normalise: prior
   seed: 0
-  out_dir: /work/train_runs/rl_ours
+  out_dir: /work/train_runs/rl_ours_h0
   export_dir: null
   eval_every_steps: 50000
   resume_every_steps: 5000
@@ -48,99 +43,99 @@ train_config:
   torch_threads: 1
 training:
   num_timesteps: 700416
-  wall_time_s: 4535.862
+  wall_time_s: 3602.949
   eval:
   - num_timesteps: 50176
-    wall_time_s: 346.043
-    ii: 0.11683745645623142
-    ii_continuous: 0.11164578303450733
-    ii_discrete: 0.1215964904261451
+    wall_time_s: 327.878
+    ii: 0.1318628141636673
+    ii_continuous: 0.12326190162139912
+    ii_discrete: 0.13974698399407978
     n_unscored: 1
   - num_timesteps: 100352
-    wall_time_s: 720.083
-    ii: 0.1934046957998394
-    ii_continuous: 0.20508482993931543
-    ii_discrete: 0.18269790617198645
+    wall_time_s: 571.341
+    ii: 0.23378795370717084
+    ii_continuous: 0.278543274956675
+    ii_discrete: 0.192762242561792
     n_unscored: 1
   - num_timesteps: 150528
-    wall_time_s: 1161.585
-    ii: 0.2745637858339042
-    ii_continuous: 0.3080039851211267
-    ii_discrete: 0.2439102698206169
+    wall_time_s: 785.773
+    ii: 0.2925245435465032
+    ii_continuous: 0.366156186077941
+    ii_discrete: 0.2250288712260187
     n_unscored: 1
   - num_timesteps: 200704
-    wall_time_s: 1614.689
-    ii: 0.24892186033204303
-    ii_continuous: 0.2640481286527999
-    ii_discrete: 0.2350561143713492
+    wall_time_s: 1022.059
+    ii: 0.2741085493199894
+    ii_continuous: 0.2943721330185977
+    ii_discrete: 0.2555335975962651
     n_unscored: 1
   - num_timesteps: 250880
-    wall_time_s: 1928.448
-    ii: 0.2700618627488144
-    ii_continuous: 0.30376590000616005
-    ii_discrete: 0.23916649526291425
+    wall_time_s: 1242.693
+    ii: 0.32241182795104484
+    ii_continuous: 0.38658820886220585
+    ii_discrete: 0.26358347878248073
     n_unscored: 1
   - num_timesteps: 300032
-    wall_time_s: 2204.638
-    ii: 0.29952583301143065
-    ii_continuous: 0.34806646963184135
-    ii_discrete: 0.25503024944272096
+    wall_time_s: 1492.243
+    ii: 0.32885607373916254
+    ii_continuous: 0.3962291762559571
+    ii_discrete: 0.2670973964321008
     n_unscored: 1
   - num_timesteps: 350208
-    wall_time_s: 2462.691
-    ii: 0.3126824746222111
-    ii_continuous: 0.37532200224448536
-    ii_discrete: 0.25526290763512627
+    wall_time_s: 1718.462
+    ii: 0.32245496605914115
+    ii_continuous: 0.37154797843603277
+    ii_discrete: 0.27745303804699034
     n_unscored: 1
   - num_timesteps: 400384
-    wall_time_s: 2866.091
-    ii: 0.3055313572341495
-    ii_continuous: 0.3636724944309998
-    ii_discrete: 0.2522353148037033
+    wall_time_s: 1946.463
+    ii: 0.31954160885541333
+    ii_continuous: 0.37555324683706987
+    ii_discrete: 0.26819760737222814
     n_unscored: 1
   - num_timesteps: 450560
-    wall_time_s: 3201.996
-    ii: 0.32562819815982263
-    ii_continuous: 0.38267600127431806
-    ii_discrete: 0.27333437863820187
+    wall_time_s: 2238.996
+    ii: 0.32809784707122963
+    ii_continuous: 0.38744960596953726
+    ii_discrete: 0.2736920680811144
     n_unscored: 1
   - num_timesteps: 500736
-    wall_time_s: 3536.703
-    ii: 0.32263275418419035
-    ii_continuous: 0.359842742389094
-    ii_discrete: 0.2885235983296954
+    wall_time_s: 2545.188
+    ii: 0.3245732064273192
+    ii_continuous: 0.39608300623357234
+    ii_discrete: 0.2590225566049205
     n_unscored: 1
   - num_timesteps: 550912
-    wall_time_s: 3789.344
-    ii: 0.3227952057383105
-    ii_continuous: 0.3955047770372613
-    ii_discrete: 0.256144765380939
+    wall_time_s: 2886.75
+    ii: 0.33575667979141316
+    ii_continuous: 0.40328045060452417
+    ii_discrete: 0.27385988987939486
     n_unscored: 1
   - num_timesteps: 600064
-    wall_time_s: 4053.53
-    ii: 0.29863923630303235
-    ii_continuous: 0.3356156706711323
-    ii_discrete: 0.2647441714656075
+    wall_time_s: 3127.102
+    ii: 0.33336170610460236
+    ii_continuous: 0.3995801957230514
+    ii_discrete: 0.2726614239543575
     n_unscored: 1
   - num_timesteps: 650240
-    wall_time_s: 4312.237
-    ii: 0.30041084118535494
-    ii_continuous: 0.3394775334934658
-    ii_discrete: 0.2645997065695867
+    wall_time_s: 3364.963
+    ii: 0.33597177200374145
+    ii_continuous: 0.3816615868082559
+    ii_discrete: 0.29408944176626994
     n_unscored: 1
   - num_timesteps: 700416
-    wall_time_s: 4535.862
-    ii: 0.3261560171669667
-    ii_continuous: 0.3832747613039765
-    ii_discrete: 0.27379716837470774
+    wall_time_s: 3602.949
+    ii: 0.33508188528253335
+    ii_continuous: 0.413214539968671
+    ii_discrete: 0.2634602851535738
     n_unscored: 1
   selected:
-    num_timesteps: 700416
-    ii: 0.3261560171669667
+    num_timesteps: 650240
+    ii: 0.33597177200374145
     rule: highest held-out eval II
-  steps_per_s: 154.4
+  steps_per_s: 194.4
 code_version:
   ippbench: 0.1.0
   git:
-    commit: null
-    dirty: null
+    commit: 2b02d94d70ac51174eff015fc2186f4ede76daa7
+    dirty: false

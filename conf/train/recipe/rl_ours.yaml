@@ -6,6 +6,10 @@
 planner: rl_ours
 total_timesteps: 700000
 activation: tanh
+# the paper's reward scaling: eq. 6 divided by the prior's uncertainty H_0, not by H_t
+# (chosen over normalise=step on held-out missions, never the benchmark seeds: README,
+# "Learned planners"); the policy's observation does not depend on it
+normalise: prior
 keep_best: true
 n_eval_missions: 24
 eval_every_steps: 50000
