@@ -12,8 +12,9 @@ what was run into ``<out>/<name>/``.
 
 Selection is by identity, never by directory: an episode belongs to the experiment when
 its planner, formulation (and any ``formulation.*`` / ``planner.params.*`` / ``planner.label``
-override), mission, protocol and root seed are those of one of its jobs, and its mission
-index is below the experiment's ``n_missions``; several experiments (or a quick and a full
+override), mission, protocol and root seed are those of one of its jobs, a learned planner's
+policy file is the one the job names (by default the shipped one, by its SHA-256), and its
+mission index is below the experiment's ``n_missions``; several experiments (or a quick and a full
 run) can share one results folder, and results gathered from several machines merge there.
 
 Extra arguments are Hydra overrides passed to every sweep, e.g. ``hydra/launcher=
@@ -171,6 +172,11 @@ def _matches(episodes: pd.DataFrame, job: dict[str, str]) -> pd.Series:
             got = json.loads(params)
             return all(got[k] == v for k, v in want.items() if k in got)
         keep &= episodes[col].map(agrees)
+    from ippbench.registry import registry
+
+    if registry.get(job["planner"]).needs_checkpoint:  # the policy file is part of the identity
+        planner = registry.make(job["planner"], **expected["planner_params"])
+        keep &= episodes["checkpoint_sha256"] == planner.checkpoint_sha256()
     return keep
 
 

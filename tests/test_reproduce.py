@@ -226,3 +226,20 @@ def test_table2_merges_the_baselines_and_marks_each_column():
     assert rows["RL-Base"].split(" & ")[1].startswith("28.4")  # rl_base_c on dem
     assert rows["RL-Base"].split(" & ")[3].startswith(r"\textbf{22.4}")  # rl_base_d on soil
     assert r"\multicolumn{2}{c}{Dem} & \multicolumn{2}{c}{Soil}" in tex
+
+
+def test_a_learned_planner_is_selected_by_its_policy_file():
+    """Two runs of rl_base_d with different policy files in one folder: the job without a
+    checkpoint override selects the shipped policy's rows (by SHA-256) only."""
+    shipped = registry.make("rl_base_d").checkpoint_sha256()
+    params = json.dumps({"checkpoint": None, "deterministic": True})
+    prev = json.dumps({"beta": 1.0, "undecided_margin": 0.05})
+    eps = episodes_of([{"planner": "rl_base_d", "formulation": "prev", "mission": "discrete",
+                        "protocol": "static", "planner_params": params,
+                        "formulation_params": prev, "checkpoint_sha256": sha}
+                       for sha in (shipped, "0" * 64)])
+    exp = rp.Experiment(name="t", title="t", tables=["table1"], runs=[
+        {"planner": "rl_base_d", "formulation": "prev", "mission": "discrete",
+         "protocol": "static"}], quick=rp.Profile(seeds=[3], n_missions=1))
+    got = rp.select(eps, exp, quick=True)
+    assert got["checkpoint_sha256"].tolist() == [shipped]
