@@ -21,6 +21,7 @@ with status 2, without a traceback.
 from __future__ import annotations
 
 import importlib
+import os
 import sys
 from dataclasses import dataclass
 from typing import NoReturn
@@ -132,6 +133,12 @@ def main(argv: list[str] | None = None) -> None:
         fail(f"error: {exc}")
     except KeyboardInterrupt:
         fail("interrupted; re-run to resume" if resumable else "interrupted", 130)
+    except BrokenPipeError:
+        # the reader of stdout left (`ippbench planners | head`): nothing went wrong here.
+        # Point stdout at devnull so the interpreter's final flush stays quiet, and exit
+        # with the status a shell shows for a writer stopped by SIGPIPE (128 + 13).
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.exit(141)
     except Exception as exc:
         if is_config_error(exc):  # before OSError: Hydra's MissingConfigException is one
             fail(f"error: {hydra_error_message(exc)}")

@@ -179,3 +179,21 @@ def test_hydra_sweep_syntax_passes_the_precheck(capsys, tmp_path):
                        "n_missions=1", "planner=choice(greedy,coverage)")
     assert code == 0, err
     assert [d.parent.name for d in run_dirs(tmp_path)] == ["coverage-ours", "greedy-ours"]
+
+
+def test_a_closed_stdout_ends_quietly():
+    """`ippbench planners | head`: when the reader has gone, the command stops without an
+    error line or traceback, with the status of a writer stopped by SIGPIPE (141)."""
+    import os
+    import subprocess
+    import sys
+
+    r, w = os.pipe()
+    os.close(r)  # every write to w now fails with EPIPE
+    try:
+        res = subprocess.run([sys.executable, "-m", "ippbench.cli", "planners"], stdout=w,
+                             stderr=subprocess.PIPE, text=True, timeout=120, check=False)
+    finally:
+        os.close(w)
+    assert res.returncode == 141, res.stderr
+    assert res.stderr == ""
