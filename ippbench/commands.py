@@ -89,7 +89,11 @@ def precheck_overrides(args: list[str]) -> None:
     from ippbench.registry import registry
 
     for arg in args:
-        m = re.fullmatch(r"(planner|mission|protocol|formulation|experiment)=(.+)", arg)
+        if (e := re.fullmatch(r"\+{0,2}experiment=(.+)", arg)) is not None:
+            raise IppbenchError(f"{arg!r}: an experiment (conf/experiment/) is a whole paper "
+                                f"table of sweeps; run it with `ippbench reproduce "
+                                f"{e.group(1)}`, not as a config of `ippbench run`")
+        m = re.fullmatch(r"(planner|mission|protocol|formulation)=(.+)", arg)
         if not m:
             continue
         group, value = m.groups()
@@ -101,7 +105,6 @@ def precheck_overrides(args: list[str]) -> None:
                 raise unknown_name_error(group, choice, known)
             if group == "planner" and choice in registry.names():
                 registry.get(choice)  # surfaces "cannot be loaded" errors of plugins
-
 
 
 def _run_task(cfg) -> None:

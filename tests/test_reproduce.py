@@ -243,3 +243,11 @@ def test_a_learned_planner_is_selected_by_its_policy_file():
          "protocol": "static"}], quick=rp.Profile(seeds=[3], n_missions=1))
     got = rp.select(eps, exp, quick=True)
     assert got["checkpoint_sha256"].tolist() == [shipped]
+
+
+def test_an_experiment_given_to_run_points_to_reproduce(capsys):
+    from cli_helpers import cli
+
+    for arg in ("+experiment=table1", "experiment=table1"):
+        code, _, err = cli(capsys, "run", arg)
+        assert code == 2 and "run it with `ippbench reproduce table1`" in err
