@@ -71,7 +71,9 @@ def missions_in(episodes: pd.DataFrame) -> list[tuple[str, str]]:
 
 
 def mission_title(mission: str) -> str:
-    return tex_escape(mission[:1].upper() + mission[1:])
+    """``Continuous`` / ``Discrete`` for the synthetic missions (the paper's block titles);
+    any other mission name (a raster's, e.g. ``dem_jacksboro``) verbatim, LaTeX-escaped."""
+    return tex_escape(mission.capitalize() if mission in MISSION_ORDER else mission)
 
 
 REFERENCE_CSV = paper_reference_csv()

@@ -225,7 +225,7 @@ def test_table2_merges_the_baselines_and_marks_each_column():
     assert rows["RL-Ours"].split(" & ")[1] == r"\textbf{30.4} {\scriptsize(0.07)}"
     assert rows["RL-Base"].split(" & ")[1].startswith("28.4")  # rl_base_c on dem
     assert rows["RL-Base"].split(" & ")[3].startswith(r"\textbf{22.4}")  # rl_base_d on soil
-    assert r"\multicolumn{2}{c}{Dem} & \multicolumn{2}{c}{Soil}" in tex
+    assert r"\multicolumn{2}{c}{dem} & \multicolumn{2}{c}{soil}" in tex
 
 
 def test_a_learned_planner_is_selected_by_its_policy_file():
