@@ -117,8 +117,8 @@ def make_figures(paths: list[Path], out_dir: Path, mission_index: int = 0,
                             f"indices: {finished[0]}..{finished[-1]})")
     # replay first: a run whose replay departs from its record is refused before any
     # figure is written
-    for run_dir in runs:
-        if run_dir not in has_mission:
+    for run_dir, ep in runs.items():
+        if not (ep["mission_index"] == mission_index).any():
             log.info("%s did not finish mission %d: no panel", run_dir, mission_index)
     replays = {d: replay_mission(d, mission_index) for d in has_mission}
     try:
