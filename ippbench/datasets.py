@@ -20,7 +20,6 @@ has a folder ``<cache>/<name>/`` of its own.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import os
 import re
 import subprocess
@@ -33,6 +32,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from ippbench.atomic import atomic_write_bytes
+from ippbench.digest import cached_sha256_file, sha256_file
 from ippbench.errors import IppbenchError, io_error, unknown_name_error
 from ippbench.resources import package_path
 
@@ -198,27 +198,6 @@ def cache_dir() -> Path:
     return path
 
 
-def sha256_file(path: Path) -> str:
-    """Hex SHA-256 of a file's bytes."""
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
-
-
-@lru_cache(maxsize=64)
-def _digest(path: str, mtime_ns: int, size: int) -> str:
-    """:func:`sha256_file`, once per file version (missions resolve their raster often)."""
-    del mtime_ns, size  # part of the cache key only
-    return sha256_file(Path(path))
-
-
-def _current_digest(path: Path) -> str:
-    st = path.stat()
-    return _digest(str(path), st.st_mtime_ns, st.st_size)
-
-
 def _shipped_path(entry: Dataset) -> Path:
     """Where an installed package holds a shipped file (``package/...`` inside its wheel)."""
     top, _, rest = entry.member.partition("/")
@@ -240,7 +219,7 @@ def expected_digest(entry: Dataset) -> str:
 def is_cached(entry: Dataset) -> bool:
     """Whether :func:`local_path` exists and has its digest."""
     p = local_path(entry)
-    return p.is_file() and _current_digest(p) == expected_digest(entry)
+    return p.is_file() and cached_sha256_file(p) == expected_digest(entry)
 
 
 def dataset_path(name: str) -> Path:
@@ -251,7 +230,7 @@ def dataset_path(name: str) -> Path:
            else f"run `ippbench data fetch {name}`")
     if not p.is_file():
         raise IppbenchError(f"dataset {name!r} is not in the data cache ({p}); {fix}")
-    digest = _current_digest(p)
+    digest = cached_sha256_file(p)  # missions resolve their raster often
     if digest != expected_digest(entry):
         raise IppbenchError(f"dataset {name!r} at {p} has SHA-256 {digest}, not the "
                             f"catalogue's {expected_digest(entry)}: {fix}")

@@ -19,13 +19,13 @@ inference gains nothing from more). Importing this module does not import torch.
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ippbench.digest import cached_sha256_file
 from ippbench.errors import IppbenchError
 from ippbench.mission import MissionSpec, PlanningContext
 from ippbench.planner import Planner
@@ -36,8 +36,6 @@ CHECKPOINT_DIR = package_path("ippbench.planners", "checkpoints")
 
 #: (resolved path, mtime_ns, size) -> (checkpoint data without tensors, PolicyNet)
 _CACHE: dict[tuple[str, int, int], tuple[dict[str, Any], Any]] = {}
-#: (resolved path, mtime_ns, size) -> SHA-256 of the file
-_SHA_CACHE: dict[tuple[str, int, int], str] = {}
 
 
 def shipped_checkpoint(name: str) -> Path:
@@ -100,17 +98,9 @@ class RLPlanner(Planner):
         """SHA-256 of the checkpoint file (cached per path, mtime and size)."""
         p = self.checkpoint_path
         try:
-            st = p.resolve().stat()
-        except OSError:
+            return cached_sha256_file(p)
+        except FileNotFoundError:
             raise IppbenchError(f"policy checkpoint {str(p)!r} does not exist") from None
-        key = (str(p.resolve()), st.st_mtime_ns, st.st_size)
-        if key not in _SHA_CACHE:
-            h = hashlib.sha256()
-            with open(p, "rb") as f:
-                for chunk in iter(lambda: f.read(1 << 20), b""):
-                    h.update(chunk)
-            _SHA_CACHE[key] = h.hexdigest()
-        return _SHA_CACHE[key]
 
     def validate_params(self) -> None:
         # Fail when the planner is built (before a run touches its directory), not at the

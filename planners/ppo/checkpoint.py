@@ -29,20 +29,13 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
+from ippbench.digest import sha256_file
 from ippbench.errors import IppbenchError
 from ippbench.provenance import code_version
 
 FORMAT = "ippbench-policy-v1"
 REQUIRED_KEYS = ("format", "planner", "feature_types", "observation_signature", "network",
                  "state_dict", "tensor_sha256")
-
-
-def file_sha256(path: Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for chunk in iter(lambda: f.read(1 << 20), b""):
-            h.update(chunk)
-    return h.hexdigest()
 
 
 def tensor_digest(state_dict: dict) -> str:
@@ -80,7 +73,7 @@ def save_checkpoint(path: str | Path, *, planner: str, feature_types: list[str],
     try:
         torch.save(payload, tmp)
         os.chmod(tmp, 0o644)  # mkstemp creates 0600; a shipped file is world-readable
-        digest = file_sha256(Path(tmp))
+        digest = sha256_file(tmp)
         os.replace(tmp, path)
     finally:
         if os.path.exists(tmp):
@@ -107,7 +100,7 @@ def load_checkpoint(path: str | Path) -> dict[str, Any]:
     side = sidecar(path)
     if side.is_file():
         expected = side.read_text().split()[:1]
-        actual = file_sha256(path)
+        actual = sha256_file(path)
         if not expected or expected[0] != actual:
             raise IppbenchError(f"policy checkpoint {str(path)!r} is corrupted: its SHA-256 "
                                 f"{actual[:12]}… does not match {side.name} "
