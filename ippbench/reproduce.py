@@ -180,19 +180,20 @@ def _matches(episodes: pd.DataFrame, job: dict[str, str]) -> pd.Series:
     return keep
 
 
-def select(episodes: pd.DataFrame, exp: Experiment, quick: bool) -> pd.DataFrame:
-    """The experiment's own episodes among ``episodes`` (module docstring).
+def _job_rows(episodes: pd.DataFrame, job: dict[str, str]) -> pd.Series:
+    """:func:`_matches` of ``job``; a job that leaves ``planner.label`` unset selects the
+    planner's default label only, so a labelled variant in the same folder is not mistaken
+    for the default."""
+    return _matches(episodes, {"planner.label": job["planner"], **job})
 
-    Jobs that leave ``planner.label`` unset select the planner's default label only, so a
-    labelled variant in the same folder is not mistaken for the default.
-    """
+
+def select(episodes: pd.DataFrame, exp: Experiment, quick: bool) -> pd.DataFrame:
+    """The experiment's own episodes among ``episodes`` (module docstring)."""
     prof = exp.profile(quick)
     base = episodes["seed"].isin(prof.seeds) & (episodes["mission_index"] < prof.n_missions)
     keep = pd.Series(False, index=episodes.index)
     for job in jobs(exp):
-        if "planner.label" not in job:
-            job = {**job, "planner.label": job["planner"]}
-        keep |= _matches(episodes, job)
+        keep |= _job_rows(episodes, job)
     return episodes[base & keep].reset_index(drop=True)
 
 
@@ -201,8 +202,7 @@ def missing_cells(episodes: pd.DataFrame, exp: Experiment, quick: bool) -> list[
     prof = exp.profile(quick)
     out = []
     for job in jobs(exp):
-        sel = episodes[_matches(episodes, {**job, "planner.label": job.get(
-            "planner.label", job["planner"])})]
+        sel = episodes[_job_rows(episodes, job)]
         for seed in prof.seeds:
             n = int((sel["seed"] == seed).sum())
             if n < prof.n_missions:

@@ -316,8 +316,7 @@ def render_table2(episodes: pd.DataFrame, protocol: str = "static") -> str:
 
 
 #: The renderer of each table of the paper.
-TABLE_RENDERERS = {"table1": lambda e: render_table1(e), "table2": lambda e: render_table2(e),
-                   "table3": lambda e: render_table3(e)}
+TABLE_RENDERERS = {"table1": render_table1, "table2": render_table2, "table3": render_table3}
 
 
 def render_table(name: str, episodes: pd.DataFrame) -> str:

@@ -19,7 +19,7 @@ from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.errors import IppbenchError, check_positive
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice, move_costs
 from ippbench.mission import Mission, MissionSpec, SensorSpec
-from ippbench.missions.protocols import sample_hyperparameters
+from ippbench.missions.protocols import fixed_classes, sample_hyperparameters
 from ippbench.missions.terrains import continuous_field, discrete_field, gp_field
 from ippbench.seeding import mission_rng
 
@@ -80,8 +80,7 @@ def check_raster_run(cfg: MissionConfig, protocol: ProtocolConfig) -> None:
                 "cell of interest; lower it")
     elif cfg.interesting_classes is not None:
         k = int(cfg.n_classes)
-        wanted = sample_hyperparameters(protocol, "discrete", k, np.random.default_rng(0),
-                                        cfg.interesting_classes).interesting_classes
+        wanted = fixed_classes(cfg.interesting_classes, k)
         shown = rasters.reachable_classes(raster, g, n)
         if not set(wanted) & set(shown):
             raise IppbenchError(
