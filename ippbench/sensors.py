@@ -291,12 +291,19 @@ class CameraSensor(Sensor):
         tol = self.half_side_m + 1e-9
         in_x = np.abs(axis[None, :] - p[:, :1]) <= tol  # (c, G) columns
         in_y = np.abs(axis[None, :] - p[:, 1:]) <= tol  # (c, G) rows
-        inside = (in_y[:, :, None] & in_x[:, None, :]).reshape(len(p), -1)
-        empty = ~inside.any(axis=1)
+        # a square footprint covers a contiguous run of rows and of columns: build its
+        # cells from (first, count) per axis, O(cells covered) rather than O(c G²)
+        nx, ny = in_x.sum(axis=1), in_y.sum(axis=1)
+        x0, y0 = in_x.argmax(axis=1), in_y.argmax(axis=1)
+        empty = (nx == 0) | (ny == 0)
         if empty.any():
-            inside[np.flatnonzero(empty), g.cell_of(p[empty])] = True
-        image, cells = np.nonzero(inside)
-        return image, cells
+            y0[empty], x0[empty] = np.divmod(g.cell_of(p[empty]), g.size)
+            nx[empty] = ny[empty] = 1
+        per_image = nx * ny
+        image = np.repeat(np.arange(len(p)), per_image)
+        local = np.arange(len(image)) - np.repeat(np.cumsum(per_image) - per_image, per_image)
+        row, col = np.divmod(local, nx[image])
+        return image, (y0[image] + row) * g.size + x0[image] + col
 
     def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> tuple[Sites, np.ndarray]:
         image, cells = self.footprints(points_m)

@@ -320,6 +320,26 @@ def test_camera_footprint_cells():
     np.testing.assert_allclose(cont.sites(np.zeros(2), np.array([2.0, 2.0])).noise_var, 0.04)
 
 
+@pytest.mark.parametrize("altitude_m", [0.5, 4.0, 9.0])
+def test_camera_footprints_equal_the_cell_centre_definition(altitude_m):
+    # the definition, cell by cell: a cell is covered when its centre lies in the square
+    # (the cell below the UAV when none does), image-major with cells ascending
+    grid = Grid(20.0, 12)
+    cam = _camera(altitude_m=altitude_m, grid=grid)
+    rng = np.random.default_rng(0)
+    centres = np.vstack([rng.uniform(0.0, 20.0, (200, 2)), [[0.0, 0.0], [20.0, 20.0],
+                                                            [20.0, 0.0], [10.0, 10.0]]])
+    want_image, want_cells = [], []
+    for i, c in enumerate(centres):
+        inside = np.all(np.abs(grid.centres_m - c) <= cam.half_side_m + 1e-9, axis=1)
+        cells = np.flatnonzero(inside) if inside.any() else grid.cell_of(c[None])
+        want_image += [i] * len(cells)
+        want_cells += list(cells)
+    image, cells = cam.footprints(centres)
+    np.testing.assert_array_equal(image, want_image)
+    np.testing.assert_array_equal(cells, want_cells)
+
+
 def test_camera_footprint_smaller_than_cell_uses_cell_below():
     # 0.5 m altitude: half side 0.289 m; nearest centre to (2, 2) is 0.5 m away per axis
     cam = _camera(altitude_m=0.5)

@@ -475,6 +475,30 @@ def test_categorical_lookahead_of_overlapping_camera_images(measure):
     np.testing.assert_allclose(h[rest], uncertainty_ref(probs0[rest], measure), atol=1e-12)
 
 
+def test_categorical_memoised_expectations_follow_the_belief():
+    # look-aheads share one memo of E[H] per (count, cell) per belief version: it must
+    # grow to larger counts and never serve a value from before an update
+    b = cat(6)
+    conf = b.confusion
+    b.simulate(label_sites([1, 2])).uncertainty("entropy")  # memo: count 1 at cells 1, 2
+    b.update(Measurement(label_sites([1, 1, 2]), np.array([0, 0, 2])))
+    probs = np.array(b.probs, copy=True)
+    view = b.simulate(label_sites([1, 2]))
+    for c in (1, 2):
+        assert view.uncertainty("entropy")[c] == pytest.approx(
+            _expected_after(probs[c], conf, 1, "entropy"), abs=1e-12)
+    five = b.simulate(label_sites([2] * 5))  # count 5: beyond the memo's first rows
+    assert five.uncertainty("entropy")[2] == pytest.approx(
+        _expected_after(probs[2], conf, 5, "entropy"), abs=1e-12)
+    counts = np.array([[0, 1, 5], [2, 0, 1]])
+    cells = np.array([[0, 1, 2], [2, 3, 1]])
+    want = [[b.uncertainty("entropy")[0] if k == 0 else _expected_after(probs[c], conf, k,
+                                                                          "entropy")
+             for k, c in zip(kr, cr, strict=True)] for kr, cr in zip(counts, cells, strict=True)]
+    np.testing.assert_allclose(b.expected_uncertainty_at("entropy", counts, cells), want,
+                               atol=1e-12)
+
+
 def uncertainty_ref(probs: np.ndarray, measure: str) -> np.ndarray:
     h = scipy_entropy(probs, axis=1)
     return np.exp(h) if measure == "exp_entropy" else h

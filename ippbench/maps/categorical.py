@@ -185,7 +185,7 @@ class CategoricalBelief(CategoricalBase):
         prior = np.full(n_classes, 1.0 / n_classes) if prior is None else np.asarray(prior)
         self._logp = np.tile(np.log(prior), (self.n, 1))
         self._probs: np.ndarray | None = None
-        self._cache: dict[str, np.ndarray] = {}
+        self._cache: dict[str | tuple[str, str], np.ndarray] = {}
         #: Incremented by every update; views made before an update refuse to be used.
         self.version = 0
 
@@ -208,6 +208,39 @@ class CategoricalBelief(CategoricalBase):
             h.flags.writeable = False
             self._cache[measure] = h
         return self._cache[measure]
+
+    def expected_uncertainty_at(self, measure: str, counts: np.ndarray,
+                                cells: np.ndarray) -> np.ndarray:
+        """Expected uncertainty of cell ``cells[i]`` after ``counts[i]`` more observations
+        (count 0: the current :meth:`uncertainty`), for broadcastable int arrays; the
+        result has their broadcast shape.
+
+        Look-ahead states read their uncertainty here, so a planner that scores thousands
+        of overlapping paths against one belief computes each (count, cell) expectation
+        once per belief version, not once per path: the values are memoised in a
+        ``(max count + 1, n)`` table (NaN where not yet needed), cleared by :meth:`update`.
+        """
+        key = ("expected", measure)
+        table = self._cache.get(key)
+        rows = int(np.max(counts, initial=0)) + 1
+        if table is None or len(table) < rows:
+            grown = np.full((max(rows, 4), self.n), np.nan)
+            if table is None:
+                grown[0] = self.uncertainty(measure)
+            else:
+                grown[:len(table)] = table
+            self._cache[key] = table = grown
+        values = table[counts, cells]
+        missing = np.isnan(values)
+        if missing.any():
+            counts_b, cells_b = np.broadcast_arrays(counts, cells)
+            want_counts, want_cells = counts_b[missing], cells_b[missing]
+            for c in np.unique(want_counts):
+                sel = np.unique(want_cells[want_counts == c])
+                table[c, sel] = expected_uncertainty(self.probs[sel], int(c), self.confusion,
+                                                     measure)
+            values = table[counts, cells]
+        return values
 
     def interest_probability(self) -> np.ndarray:
         if "p_interest" not in self._cache:
@@ -280,10 +313,7 @@ class CategoricalView(ViewOfBelief, CategoricalBase):
             if self._probs is not None:
                 h[c] = uncertainty_of(self._probs[c], measure)
             else:
-                for n_obs in np.unique(self.counts[c]):
-                    sel = c[self.counts[c] == n_obs]
-                    h[sel] = expected_uncertainty(self.base.probs[sel], int(n_obs),
-                                                  self.confusion, measure)
+                h[c] = self.base.expected_uncertainty_at(measure, self.counts[c], c)
             h.flags.writeable = False
             self._cache[measure] = h
         return self._cache[measure]
@@ -316,20 +346,10 @@ class ExpectedCategoricalArrays(BeliefArrays):
         if self._parent is not None:  # a slice of a batch: share the batch's computation
             return self._parent.uncertainty(measure)[:, self._j]
         if measure not in self._unc:
-            h = np.array(np.broadcast_to(self.base.uncertainty(measure), self.counts.shape))
-            seen = np.nonzero(self.counts)
-            # the paths of a batch overlap heavily: one expectation per distinct
-            # (count, cell) pair
-            n = self.base.n
-            pairs, inverse = np.unique(self.counts[seen] * n + seen[-1], return_inverse=True)
-            counts, cells = np.divmod(pairs, n)
-            values = np.empty(len(pairs))
-            for c in np.unique(counts):
-                sel = counts == c
-                values[sel] = expected_uncertainty(self.base.probs[cells[sel]], int(c),
-                                                   self.base.confusion, measure)
-            h[seen] = values[inverse]
-            self._unc[measure] = h
+            # the paths of a batch overlap heavily: each (count, cell) expectation is
+            # computed once per belief version (CategoricalBelief.expected_uncertainty_at)
+            self._unc[measure] = self.base.expected_uncertainty_at(
+                measure, self.counts, np.arange(self.base.n))
         return self._unc[measure]
 
     def step(self, j: slice | int) -> ExpectedCategoricalArrays:
