@@ -247,7 +247,7 @@ def test_simulate_many_equals_individual_simulations(make):
     rng = np.random.default_rng(11)
     belief = make()
     belief.update(Measurement(raw_sites(rng, 6, 0.01), rng.random(6)))
-    # mixed batch sizes (the implementation groups equal sizes) and a repeated cell
+    # mixed batch sizes (the implementation pads them to the largest) and a repeated cell
     cands = [centre_sites([3], 0.01), centre_sites([4, 5, 4], 0.02), raw_sites(rng, 3, 0.01),
              raw_sites(rng, 2, 0.03), centre_sites([40, 41, 42], 0.005)]
     for start in (belief, belief.simulate(raw_sites(rng, 4, 0.01))):  # root and deeper view

@@ -105,9 +105,9 @@ class GaussianBase:
     def simulate_many(self, sites_list: list[Sites]) -> list[GaussianView]:
         """Look-ahead views for several alternative measurements (e.g. one per action).
 
-        Equivalent to ``[self.simulate(s) for s in sites_list]`` but shares the work: one
-        cross-covariance product for all candidates, and batched Cholesky factorisations
-        for candidates with the same number of sites.
+        Equivalent to ``[self.simulate(s) for s in sites_list]`` up to round-off but shares
+        the work: one cross-covariance product for all candidates and one batched Cholesky
+        factorisation (candidates padded to the largest one's site count).
         """
         return GaussianView.root(self._root()).simulate_many(sites_list)
 
@@ -496,35 +496,34 @@ class GaussianView(ViewOfBelief, GaussianBase):
                             variance=var)
 
     def _simulate_many(self, sites_list: list[Sites]) -> list[GaussianView]:
+        # all g candidates in one batch: each padded to the largest candidate's m_max sites
+        # (a padded slot has unit variance, no covariance and a zero row of L⁻¹, so it adds
+        # nothing, as in simulate_paths); the views keep their unpadded blocks
         self._check()
-        base = self.base
-        allsites = sites_list[0] if len(sites_list) == 1 else Sites.concat(sites_list)
+        base, k, g = self.base, self.n_simulated, len(sites_list)
+        allsites = sites_list[0] if g == 1 else Sites.concat(sites_list)
+        sizes = np.array([len(s) for s in sites_list])
+        m_max, M = int(sizes.max(initial=0)), len(allsites)
         C_g = base.cov_grid_sites(allsites)  # P_t(grid, X'), (n, M)
-        k = self.n_simulated
-        Ux_all = None
+        C_x = base.cov_sites(allsites, allsites)  # (M, M)
+        Ux_all = np.zeros((M, 0))
         if k:
             Ux_all = solve_triangular(self.L, base.cov_sites(self.Z, allsites)).T  # (M, k)
             C_g = C_g - self.U @ Ux_all.T
-        offsets = np.cumsum([0] + [len(s) for s in sites_list])
-        out: list[GaussianView | None] = [None] * len(sites_list)
-        by_size: dict[int, list[int]] = {}
-        for i, s in enumerate(sites_list):
-            by_size.setdefault(len(s), []).append(i)
-        for m, idx in by_size.items():
-            sl = [slice(offsets[i], offsets[i] + m) for i in idx]
-            Cx = np.stack([base.cov_sites(sites_list[i], sites_list[i]) for i in idx])
-            if k:
-                Uxs = np.stack([Ux_all[s] for s in sl])  # (g, m, k)
-                Cx = Cx - Uxs @ Uxs.transpose(0, 2, 1)
-            noise = np.stack([np.diag(sites_list[i].noise_var + JITTER) for i in idx])
-            Lx = np.linalg.cholesky(Cx + noise)  # (g, m, m), batched
-            Cg = np.stack([C_g[:, s].T for s in sl])  # (g, m, n)
-            # Lx⁻¹ C_g: invert the tiny (m×m) factors, then one batched matrix product
-            Unew = np.linalg.inv(Lx) @ Cg
-            red = np.einsum("gmn,gmn->gn", Unew, Unew)
-            for j, i in enumerate(idx):
-                var = np.maximum(self._var - red[j], MIN_VAR)
-                out[i] = GaussianView(base, self, sites_list[i],
-                                      Ux_all[sl[j]] if k else np.zeros((m, 0)), Lx[j],
-                                      Unew[j].T, var)
-        return out  # type: ignore[return-value]
+            C_x = C_x - Ux_all @ Ux_all.T
+        offsets = np.concatenate([[0], np.cumsum(sizes)])
+        slot = np.arange(m_max)
+        real = slot[None, :] < sizes[:, None]  # (g, m_max)
+        idx = np.where(real, offsets[:-1, None] + slot[None, :], 0)
+        S = np.where(real[:, :, None] & real[:, None, :], C_x[idx[:, :, None], idx[:, None, :]],
+                     0.0)
+        S[:, slot, slot] += np.where(real, allsites.noise_var[idx] + JITTER, 1.0)
+        Lx = np.linalg.cholesky(S)  # (g, m_max, m_max), batched
+        # Lx⁻¹ C_g: invert the tiny factors, then one batched matrix product
+        Linv = np.linalg.inv(Lx) * real[:, :, None]
+        Unew = Linv @ C_g.T[idx]  # (g, m_max, n)
+        red = np.einsum("gmn,gmn->gn", Unew, Unew)
+        var = np.maximum(self._var[None, :] - red, MIN_VAR)
+        return [GaussianView(base, self, s, Ux_all[offsets[i]:offsets[i + 1]],
+                             Lx[i, :sizes[i], :sizes[i]], Unew[i, :sizes[i]].T, var[i])
+                for i, s in enumerate(sites_list)]
