@@ -59,6 +59,7 @@ import numpy as np
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import PlanningContext
 from ippbench.planner import Planner
+from ippbench.planners.greedy import one_step_rewards
 from ippbench.planners.objectives import (
     check_objective,
     opportunity_rate,
@@ -81,6 +82,7 @@ class Node:
     best: float = -math.inf  # highest return of any simulation through this node
     children: dict[int, Node] = field(default_factory=dict)
     reward: float = 0.0  # reward of the edge into this node
+    depth: int = 0  # tree depth (root 0); a node at the horizon needs no view
     # action -> (view, objective value, reward rate), computed once per node
     scores: dict[int, tuple[object, float, float]] | None = None
 
@@ -178,12 +180,19 @@ class MCTSPlanner(Planner):
         The views come from one ``simulate_many`` call, because most scored nodes go on to
         create several children from them; scoring with ``simulate_paths`` and simulating
         each created child again was measured slower (100 simulations: about one
-        ``simulate`` per created child on top of the scoring).
+        ``simulate`` per created child on top of the scoring). Children at the horizon are
+        never expanded or rolled out from, so a node one step above it is scored without
+        views (``one_step_rewards``) and its children hold ``view=None``.
         """
         if node.scores is None:
-            sites = [ctx.sites(int(a), node.position) for a in node.valid]
-            views = node.view.simulate_many(sites)
-            r = self.formulation.rewards(node.view, views)
+            if node.depth == int(self.params.depth) - 1:
+                r = one_step_rewards(ctx, self.formulation, node.valid, node.view,
+                                     node.position)
+                views = [None] * len(node.valid)
+            else:
+                sites = [ctx.sites(int(a), node.position) for a in node.valid]
+                views = node.view.simulate_many(sites)
+                r = self.formulation.rewards(node.view, views)
             value = self._value(r, node.valid, node.budget_left_s)
             rate = r / self.spec.action_costs_s[node.valid]
             node.scores = {int(a): (v, float(x), float(y))
@@ -193,7 +202,7 @@ class MCTSPlanner(Planner):
     def _child(self, node: Node, a: int, view, reward: float) -> Node:
         child = self._node(view, self.spec.destination(node.position, a),
                            node.budget_left_s - float(self.spec.action_costs_s[a]))
-        child.reward = reward
+        child.reward, child.depth = reward, node.depth + 1
         node.children[a] = child
         return child
 
