@@ -15,12 +15,14 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from ippbench.commands import register_configs
+from ippbench.config import MissionConfig, ProtocolConfig
 from ippbench.conformance import small_mission
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
 from ippbench.gym_env import ENV_ID, INVALID_ACTION_PENALTY, IPPEnv
 from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission
+from ippbench.missions.builders import build_mission
 from ippbench.missions.sampler import MissionSampler, load_mission_config, load_protocol_config
 from ippbench.observations import _resample_matrix, build_observation
 from ippbench.resources import conf_dir
@@ -323,6 +325,36 @@ def test_named_configs_are_the_run_commands(group, load):
         run_cfg, _ = compose_job([f"{group}={name}"], conf_dir())
         assert load(name) == getattr(run_cfg, group), name
     assert load_mission_config("dem_jacksboro").terrain.source == "raster"
+
+
+def test_python_mission_defaults_are_the_continuous_mission():
+    """``MissionConfig()`` (benchmarks, tests, library users) and ``mission=continuous``
+    (every run) describe one mission: a value changed in one place only fails here. A
+    ``None`` default means "resolved per feature" and is compared by what it resolves to."""
+    register_configs()
+    run_cfg, _ = compose_job([], conf_dir())
+    yaml_cfg, py_cfg = run_cfg.mission, MissionConfig()
+
+    def flat(d: dict, prefix: str = "") -> dict:
+        out = {}
+        for k, v in d.items():
+            out.update(flat(v, f"{prefix}{k}.") if isinstance(v, dict) else {prefix + k: v})
+        return out
+
+    y, p = flat(dataclasses.asdict(yaml_cfg)), flat(dataclasses.asdict(py_cfg))
+    assert y.keys() == p.keys()
+    resolved = {"sensor.spacing_m", "terrain.generator"}
+    for key in sorted(y):
+        if key in resolved and p[key] is None:
+            continue
+        if isinstance(p[key], float):  # the yaml writes σ_f² = 1/12 to 6 digits
+            assert y[key] == pytest.approx(p[key], rel=1e-6), key
+        else:
+            assert y[key] == p[key], key
+    a = build_mission(yaml_cfg, ProtocolConfig(), 0, 0)
+    b = build_mission(py_cfg, ProtocolConfig(), 0, 0)
+    assert a.sensor.spacing_m == b.sensor.spacing_m
+    np.testing.assert_allclose(a.truth, b.truth, rtol=1e-5)  # the same terrain generator
 
 
 def test_bad_arguments():
