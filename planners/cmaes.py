@@ -29,8 +29,7 @@ import numpy as np
 
 from ippbench.errors import IppbenchError, check_positive
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner, first_best
-from ippbench.planners.greedy import one_step_scores
+from ippbench.planner import Planner, first_best, one_step_scores
 from ippbench.sensors import PathSites
 
 

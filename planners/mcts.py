@@ -58,8 +58,7 @@ import numpy as np
 
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner
-from ippbench.planners.greedy import one_step_rewards
+from ippbench.planner import Planner, one_step_rewards
 from ippbench.planners.objectives import (
     check_objective,
     opportunity_rate,

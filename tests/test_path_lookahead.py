@@ -107,7 +107,7 @@ def test_first_best_breaks_ties_below_round_off_to_the_lowest_index():
 
 @pytest.mark.parametrize("kind", ["kf", "discrete"])
 def test_one_step_rewards_equal_the_views_rewards(kind):
-    from ippbench.planners.greedy import one_step_rewards
+    from ippbench.planner import one_step_rewards
 
     mission, ctx = flown(kind)
     form = make_formulation("ours", mission.spec)
