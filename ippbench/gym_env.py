@@ -64,7 +64,12 @@ from ippbench.formulations import Formulation, make_formulation
 from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission
 from ippbench.missions.sampler import MissionSampler
-from ippbench.observations import build_observation, observation_signature, observation_space
+from ippbench.observations import (
+    build_observation,
+    observation_signature,
+    observation_space,
+    teacher_scores,
+)
 from ippbench.threads import one_blas_thread
 
 #: What :meth:`IPPEnv.step` does with a masked action (see the module docstring). A refusal
@@ -122,6 +127,8 @@ class IPPEnv(gym.Env):
             module docstring.
         invalid_action_penalty: Formulation reward of a refused action, negated, >= 0
             (default :data:`INVALID_ACTION_PENALTY`).
+        teacher_scores: Add the ``scores`` observation (every action's one-step look-ahead
+            score, :func:`~ippbench.observations.teacher_scores`) for residual policies.
 
     Raises:
         IppbenchError: For an unknown formulation or invalid-action rule, a negative
@@ -138,7 +145,8 @@ class IPPEnv(gym.Env):
                  feature_weights: dict[str, float] | None = None,
                  formulation_params: dict[str, Any] | None = None,
                  probe_seed: int = 0, invalid_action: str = "refuse",
-                 invalid_action_penalty: float = INVALID_ACTION_PENALTY) -> None:
+                 invalid_action_penalty: float = INVALID_ACTION_PENALTY,
+                 teacher_scores: bool = False) -> None:
         if formulation not in ("ours", "prev"):
             raise IppbenchError(f"formulation must be 'ours' or 'prev', got {formulation!r}")
         if int(obs_size) != obs_size or obs_size < 2:
@@ -157,9 +165,10 @@ class IPPEnv(gym.Env):
         self.formulation_params = dict(formulation_params or {})
         self.obs_size = int(obs_size)
         self.pose_channel = bool(pose_channel)
+        self.teacher_scores = bool(teacher_scores)
         probe = self.sampler(np.random.default_rng(probe_seed))
         self.signature = observation_signature(probe.spec, formulation, self.obs_size,
-                                               self.pose_channel)
+                                               self.pose_channel, self.teacher_scores)
         self.reward_scale = float(reward_scale) if reward_scale is not None \
             else default_reward_scale(probe.spec.grid.n_cells)
         self.feature_weights = {str(k): float(v) for k, v in (feature_weights or {}).items()}
@@ -189,7 +198,7 @@ class IPPEnv(gym.Env):
             else:
                 mission = self.sampler(self.np_random)
             sig = observation_signature(mission.spec, self.formulation_name, self.obs_size,
-                                        self.pose_channel)
+                                        self.pose_channel, self.teacher_scores)
             if sig != self.signature:
                 raise IppbenchError(
                     f"mission {mission.spec.feature}/{mission.spec.protocol}#"
@@ -278,8 +287,9 @@ class IPPEnv(gym.Env):
 
     def _observe(self) -> dict[str, np.ndarray]:
         m = self.mission
+        scores = teacher_scores(m.context(), self.formulation) if self.teacher_scores else None
         obs = build_observation(self.formulation, m.belief, m.position, m.budget_left_s,
-                                self.obs_size, self.pose_channel)
+                                self.obs_size, self.pose_channel, scores)
         self._before = BeliefArrays.of(m.belief)
         return obs
 

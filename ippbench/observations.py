@@ -20,6 +20,12 @@ Observation (``S = obs_size``):
     ``vector``: the formulation's state vector: ``(x/L, y/L, B_t/B)`` and for ``ours`` the
     hyperparameters ``(l_GP, f_th)`` as the unified state encodes them. float32.
 
+    ``scores`` (only with ``teacher_scores``): the one-step look-ahead score of every action
+    (:func:`teacher_scores`: the formulation's reward per second of flight, greedy's ranking),
+    divided by the best valid action's, so the greedy move scores 1; 0 at invalid actions.
+    ``(n_actions,)`` float32 in ``[0, 1]``. A residual policy adds a multiple of it to its
+    logits (:mod:`ippbench.planners.ppo.network`), so it starts as the greedy teacher.
+
 Because the map is resampled to a fixed observation resolution and positions are
 normalised, one policy serves missions of any grid size with the same action set. Nothing
 here imports torch.
@@ -36,7 +42,8 @@ from gymnasium import spaces
 
 from ippbench.errors import IppbenchError
 from ippbench.formulations import Formulation
-from ippbench.mission import MissionSpec
+from ippbench.mission import MissionSpec, PlanningContext
+from ippbench.planner import one_step_scores
 
 #: Version of the observation encoding; bump when :func:`build_observation` changes meaning.
 OBS_FORMAT = "ippbench-obs-v1"
@@ -46,7 +53,7 @@ MEAN_BOUND = 5.0
 MAX_LENGTHSCALE = 5.0
 
 __all__ = ["MAX_LENGTHSCALE", "MEAN_BOUND", "OBS_FORMAT", "build_observation",
-           "observation_signature", "observation_space"]
+           "observation_signature", "observation_space", "teacher_scores"]
 
 
 def _channel_layout(spec: MissionSpec, formulation: str) -> tuple[list[str], np.ndarray,
@@ -73,10 +80,12 @@ def _vector_layout(formulation: str) -> list[str]:
 
 
 def observation_signature(spec: MissionSpec, formulation: str, obs_size: int,
-                          pose_channel: bool) -> dict[str, Any]:
+                          pose_channel: bool, teacher: bool = False) -> dict[str, Any]:
     """Everything a policy's input and output layers depend on, as plain data.
 
-    Two missions with equal signatures can be served by the same policy.
+    Two missions with equal signatures can be served by the same policy. ``teacher`` adds
+    the ``scores`` input (the key is absent without it, so signatures of policies from
+    before it are unchanged).
     """
     names, _, _ = _channel_layout(spec, formulation)
     if pose_channel:
@@ -87,7 +96,7 @@ def observation_signature(spec: MissionSpec, formulation: str, obs_size: int,
     return {"format": OBS_FORMAT, "formulation": formulation, "variant": variant,
             "channels": names, "obs_size": int(obs_size), "vector": vec,
             "vector_dim": len(vec), "n_actions": int(spec.n_actions),
-            "pose_channel": bool(pose_channel)}
+            "pose_channel": bool(pose_channel)} | ({"teacher_scores": True} if teacher else {})
 
 
 def observation_space(signature: dict[str, Any], spec: MissionSpec) -> spaces.Dict:
@@ -103,8 +112,26 @@ def observation_space(signature: dict[str, Any], spec: MissionSpec) -> spaces.Di
     vhi = np.ones(d, np.float32)
     if signature["formulation"] == "ours":
         vhi[3] = MAX_LENGTHSCALE
-    return spaces.Dict({"grid": spaces.Box(lo, hi, dtype=np.float32),
-                        "vector": spaces.Box(vlo, vhi, dtype=np.float32)})
+    space = {"grid": spaces.Box(lo, hi, dtype=np.float32),
+             "vector": spaces.Box(vlo, vhi, dtype=np.float32)}
+    if signature.get("teacher_scores"):
+        space["scores"] = spaces.Box(0.0, 1.0, (signature["n_actions"],), dtype=np.float32)
+    return spaces.Dict(space)
+
+
+def teacher_scores(ctx: PlanningContext, formulation: Formulation) -> np.ndarray:
+    """The ``scores`` input: each valid action's formulation reward per second of flight
+    from the current belief (:func:`~ippbench.planner.one_step_scores`, what greedy ranks
+    by), divided by the largest, so the greedy move scores 1; 0 at invalid actions and
+    everywhere when no move gains anything. Shape ``(n_actions,)``, float32.
+    """
+    out = np.zeros(len(ctx.valid_mask), np.float32)
+    valid = np.flatnonzero(ctx.valid_mask)
+    if len(valid):
+        s = np.maximum(one_step_scores(ctx, formulation, valid), 0.0)  # round-off below 0
+        if s.max() > 0:
+            out[valid] = s / s.max()
+    return out
 
 
 @lru_cache(maxsize=32)
@@ -122,8 +149,8 @@ def _resample_matrix(g: int, s: int) -> np.ndarray:
 
 
 def build_observation(formulation: Formulation, belief, position: tuple[int, int],
-                      budget_left_s: float, obs_size: int,
-                      pose_channel: bool) -> dict[str, np.ndarray]:
+                      budget_left_s: float, obs_size: int, pose_channel: bool,
+                      scores: np.ndarray | None = None) -> dict[str, np.ndarray]:
     """The observation of a policy at the current belief, lattice pose and budget.
 
     Args:
@@ -133,9 +160,11 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
         budget_left_s: Remaining flight-time budget in seconds.
         obs_size: Side ``S`` of the observation grid.
         pose_channel: Append a one-hot channel marking the UAV's cell.
+        scores: :func:`teacher_scores` of this state, for a policy with the ``scores`` input.
 
     Returns:
-        ``{"grid": (C, S, S) float32, "vector": (d,) float32}``, fresh arrays.
+        ``{"grid": (C, S, S) float32, "vector": (d,) float32}`` (and ``"scores"``), fresh
+        arrays.
     """
     spec = formulation.spec
     pos_m = spec.lattice.position_m(position)
@@ -157,4 +186,7 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
     if formulation.name == "ours":
         vec[3] = min(vec[3], MAX_LENGTHSCALE)
         vec[4] = min(vec[4], 1.0)
-    return {"grid": grid.astype(np.float32), "vector": vec.astype(np.float32)}
+    obs = {"grid": grid.astype(np.float32), "vector": vec.astype(np.float32)}
+    if scores is not None:
+        obs["scores"] = np.asarray(scores, np.float32).copy()
+    return obs

@@ -127,7 +127,7 @@ class RLPlanner(Planner):
         meta, net = load_policy(path)
         sig = meta["observation_signature"]
         expected = observation_signature(spec, formulation.name, sig["obs_size"],
-                                         sig["pose_channel"])
+                                         sig["pose_channel"], bool(sig.get("teacher_scores")))
         check_signature(meta, expected, spec.feature, self.name, path)
         import torch
 
@@ -139,18 +139,20 @@ class RLPlanner(Planner):
         invalid actions."""
         import torch
 
-        from ippbench.observations import build_observation
+        from ippbench.observations import build_observation, teacher_scores
 
         if self._policy is None:
             if getattr(self, "spec", None) is None:
                 raise IppbenchError(f"planner {self.name!r}: call reset() before plan()")
             self._load(self.spec, self.formulation)  # unpickled mid-mission
         sig = self._meta["observation_signature"]
+        scores = teacher_scores(ctx, self.formulation) if sig.get("teacher_scores") else None
         obs = build_observation(self.formulation, ctx.belief, ctx.position, ctx.budget_left_s,
-                                sig["obs_size"], sig["pose_channel"])
+                                sig["obs_size"], sig["pose_channel"], scores)
         with torch.inference_mode():
-            logits = self._policy(torch.from_numpy(obs["grid"][None]),
-                                  torch.from_numpy(obs["vector"][None]))
+            inputs = [torch.from_numpy(obs[k][None]) for k in ("grid", "vector", "scores")
+                      if k in obs]
+            logits = self._policy(*inputs)
         return masked_log_softmax(logits.numpy().astype(float)[0], ctx.valid_mask)
 
     def plan(self, ctx: PlanningContext) -> int:

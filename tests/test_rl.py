@@ -485,3 +485,89 @@ def test_training_curve_is_drawn_beside_the_policy(tmp_path):
     assert png == tmp_path / "rl_ours.png"
     h, w, _ = matplotlib.image.imread(png).shape
     assert (w, h) == (600, 384)  # 5 x 3.2 inches at 120 dpi
+
+
+# --- residual policies over the greedy teacher (teacher_scores) -------------------------------
+@pytest.fixture(scope="session")
+def trained_residual(tmp_path_factory) -> Path:
+    """A tiny real training run of a residual rl_base_d (teacher scores in the observation)."""
+    out = tmp_path_factory.mktemp("train_residual")
+    return train(tiny_config(out, planner="rl_base_d", teacher_scores=True))
+
+
+def test_teacher_scores_are_greedys_ranking():
+    from ippbench.observations import teacher_scores
+    from ippbench.planner import one_step_scores
+
+    for feature in ("continuous", "discrete"):
+        mission = small_mission(feature)
+        ctx = mission.reset(seed=1)
+        form = make_formulation("ours", mission.spec)
+        s = teacher_scores(ctx, form)
+        valid = np.flatnonzero(ctx.valid_mask)
+        greedy = registry.make("greedy")
+        greedy.reset(mission.spec, form, np.random.default_rng(0))
+        assert s.dtype == np.float32 and s.shape == (mission.spec.n_actions,)
+        assert s[greedy.plan(ctx)] == 1.0 and s.max() == 1.0
+        assert np.all(s[~ctx.valid_mask] == 0.0)
+        raw = one_step_scores(ctx, form, valid)
+        np.testing.assert_allclose(s[valid], raw / raw.max(), rtol=1e-6)
+
+
+def test_untrained_residual_policy_plays_the_teachers_moves(tmp_path):
+    """Before any update the residual policy's arg-max is greedy's move (up to moves within
+    1 % of it): the logits start as TEACHER_LOGIT_SCALE x scores plus a near-zero head."""
+    from ippbench.observations import teacher_scores
+    from ippbench.planners.ppo.train import export_policy, make_vec_env, new_model
+
+    cfg = tiny_config(tmp_path, planner="rl_base_d", teacher_scores=True)
+    model = new_model(cfg, make_vec_env(cfg, n_envs=1))
+    path = export_policy(model, cfg, tmp_path / "rl_base_d.pt", training={})
+    planner = registry.make("rl_base_d", checkpoint=str(path))
+    mission = small_mission("discrete")
+    ctx = mission.reset(seed=3)
+    form = make_formulation("prev", mission.spec)
+    planner.reset(mission.spec, form, np.random.default_rng(0))
+    steps = 0
+    while not mission.done:
+        a = planner.plan(ctx)
+        assert teacher_scores(ctx, form)[a] >= 0.99
+        mission.step(a)
+        ctx = mission.context()
+        steps += 1
+    assert steps >= 5
+
+
+def test_residual_env_passes_gymnasiums_checker():
+    from gymnasium.utils.env_checker import check_env
+
+    from ippbench.planners.ppo.train import make_env
+
+    env = make_env(tiny_config(Path("unused"), planner="rl_ours", teacher_scores=True))
+    assert env.observation_space["scores"].shape == (env.action_space.n,)
+    check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    assert env.observation_space.contains(obs) and obs["scores"].max() == 1.0
+
+
+def test_residual_sb3_policy_and_plain_policy_agree(trained_residual):
+    from sb3_contrib import MaskablePPO
+
+    from ippbench.planners.ppo.train import make_env
+
+    data = load_checkpoint(trained_residual)
+    assert data["network"]["teacher_scores"] and data["observation_signature"]["teacher_scores"]
+    cfg = tiny_config(trained_residual.parent, planner="rl_base_d", teacher_scores=True)
+    model = MaskablePPO.load(trained_residual.parent / "resume.zip", device="cpu")
+    planner = registry.make("rl_base_d", checkpoint=str(trained_residual))
+    env = make_env(cfg)
+    obs, _ = env.reset(seed=4)
+    planner.reset(env.mission.spec, env.formulation, np.random.default_rng(0))
+    for _ in range(30):
+        a_sb3, _ = model.predict(obs, action_masks=env.action_masks(), deterministic=True)
+        a_plan = planner.plan(env.mission.context())
+        assert int(a_sb3) == a_plan
+        obs, _, term, _, _ = env.step(a_plan)
+        if term:
+            obs, _ = env.reset()
+            planner.reset(env.mission.spec, env.formulation, np.random.default_rng(0))

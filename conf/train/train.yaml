@@ -25,6 +25,7 @@ vf_coef: 0.5
 max_grad_norm: 0.5
 obs_size: 16
 pose_channel: true
+teacher_scores: false   # true: residual policy over greedy's one-step scores (network.py)
 reward_scale: null      # null: 10 / n_cells
 discrete_reward_weight: null  # null: 8 for rl_ours (mixed feature types), else 1
 cnn_channels: [16, 32, 32]

@@ -10,6 +10,14 @@
 * :class:`PolicyNet` (plain torch): encoder + policy head + action logits, rebuilt from a
   checkpoint's ``network`` description and actor ``state_dict`` for inference, so shipped
   files never contain pickled SB3 objects.
+* **Residual policies over a teacher** (``teacher_scores``; the observation's ``scores``,
+  greedy's one-step score of every action, best = 1): the scores join the encoder's
+  features, and the policy head's output is concatenated with them before the action layer,
+  whose score block starts as :data:`TEACHER_LOGIT_SCALE` · identity
+  (:class:`TeacherResidualPolicy`). The untrained policy's arg-max is therefore greedy's
+  move, and PPO learns a correction to it (residual policy learning: Silver et al. 2018,
+  Johannink et al. 2019), rather than having to rediscover a strong myopic teacher from
+  pooled maps.
 
 A network is described by a plain dict (:func:`network_config`), stored in checkpoints.
 """
@@ -19,23 +27,30 @@ from __future__ import annotations
 from typing import Any
 
 import torch
-from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
+from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
 from torch import nn
 
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
+#: Initial weight of the teacher scores in a residual policy's logits: the greedy move
+#: (score 1) starts e² ≈ 7x as likely as a move scoring 0.8 of it, so the untrained policy
+#: follows the teacher and still explores near-ties.
+TEACHER_LOGIT_SCALE = 10.0
 
 
 def network_config(in_channels: int, obs_size: int, vector_dim: int, n_actions: int,
                    cnn_channels: list[int], cnn_features: int, vector_features: int,
-                   head_units: list[int], activation: str = "tanh") -> dict[str, Any]:
-    """The plain-data description of a network (what :class:`PolicyNet` needs)."""
+                   head_units: list[int], activation: str = "tanh",
+                   teacher_scores: bool = False) -> dict[str, Any]:
+    """The plain-data description of a network (what :class:`PolicyNet` needs); the
+    ``teacher_scores`` key is present only for residual policies."""
     if activation not in ACTIVATIONS:
         raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
     return {"in_channels": int(in_channels), "obs_size": int(obs_size),
             "vector_dim": int(vector_dim), "n_actions": int(n_actions),
             "cnn_channels": [int(c) for c in cnn_channels], "cnn_features": int(cnn_features),
             "vector_features": int(vector_features), "head_units": [int(u) for u in head_units],
-            "activation": activation}
+            "activation": activation} | ({"teacher_scores": True} if teacher_scores else {})
 
 
 class ResidualBlock(nn.Module):
@@ -85,18 +100,54 @@ class IPPEncoder(nn.Module):
 
 
 class IPPFeaturesExtractor(BaseFeaturesExtractor):
-    """:class:`IPPEncoder` as an SB3 features extractor over a ``Dict(grid, vector)`` space."""
+    """:class:`IPPEncoder` as an SB3 features extractor over a ``Dict(grid, vector)`` space;
+    with a ``scores`` entry (residual policies) the scores are appended to the features."""
 
     def __init__(self, observation_space, cnn_channels: list[int] = (16, 32, 32),
                  cnn_features: int = 256, vector_features: int = 64) -> None:
         c, s, _ = observation_space["grid"].shape
         d = observation_space["vector"].shape[0]
         encoder = IPPEncoder(c, s, d, list(cnn_channels), cnn_features, vector_features)
-        super().__init__(observation_space, encoder.features_dim)
+        self.n_scores = observation_space["scores"].shape[0] \
+            if "scores" in observation_space.spaces else 0
+        super().__init__(observation_space, encoder.features_dim + self.n_scores)
         self.encoder = encoder
 
     def forward(self, observations: dict[str, torch.Tensor]) -> torch.Tensor:
-        return self.encoder(observations["grid"], observations["vector"])
+        f = self.encoder(observations["grid"], observations["vector"])
+        return torch.cat([f, observations["scores"]], 1) if self.n_scores else f
+
+
+class TeacherMlpExtractor(MlpExtractor):
+    """SB3's policy/value MLPs, with the last ``n_scores`` features (the teacher scores)
+    passed on beside the policy latent: ``latent_pi = [mlp(features), scores]``."""
+
+    def __init__(self, feature_dim: int, net_arch, activation_fn, device, n_scores: int) -> None:
+        super().__init__(feature_dim, net_arch, activation_fn, device)
+        self.n_scores = int(n_scores)
+        self.latent_dim_pi += self.n_scores
+
+    def forward_actor(self, features: torch.Tensor) -> torch.Tensor:
+        return torch.cat([self.policy_net(features), features[:, -self.n_scores:]], 1)
+
+    def forward(self, features: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.forward_actor(features), self.forward_critic(features)
+
+
+class TeacherResidualPolicy(MaskableActorCriticPolicy):
+    """``MaskableActorCriticPolicy`` whose logits start as ``TEACHER_LOGIT_SCALE · scores``
+    (plus SB3's near-zero initial head): the residual policy of the module docstring."""
+
+    def _build_mlp_extractor(self) -> None:
+        self.mlp_extractor = TeacherMlpExtractor(
+            self.features_dim, self.net_arch, self.activation_fn, self.device,
+            n_scores=self.observation_space["scores"].shape[0])
+
+    def _build(self, lr_schedule) -> None:
+        super()._build(lr_schedule)  # builds action_net over [latent, scores], orthogonal init
+        n = self.mlp_extractor.n_scores
+        with torch.no_grad():  # in place: the optimiser already holds these parameters
+            self.action_net.weight[:, -n:] = TEACHER_LOGIT_SCALE * torch.eye(n)
 
 
 def _mlp(in_dim: int, units: list[int], activation: str) -> nn.Sequential:
@@ -109,7 +160,8 @@ def _mlp(in_dim: int, units: list[int], activation: str) -> nn.Sequential:
 
 
 class PolicyNet(nn.Module):
-    """Inference policy: action logits ``(B, n_actions)`` from ``(grid, vector)``."""
+    """Inference policy: action logits ``(B, n_actions)`` from ``(grid, vector)`` (and the
+    teacher ``scores`` ``(B, n_actions)`` for a residual policy)."""
 
     def __init__(self, config: dict[str, Any]) -> None:
         super().__init__()
@@ -117,12 +169,19 @@ class PolicyNet(nn.Module):
         self.encoder = IPPEncoder(config["in_channels"], config["obs_size"],
                                   config["vector_dim"], config["cnn_channels"],
                                   config["cnn_features"], config["vector_features"])
-        self.pi = _mlp(self.encoder.features_dim, config["head_units"], config["activation"])
-        last = config["head_units"][-1] if config["head_units"] else self.encoder.features_dim
-        self.action_net = nn.Linear(last, config["n_actions"])
+        self.n_scores = int(config["n_actions"]) if config.get("teacher_scores") else 0
+        features = self.encoder.features_dim + self.n_scores
+        self.pi = _mlp(features, config["head_units"], config["activation"])
+        last = config["head_units"][-1] if config["head_units"] else features
+        self.action_net = nn.Linear(last + self.n_scores, config["n_actions"])
 
-    def forward(self, grid: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
-        return self.action_net(self.pi(self.encoder(grid, vector)))
+    def forward(self, grid: torch.Tensor, vector: torch.Tensor,
+                scores: torch.Tensor | None = None) -> torch.Tensor:
+        f = self.encoder(grid, vector)
+        if not self.n_scores:
+            return self.action_net(self.pi(f))
+        f = torch.cat([f, scores], 1)
+        return self.action_net(torch.cat([self.pi(f), scores], 1))
 
 
 def actor_state_dict(sb3_policy) -> dict[str, torch.Tensor]:

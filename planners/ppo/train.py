@@ -109,6 +109,11 @@ class TrainConfig:
     max_grad_norm: float = 0.5  # gradient clipping
     obs_size: int = 16  # observation grid side (the 32×32 map is average-pooled to it)
     pose_channel: bool = True  # add a one-hot UAV-position channel to the grid
+    # residual policy over the greedy teacher: the observation gains every action's one-step
+    # score and the logits start as a multiple of it (ippbench.planners.ppo.network), so
+    # PPO starts from greedy's moves and learns a correction (issue 14: the learned policies
+    # stayed below greedy on discrete missions)
+    teacher_scores: bool = False
     reward_scale: float | None = None  # None: 10 / n_cells (ippbench.gym_env)
     discrete_reward_weight: float | None = None  # extra factor on discrete missions' rewards;
     # None: 8 (the measured continuous/discrete return ratio) where the training missions mix
@@ -240,7 +245,7 @@ def make_env(cfg: TrainConfig, sampler: MissionSampler | None = None) -> IPPEnv:
     form = TRAINING_DISTRIBUTIONS[cfg.planner][0]
     return IPPEnv(sampler or training_sampler(cfg.planner, cfg.seed), form,
                   obs_size=cfg.obs_size, pose_channel=cfg.pose_channel,
-                  reward_scale=cfg.reward_scale,
+                  teacher_scores=cfg.teacher_scores, reward_scale=cfg.reward_scale,
                   feature_weights={"discrete": discrete_reward_weight(cfg)},
                   formulation_params=formulation_params(cfg))
 
@@ -278,7 +283,8 @@ def export_policy(model, cfg: TrainConfig, path: Path, training: dict[str, Any])
     sig = model.get_env().get_attr("signature", indices=[0])[0]
     net = network_config(len(sig["channels"]), int(sig["obs_size"]), sig["vector_dim"],
                          sig["n_actions"], cfg.cnn_channels, cfg.cnn_features,
-                         cfg.vector_features, cfg.head_units, cfg.activation)
+                         cfg.vector_features, cfg.head_units, cfg.activation,
+                         teacher_scores=bool(sig.get("teacher_scores")))
     return save_checkpoint(path, planner=cfg.planner,
                            feature_types=TRAINING_DISTRIBUTIONS[cfg.planner][2],
                            observation_signature=sig, network=net,
@@ -328,10 +334,15 @@ def new_model(cfg: TrainConfig, env):
     from sb3_contrib import MaskablePPO
     from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
 
-    from ippbench.planners.ppo.network import ACTIVATIONS, IPPFeaturesExtractor
+    from ippbench.planners.ppo.network import (
+        ACTIVATIONS,
+        IPPFeaturesExtractor,
+        TeacherResidualPolicy,
+    )
 
+    policy = TeacherResidualPolicy if cfg.teacher_scores else MaskableActorCriticPolicy
     return MaskablePPO(
-        MaskableActorCriticPolicy, env, learning_rate=cfg.learning_rate,
+        policy, env, learning_rate=cfg.learning_rate,
         n_steps=cfg.n_steps, batch_size=cfg.batch_size, n_epochs=cfg.n_epochs,
         gamma=cfg.gamma, gae_lambda=cfg.gae_lambda, clip_range=cfg.clip_range,
         ent_coef=cfg.ent_coef, vf_coef=cfg.vf_coef, max_grad_norm=cfg.max_grad_norm,
