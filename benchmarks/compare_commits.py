@@ -1,0 +1,106 @@
+"""Median ``plan()`` time of the search planners at two or more commits, side by side.
+
+Each commit is a Python interpreter with that commit installed (a clone and its own venv).
+For every planner setting and feature the commits run the same missions (root seed 0,
+formulation ``prev``, one BLAS thread) in alternating rounds, so machine load drifts over all
+of them alike; the table gives each commit's median over the rounds, its ratio to the first
+commit, and whether every commit flew the same actions (a speed change must not change
+results).
+
+Usage::
+
+    python benchmarks/compare_commits.py --missions 2 --rounds 2 \\
+        old=/path/to/clone-old/.venv/bin/python new=.venv/bin/python
+
+The worker uses ``ippbench.missions.builders.build_mission``, so commits before the
+``missions`` package moved under ``ippbench`` (before 2026-12-15) cannot be measured with it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+#: (planner, params) rows of the table: the defaults, and MCTS at 25 simulations (its
+#: cost that does not grow with the search).
+SETTINGS = [("cmaes", {}), ("mcts", {}), ("mcts", {"n_simulations": 25}), ("greedy", {})]
+
+WORKER = '''
+import json, sys, time
+import numpy as np
+from ippbench.config import MissionConfig, ProtocolConfig, SensorConfig
+from ippbench.formulations import make_formulation
+from ippbench.missions.builders import build_mission
+from ippbench.registry import registry
+from ippbench.threads import one_blas_thread
+
+name, feature, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
+params = json.loads(sys.argv[4])
+cfg = MissionConfig(grid_size=32) if feature == "continuous" else MissionConfig(
+    name="discrete", feature="discrete", map="categorical", grid_size=32,
+    sensor=SensorConfig(kind="camera"))
+acts, times = [], []
+with one_blas_thread():
+    for i in range(n):
+        m = build_mission(cfg, ProtocolConfig(), 0, i)
+        ctx = m.reset(seed=i)
+        p = registry.make(name, **params)
+        p.reset(m.spec, make_formulation("prev", m.spec), np.random.default_rng(i))
+        while not m.done:
+            t0 = time.perf_counter()
+            a = p.plan(ctx)
+            times.append(time.perf_counter() - t0)
+            acts.append(int(a))
+            m.step(a)
+            ctx = m.context()
+print(json.dumps({"times": times, "acts": acts}))
+'''
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("commits", nargs="+", help="LABEL=PYTHON: an interpreter per commit")
+    ap.add_argument("--missions", type=int, default=2, help="missions per feature")
+    ap.add_argument("--rounds", type=int, default=2, help="alternating rounds")
+    args = ap.parse_args()
+    commits = [c.split("=", 1) for c in args.commits]
+    with tempfile.TemporaryDirectory() as tmp:  # run outside any checkout (no shadowing)
+        worker = Path(tmp) / "worker.py"
+        worker.write_text(WORKER)
+        print("| planner | feature | " + " | ".join(label for label, _ in commits)
+              + " | same actions |")
+        print("|---|---|" + "---|" * len(commits) + "---|")
+        for name, params in SETTINGS:
+            for feature in ("continuous", "discrete"):
+                med = {label: [] for label, _ in commits}
+                acts = {}
+                for _ in range(args.rounds):
+                    for label, python in commits:
+                        out = subprocess.run([python, str(worker), name, feature,
+                                              str(args.missions), json.dumps(params)],
+                                             capture_output=True, text=True, check=True,
+                                             cwd=tmp)
+                        d = json.loads(out.stdout)
+                        med[label].append(float(np.median(d["times"])) * 1e3)
+                        acts[label] = d["acts"]
+                base = float(np.median(med[commits[0][0]]))
+                cells = []
+                for label, _ in commits:
+                    m = float(np.median(med[label]))
+                    cells.append(f"{m:.1f} ms" + ("" if label == commits[0][0]
+                                                  else f" ({base / m:.2f}x)"))
+                same = len({tuple(a) for a in acts.values()}) == 1
+                setting = name + (f" {params}" if params else "")
+                print(f"| {setting} | {feature} | " + " | ".join(cells)
+                      + f" | {'yes' if same else 'NO'} |")
+                sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
