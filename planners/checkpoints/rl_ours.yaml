@@ -3,7 +3,7 @@ seed: 0
 checkpoint: rl_ours.pt
 train_config:
   planner: rl_ours
-  total_timesteps: 700000
+  total_timesteps: 600000
   n_envs: 8
   n_steps: 128
   batch_size: 256
@@ -17,6 +17,7 @@ train_config:
   max_grad_norm: 0.5
   obs_size: 16
   pose_channel: true
+  teacher_scores: true
   reward_scale: null
   discrete_reward_weight: null
   cnn_channels:
@@ -32,8 +33,8 @@ train_config:
   undecided_margin: 0.05
   normalise: prior
   seed: 0
-  out_dir: /work/train_runs/rl_ours_h0
-  export_dir: null
+  out_dir: /work/train_runs/rl_ours_residual
+  export_dir: /work/train_runs/rl_ours_residual
   eval_every_steps: 50000
   resume_every_steps: 5000
   n_eval_missions: 24
@@ -42,100 +43,88 @@ train_config:
   progress: false
   torch_threads: 1
 training:
-  num_timesteps: 700416
-  wall_time_s: 3602.949
+  num_timesteps: 600064
+  wall_time_s: 3266.259
   eval:
   - num_timesteps: 50176
-    wall_time_s: 327.878
-    ii: 0.1318628141636673
-    ii_continuous: 0.12326190162139912
-    ii_discrete: 0.13974698399407978
+    wall_time_s: 360.626
+    ii: 0.3749344994075814
+    ii_continuous: 0.4522561556838859
+    ii_discrete: 0.3040563144876353
     n_unscored: 1
   - num_timesteps: 100352
-    wall_time_s: 571.341
-    ii: 0.23378795370717084
-    ii_continuous: 0.278543274956675
-    ii_discrete: 0.192762242561792
+    wall_time_s: 757.135
+    ii: 0.3636935051976471
+    ii_continuous: 0.4375050104405471
+    ii_discrete: 0.29603295872498864
     n_unscored: 1
   - num_timesteps: 150528
-    wall_time_s: 785.773
-    ii: 0.2925245435465032
-    ii_continuous: 0.366156186077941
-    ii_discrete: 0.2250288712260187
+    wall_time_s: 1031.161
+    ii: 0.3789968803993404
+    ii_continuous: 0.4572793835182942
+    ii_discrete: 0.30723791920696625
     n_unscored: 1
   - num_timesteps: 200704
-    wall_time_s: 1022.059
-    ii: 0.2741085493199894
-    ii_continuous: 0.2943721330185977
-    ii_discrete: 0.2555335975962651
+    wall_time_s: 1271.04
+    ii: 0.37483197382598893
+    ii_continuous: 0.44578655356196567
+    ii_discrete: 0.3097902757346769
     n_unscored: 1
   - num_timesteps: 250880
-    wall_time_s: 1242.693
-    ii: 0.32241182795104484
-    ii_continuous: 0.38658820886220585
-    ii_discrete: 0.26358347878248073
+    wall_time_s: 1522.501
+    ii: 0.3762600405290733
+    ii_continuous: 0.45835137526727665
+    ii_discrete: 0.3010096503523871
     n_unscored: 1
   - num_timesteps: 300032
-    wall_time_s: 1492.243
-    ii: 0.32885607373916254
-    ii_continuous: 0.3962291762559571
-    ii_discrete: 0.2670973964321008
+    wall_time_s: 1785.014
+    ii: 0.38484157639467653
+    ii_continuous: 0.46835939630641155
+    ii_discrete: 0.30828357480891944
     n_unscored: 1
   - num_timesteps: 350208
-    wall_time_s: 1718.462
-    ii: 0.32245496605914115
-    ii_continuous: 0.37154797843603277
-    ii_discrete: 0.27745303804699034
+    wall_time_s: 2040.5
+    ii: 0.3773965035499697
+    ii_continuous: 0.45321675867879585
+    ii_discrete: 0.30789460301521254
     n_unscored: 1
   - num_timesteps: 400384
-    wall_time_s: 1946.463
-    ii: 0.31954160885541333
-    ii_continuous: 0.37555324683706987
-    ii_discrete: 0.26819760737222814
+    wall_time_s: 2276.112
+    ii: 0.3838776907791811
+    ii_continuous: 0.46354115186318695
+    ii_discrete: 0.3108528514521757
     n_unscored: 1
   - num_timesteps: 450560
-    wall_time_s: 2238.996
-    ii: 0.32809784707122963
-    ii_continuous: 0.38744960596953726
-    ii_discrete: 0.2736920680811144
+    wall_time_s: 2527.214
+    ii: 0.38711489506187957
+    ii_continuous: 0.47097299556834965
+    ii_discrete: 0.3102449695976154
     n_unscored: 1
   - num_timesteps: 500736
-    wall_time_s: 2545.188
-    ii: 0.3245732064273192
-    ii_continuous: 0.39608300623357234
-    ii_discrete: 0.2590225566049205
+    wall_time_s: 2752.63
+    ii: 0.3718856136091443
+    ii_continuous: 0.44837299386640556
+    ii_discrete: 0.3017721817066549
     n_unscored: 1
   - num_timesteps: 550912
-    wall_time_s: 2886.75
-    ii: 0.33575667979141316
-    ii_continuous: 0.40328045060452417
-    ii_discrete: 0.27385988987939486
+    wall_time_s: 3019.61
+    ii: 0.37240139165306413
+    ii_continuous: 0.45030044969330185
+    ii_discrete: 0.3009939217828463
     n_unscored: 1
   - num_timesteps: 600064
-    wall_time_s: 3127.102
-    ii: 0.33336170610460236
-    ii_continuous: 0.3995801957230514
-    ii_discrete: 0.2726614239543575
-    n_unscored: 1
-  - num_timesteps: 650240
-    wall_time_s: 3364.963
-    ii: 0.33597177200374145
-    ii_continuous: 0.3816615868082559
-    ii_discrete: 0.29408944176626994
-    n_unscored: 1
-  - num_timesteps: 700416
-    wall_time_s: 3602.949
-    ii: 0.33508188528253335
-    ii_continuous: 0.413214539968671
-    ii_discrete: 0.2634602851535738
+    wall_time_s: 3266.259
+    ii: 0.3828156147738836
+    ii_continuous: 0.46158035453252066
+    ii_discrete: 0.31061460332846624
     n_unscored: 1
   selected:
-    num_timesteps: 650240
-    ii: 0.33597177200374145
+    num_timesteps: 450560
+    ii: 0.38711489506187957
     rule: highest held-out eval II
-  steps_per_s: 194.4
+  steps_per_s: 183.7
 code_version:
   ippbench: 0.1.0
   git:
-    commit: 2b02d94d70ac51174eff015fc2186f4ede76daa7
+    commit: 3aa9f5f6598a3e742e52ef5586db751e4be8f1e3
     dirty: false
