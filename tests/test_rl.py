@@ -100,27 +100,31 @@ def test_tiny_training_writes_loadable_checkpoint(trained):
     assert "seed: 0" in (out / "rl_ours.yaml").read_text()
 
 
-def test_sb3_policy_and_plain_policy_agree(trained):
-    """Save/load round trip: the shipped plain torch policy acts exactly like the SB3 one."""
+def assert_exported_policy_acts_like_sb3(checkpoint: Path, cfg: TrainConfig, steps: int) -> None:
+    """The exported plain torch policy in ``checkpoint`` picks the SB3 model's action (the
+    ``resume.zip`` beside it) at every step of ``steps`` env steps from ``cfg``'s envs."""
     from sb3_contrib import MaskablePPO
 
     from ippbench.planners.ppo.train import make_env
 
-    cfg = tiny_config(trained.parent)
-    model = MaskablePPO.load(trained.parent / "resume.zip", device="cpu")
-    planner = registry.make("rl_ours", checkpoint=str(trained))
+    model = MaskablePPO.load(checkpoint.parent / "resume.zip", device="cpu")
+    planner = registry.make(cfg.planner, checkpoint=str(checkpoint))
     env = make_env(cfg)
     obs, _ = env.reset(seed=4)
     planner.reset(env.mission.spec, env.formulation, np.random.default_rng(0))
-    for _ in range(40):
-        mask = env.action_masks()
-        a_sb3, _ = model.predict(obs, action_masks=mask, deterministic=True)
+    for _ in range(steps):
+        a_sb3, _ = model.predict(obs, action_masks=env.action_masks(), deterministic=True)
         a_plan = planner.plan(env.mission.context())
         assert int(a_sb3) == a_plan
         obs, _, term, _, _ = env.step(a_plan)
         if term:
             obs, _ = env.reset()
             planner.reset(env.mission.spec, env.formulation, np.random.default_rng(0))
+
+
+def test_sb3_policy_and_plain_policy_agree(trained):
+    """Save/load round trip: the shipped plain torch policy acts exactly like the SB3 one."""
+    assert_exported_policy_acts_like_sb3(trained, tiny_config(trained.parent), steps=40)
 
 
 def test_resume_continues_step_count(trained, tmp_path):
@@ -551,23 +555,7 @@ def test_residual_env_passes_gymnasiums_checker():
 
 
 def test_residual_sb3_policy_and_plain_policy_agree(trained_residual):
-    from sb3_contrib import MaskablePPO
-
-    from ippbench.planners.ppo.train import make_env
-
     data = load_checkpoint(trained_residual)
     assert data["network"]["teacher_scores"] and data["observation_signature"]["teacher_scores"]
     cfg = tiny_config(trained_residual.parent, planner="rl_base_d", teacher_scores=True)
-    model = MaskablePPO.load(trained_residual.parent / "resume.zip", device="cpu")
-    planner = registry.make("rl_base_d", checkpoint=str(trained_residual))
-    env = make_env(cfg)
-    obs, _ = env.reset(seed=4)
-    planner.reset(env.mission.spec, env.formulation, np.random.default_rng(0))
-    for _ in range(30):
-        a_sb3, _ = model.predict(obs, action_masks=env.action_masks(), deterministic=True)
-        a_plan = planner.plan(env.mission.context())
-        assert int(a_sb3) == a_plan
-        obs, _, term, _, _ = env.step(a_plan)
-        if term:
-            obs, _ = env.reset()
-            planner.reset(env.mission.spec, env.formulation, np.random.default_rng(0))
+    assert_exported_policy_acts_like_sb3(trained_residual, cfg, steps=30)
