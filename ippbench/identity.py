@@ -62,12 +62,38 @@ def drop_later_keys(data: dict[str, Any]) -> None:
                 del mission[key]
 
 
+#: Each planner's version when run directories were first named (others: 1). A planner's
+#: version joins the hash once it moves on from this, so a planner whose semantics changed
+#: runs into a new directory instead of meeting its old results there (whose rows'
+#: ``planner_id`` the run would refuse), while unchanged planners keep their directories.
+VERSIONS_BEFORE_HASHING = {"coverage": 2, "mcts": 2}
+
+
+def hashed_planner_version(planner: Any) -> int | None:
+    """The installed version of the planner config ``planner`` (``name``, ...) if it joins
+    the hash (:data:`VERSIONS_BEFORE_HASHING`), else ``None`` (also for an unknown planner,
+    which the run's validation reports)."""
+    from ippbench.errors import IppbenchError
+    from ippbench.registry import registry
+
+    name = planner.get("name") if isinstance(planner, Mapping) else None
+    try:
+        version = int(registry.get(name).version)
+    except (IppbenchError, TypeError, ValueError):
+        return None
+    return None if version == VERSIONS_BEFORE_HASHING.get(name, 1) else version
+
+
 def config_hash(config: Mapping[str, Any], checkpoint_sha256: str = "") -> str:
-    """8-hex digest naming a run: everything in ``config`` that changes results, plus the
-    policy file's SHA-256 for a learned planner (``checkpoint_sha256``; ``""``: none)."""
+    """8-hex digest naming a run: everything in ``config`` that changes results, the
+    planner's version once it has changed (:func:`hashed_planner_version`), and the policy
+    file's SHA-256 for a learned planner (``checkpoint_sha256``; ``""``: none)."""
     data = identity_config(config)
     if checkpoint_sha256:
         data["checkpoint_sha256"] = checkpoint_sha256
+    version = hashed_planner_version(data.get("planner"))
+    if version is not None:
+        data["planner_version"] = version
     return _digest(data)
 
 

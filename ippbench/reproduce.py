@@ -11,8 +11,9 @@ then selects the experiment's own episodes from everything there and writes the 
 what was run into ``<out>/<name>/``.
 
 Selection is by identity, never by directory: an episode belongs to the experiment when
-its planner, formulation (and any ``formulation.*`` / ``planner.params.*`` / ``planner.label``
-override), mission, protocol and root seed are those of one of its jobs, a learned planner's
+its planner at its installed version (``planner_id``), formulation (and any ``formulation.*``
+/ ``planner.params.*`` / ``planner.label`` override), mission, protocol and root seed are
+those of one of its jobs, a learned planner's
 policy file is the one the job names (by default the shipped one, by its SHA-256), and its
 mission index is below the experiment's ``n_missions``; several experiments (or a quick and a full
 run) can share one results folder, and results gathered from several machines merge there.
@@ -174,7 +175,10 @@ def _matches(episodes: pd.DataFrame, job: dict[str, str]) -> pd.Series:
         keep &= episodes[col].map(agrees)
     from ippbench.registry import registry
 
-    if registry.get(job["planner"]).needs_checkpoint:  # the policy file is part of the identity
+    cls = registry.get(job["planner"])
+    # the installed version only: results of a planner since changed are not this one's
+    keep &= episodes["planner_id"] == f"{cls.name}-v{cls.version}"
+    if cls.needs_checkpoint:  # the policy file is part of the identity
         planner = registry.make(job["planner"], **expected["planner_params"])
         keep &= episodes["checkpoint_sha256"] == planner.checkpoint_sha256()
     return keep

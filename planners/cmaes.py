@@ -1,21 +1,31 @@
 """CMA-ES path optimisation over continuous waypoints, executed one step at a time.
 
 Each replanning step optimises a sequence of ``horizon`` waypoints ``(x, y)`` in metres with
-the ``cma`` package and executes the first one, snapped to the action set:
+the ``cma`` package and executes the first move of the best plan found:
 
+* **Search space**: CMA-ES samples continuous waypoints, box-bounded inside the terrain by
+  its own bound handling.
+* **Decoding** (:meth:`CMAESPlanner.decode`): every sample is turned into the lattice path
+  the UAV can fly: each waypoint in turn becomes the valid move (on the lattice, within the
+  budget left after the moves before it) from the previous decoded point whose destination
+  lies nearest to it (ties: the cheaper move). The objective scores that path, so the plan
+  scored is the plan flown. Scoring the raw waypoints instead (version 1) rewarded plans no
+  action can fly: a hop of millimetres costs a fraction of a second of flight time, so its
+  reward *per second* was unbounded, and a 40 m segment collects a whole lane of images for
+  one acceleration, while an action moves at most ``move_radius_steps`` lattice steps. The
+  first waypoint was then snapped to a move that had never been scored, which put version 1
+  5–7 II points below greedy on the calibration missions.
 * **Initialisation**: the sequential greedy path over lattice actions (one-step look-ahead,
-  chained), so CMA-ES starts from greedy and can only keep or improve on it.
-* **Objective** (maximised): the formulation reward accumulated along the path with the
-  belief look-ahead (expected observations for discrete maps, so the objective is
-  deterministic), divided by the path's total flight time (trapezoidal profile between
-  consecutive waypoints). Waypoints are box-bounded inside the terrain by CMA-ES's bound
-  handling; a path longer than the remaining budget is *repaired* by truncation (only the
-  prefix that fits counts). A whole generation is scored at once
-  (:meth:`CMAESPlanner.path_values`: one batched sensor call and one batched look-ahead,
-  ``simulate_paths``); :meth:`CMAESPlanner.path_value` is the same objective for one path,
-  segment by segment, and the reference the tests hold the batch to.
-* **Execution**: the valid action whose destination lies nearest to the first optimised
-  waypoint (ties: the cheaper move).
+  chained); it decodes to itself, so CMA-ES starts from greedy and can only keep or improve
+  on it in its objective.
+* **Objective** (maximised): the formulation reward accumulated along the decoded path with
+  the belief look-ahead (expected observations for discrete maps, so the objective is
+  deterministic), divided by the path's total flight time (trapezoidal profile per move).
+  A whole generation is scored at once (:meth:`CMAESPlanner.path_values`: one batched
+  sensor call and one batched look-ahead, ``simulate_paths``); :meth:`CMAESPlanner.path_value`
+  is the same objective for one path, segment by segment, and the reference the tests hold
+  the batch to.
+* **Execution**: the first move of the best decoded path.
 * **Randomness**: CMA-ES samples from the planner's stream (``randn`` option) and is told
   not to seed ``numpy.random``; the global RNG state is saved and restored around it as a
   guard, so the planner never touches global state.
@@ -37,7 +47,7 @@ class CMAESPlanner(Planner):
     """CMA-ES over ``horizon`` continuous waypoints (see the module docstring)."""
 
     name = "cmaes"
-    version = 1
+    version = 2  # v2: samples are decoded to flyable lattice paths before scoring
     stochastic = True
 
     @dataclass
@@ -69,7 +79,7 @@ class CMAESPlanner(Planner):
             t = float(self.spec.kinematics.flight_time(float(np.hypot(*(wp - prev)))))
             if t <= 1e-9:
                 continue
-            if total_t + t > budget:
+            if total_t + t > budget + 1e-9:  # the tolerance of the valid-action mask
                 break
             nxt = view.simulate(ctx.sensor.sites(prev, wp))
             total_r += self.formulation.reward(view, nxt)
@@ -92,7 +102,8 @@ class CMAESPlanner(Planner):
         t = np.asarray(self.spec.kinematics.flight_time(d), float).reshape(B, H)
         moving = t > 1e-9
         # truncation: a segment counts while the counted time so far fits the budget
-        counted = moving & (np.cumsum(np.where(moving, t, 0.0), axis=1) <= ctx.budget_left_s)
+        counted = moving & (np.cumsum(np.where(moving, t, 0.0), axis=1)
+                            <= ctx.budget_left_s + 1e-9)  # the valid-action mask's tolerance
         path, step = np.nonzero(counted)
         total_t = np.where(counted, t, 0.0).sum(axis=1)
         if len(path) == 0:
@@ -102,6 +113,46 @@ class CMAESPlanner(Planner):
         r = self.formulation.pair_rewards(states.step(slice(None, -1)),
                                           states.step(slice(1, None))).sum(axis=1)
         return np.where(total_t > 0, r / np.where(total_t > 0, total_t, 1.0), 0.0)
+
+    def decode(self, ctx: PlanningContext, paths_m: np.ndarray
+               ) -> tuple[np.ndarray, np.ndarray]:
+        """The flyable lattice paths nearest to ``B`` waypoint sequences.
+
+        Waypoint ``k`` of a path becomes the valid move from the path's decoded point
+        ``k - 1`` (the pose for ``k = 0``) whose destination is nearest to it, ties to the
+        cheaper move; valid means on the lattice and within the budget left after the
+        decoded moves before it. A path with no valid move left stays where it is, which
+        :meth:`path_values` counts as no flight.
+
+        Args:
+            ctx: The planning context.
+            paths_m: Waypoints in metres, shape ``(B, H, 2)``.
+
+        Returns:
+            The decoded waypoints in metres, shape ``(B, H, 2)``, and each path's first
+            move (action index), shape ``(B,)``, ``-1`` where none is valid.
+        """
+        spec = self.spec
+        paths_m = np.asarray(paths_m, float)
+        B, H = paths_m.shape[:2]
+        moves, costs, rows = spec.actions.moves, spec.action_costs_s, np.arange(B)
+        pos = np.tile(np.asarray(ctx.position, np.int64), (B, 1))
+        budget = np.full(B, float(ctx.budget_left_s))
+        out, first = np.empty((B, H, 2)), np.full(B, -1, np.int64)
+        for k in range(H):  # H is a handful; each step is one (B, A) array operation
+            dest = pos[:, None, :] + moves[None]
+            ok = spec.lattice.contains(dest) & (costs[None] <= budget[:, None] + 1e-9)
+            gap = spec.lattice.position_m(dest) - paths_m[:, k, None, :]
+            # distances in metres dominate; the cost (seconds) only breaks exact ties
+            key = np.where(ok, np.hypot(gap[..., 0], gap[..., 1]) * 1e3 + costs[None], np.inf)
+            a = np.argmin(key, axis=1)
+            moved = ok[rows, a]
+            pos = np.where(moved[:, None], dest[rows, a], pos)
+            budget = budget - np.where(moved, costs[a], 0.0)
+            if k == 0:
+                first = np.where(moved, a, -1)
+            out[:, k] = spec.lattice.position_m(pos)
+        return out, first
 
     def greedy_path(self, ctx: PlanningContext) -> np.ndarray:
         """Sequential greedy lattice path of up to ``horizon`` waypoints, shape ``(H, 2)``."""
@@ -121,20 +172,13 @@ class CMAESPlanner(Planner):
             pts.append(pts[-1] if pts else ctx.position_m)
         return np.array(pts, float)
 
-    def snap(self, ctx: PlanningContext, target_m: np.ndarray) -> int:
-        """The valid action whose destination is nearest to ``target_m``."""
-        spec = self.spec
-        valid = np.flatnonzero(ctx.valid_mask)
-        here = np.asarray(ctx.position)[None, :]
-        dest = spec.lattice.position_m(here + spec.actions.moves[valid])
-        key = np.hypot(*(dest - target_m[None, :]).T) * 1e3 + spec.action_costs_s[valid]
-        return int(valid[int(np.argmin(key))])
-
     def plan(self, ctx: PlanningContext) -> int:
         import cma
 
         init = self.greedy_path(ctx)
-        best_x, best_v = init, float(self.path_values(ctx, init[None])[0])
+        decoded, first = self.decode(ctx, init[None])
+        best_x, best_a = decoded[0], int(first[0])
+        best_v = float(self.path_values(ctx, decoded)[0])
         side = self.spec.grid.side_m
         opts = {"popsize": int(self.params.popsize), "maxiter": int(self.params.max_iter),
                 "bounds": [0.0, side], "seed": np.nan, "verbose": -9, "verb_log": 0,
@@ -145,12 +189,13 @@ class CMAESPlanner(Planner):
             es = cma.CMAEvolutionStrategy(init.ravel(), float(self.params.sigma0_m), opts)
             while not es.stop():
                 xs = es.ask()
-                values = self.path_values(ctx, np.reshape(xs, (len(xs), -1, 2)))
+                decoded, first = self.decode(ctx, np.reshape(xs, (len(xs), -1, 2)))
+                values = self.path_values(ctx, decoded)
                 es.tell(xs, (-values).tolist())
                 i = int(np.argmax(values))
-                if values[i] > best_v:
-                    best_v, best_x = values[i], np.asarray(xs[i]).reshape(-1, 2)
+                if values[i] > best_v and first[i] >= 0:
+                    best_v, best_x, best_a = float(values[i]), decoded[i], int(first[i])
         finally:
             np.random.set_state(saved)  # noqa: NPY002
         self.last_path_m, self.last_value = best_x, best_v  # for inspection and tests
-        return self.snap(ctx, best_x[0])
+        return best_a

@@ -101,6 +101,23 @@ def test_swapped_checkpoint_is_a_different_run_identity(tmp_path):
     assert config_hash(relabelled, sha2) == config_hash(config, sha2)
 
 
+def test_a_changed_planner_version_is_a_different_run_identity(monkeypatch):
+    """A planner whose version moved on from the one directories were named at runs into
+    a new directory; a planner still at that version keeps its old name (the digest of the
+    config alone, as before versions were hashed)."""
+    from ippbench import identity
+    from ippbench.registry import registry
+
+    config = {"planner": {"name": "greedy", "params": {}}, "seed": 0}
+    assert registry.get("greedy").version == identity.VERSIONS_BEFORE_HASHING.get("greedy", 1)
+    unchanged = config_hash(config)
+    assert unchanged == identity._digest(identity.identity_config(config))
+    monkeypatch.setattr(registry.get("greedy"), "version", 7)
+    assert identity.hashed_planner_version(config["planner"]) == 7
+    assert config_hash(config) != unchanged
+    assert identity.hashed_planner_version({"name": "no-such-planner"}) is None
+
+
 def test_swapped_checkpoint_in_an_explicit_directory_is_refused(capsys, tmp_path):
     torch = pytest.importorskip("torch")
     from ippbench.config import MissionConfig, ProtocolConfig

@@ -83,6 +83,7 @@ def episodes_of(rows: list[dict]) -> pd.DataFrame:
     for r in rows:
         row = {**base, **r}
         row.setdefault("label", row["planner"])
+        row.setdefault("planner_id", f"{row['planner']}-v{registry.get(row['planner']).version}")
         out.append(row)
     return pd.DataFrame(out)
 
@@ -113,6 +114,8 @@ def test_select_by_identity_not_by_folder():
         {"planner": "greedy", "formulation": "ours", "protocol": "static"},  # out
         {"planner": "mcts", "formulation": "ours",  # another planner: out
          "planner_params": "{}"},
+        {"planner": "greedy", "formulation": "ours",  # an older version of greedy: out
+         "planner_id": "greedy-v0"},
     ])
     got = rp.select(eps, exp, quick=True)
     assert sorted(got["formulation"]) == ["ours", "ours-H0", "prev"]
