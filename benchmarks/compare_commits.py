@@ -68,7 +68,14 @@ def main() -> None:
     ap.add_argument("commits", nargs="+", help="LABEL=PYTHON: an interpreter per commit")
     ap.add_argument("--missions", type=int, default=2, help="missions per feature")
     ap.add_argument("--rounds", type=int, default=2, help="alternating rounds")
+    ap.add_argument("--planners", default=",".join(dict.fromkeys(n for n, _ in SETTINGS)),
+                    help="comma list of the planners to measure (default: all)")
     args = ap.parse_args()
+    wanted = args.planners.split(",")
+    unknown = sorted(set(wanted) - {n for n, _ in SETTINGS})
+    if unknown:
+        ap.error(f"--planners: unknown {', '.join(unknown)}; choose from "
+                 f"{', '.join(dict.fromkeys(n for n, _ in SETTINGS))}")
     commits = [c.split("=", 1) for c in args.commits]
     with tempfile.TemporaryDirectory() as tmp:  # run outside any checkout (no shadowing)
         worker = Path(tmp) / "worker.py"
@@ -76,7 +83,7 @@ def main() -> None:
         print("| planner | feature | " + " | ".join(label for label, _ in commits)
               + " | same actions |")
         print("|---|---|" + "---|" * len(commits) + "---|")
-        for name, params in SETTINGS:
+        for name, params in (s for s in SETTINGS if s[0] in wanted):
             for feature in ("continuous", "discrete"):
                 med = {label: [] for label, _ in commits}
                 acts = {}

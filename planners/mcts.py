@@ -236,14 +236,23 @@ class MCTSPlanner(Planner):
         """
         view, pos, budget = node.view, node.position, node.budget_left_s
         total, disc = 0.0, 1.0
-        for _ in range(steps):
-            valid = np.flatnonzero(self.spec.valid_mask(pos, budget))
+        for k in range(steps):
+            # the first step leaves from the tree node itself, so scores computed for it
+            # here serve its expansions later
+            probe = node if k == 0 else Node(view, pos, budget,
+                                             np.flatnonzero(self.spec.valid_mask(pos, budget)))
+            valid = probe.valid
             if len(valid) == 0:
                 break
-            probe = Node(view, pos, budget, valid)
             if self.rng.random() < self.params.epsilon_rollout:
                 a = int(valid[int(self.rng.integers(len(valid)))])
-                view, r = self._edge(ctx, probe, a)
+                if probe.depth == int(self.params.depth) - 1:
+                    # one move above the horizon: the node's batched one-step scores (no
+                    # views), which its expansion reuses, cost less than one view here
+                    # plus the batch there
+                    view, r, _ = self._scores(ctx, probe)[a]
+                else:
+                    view, r = self._edge(ctx, probe, a)
             else:
                 scores = self._scores(ctx, probe)
                 a = max(scores, key=self._greedy_key(scores))

@@ -71,6 +71,27 @@ def masked_log_softmax(logits: np.ndarray, mask: np.ndarray) -> np.ndarray:
     return z - np.log(np.exp(z).sum())
 
 
+def teacher_formulation(meta: dict[str, Any], spec: MissionSpec, run_formulation):
+    """The formulation a residual policy's ``scores`` input is computed with.
+
+    The scores are part of the policy's observation, so they are computed as in training:
+    with the formulation and parameters of the checkpoint's ``train_config`` (``rl_ours``:
+    ``ours`` normalised by ``H_0``), not with the run's formulation, which only scores the
+    run (before version 2 of ``rl_ours`` the run's ``ours`` as printed fed the policy
+    step-normalised scores it had never seen). A checkpoint without those parameters gets
+    ``run_formulation``.
+    """
+    from ippbench.formulations import make_formulation
+    from ippbench.identity import formulation_params
+
+    name = meta["observation_signature"]["formulation"]
+    try:
+        params = formulation_params({"name": name, **(meta.get("train_config") or {})})
+    except KeyError:
+        return run_formulation
+    return make_formulation(name, spec, **params)
+
+
 class RLPlanner(Planner):
     """Base of the PPO planners; subclasses set the name and capabilities."""
 
@@ -85,9 +106,11 @@ class RLPlanner(Planner):
         checkpoint: str | None = None  # policy file; None: planners/checkpoints/<name>.pt
         deterministic: bool = True  # arg-max action; False: sample with the planner stream
 
-    #: The loaded network and checkpoint metadata (per instance; never pickled).
+    #: The loaded network, checkpoint metadata and teacher formulation (per instance;
+    #: never pickled).
     _policy: Any = None
     _meta: dict[str, Any] | None = None
+    _teacher: Any = None
 
     @property
     def checkpoint_path(self) -> Path:
@@ -133,6 +156,8 @@ class RLPlanner(Planner):
 
         torch.set_num_threads(1)  # batch-1 inference: threads only add overhead
         self._policy, self._meta = net, meta
+        self._teacher = teacher_formulation(meta, spec, formulation) \
+            if sig.get("teacher_scores") else None
 
     def action_log_probs(self, ctx: PlanningContext) -> np.ndarray:
         """Masked policy log-probabilities for ``ctx``, shape ``(n_actions,)``; ``-inf`` at
@@ -146,7 +171,7 @@ class RLPlanner(Planner):
                 raise IppbenchError(f"planner {self.name!r}: call reset() before plan()")
             self._load(self.spec, self.formulation)  # unpickled mid-mission
         sig = self._meta["observation_signature"]
-        scores = teacher_scores(ctx, self.formulation) if sig.get("teacher_scores") else None
+        scores = teacher_scores(ctx, self._teacher) if self._teacher is not None else None
         obs = build_observation(self.formulation, ctx.belief, ctx.position, ctx.budget_left_s,
                                 sig["obs_size"], sig["pose_channel"], scores)
         with torch.inference_mode():
@@ -166,6 +191,7 @@ class RLPlanner(Planner):
         state = dict(self.__dict__)
         state.pop("_policy", None)  # torch modules stay out of pickles; reloaded by reset()
         state.pop("_meta", None)
+        state.pop("_teacher", None)
         return state
 
 
@@ -173,6 +199,7 @@ class RLOursPlanner(RLPlanner):
     """PPO on the unified state (formulation ``ours``), both feature types."""
 
     name = "rl_ours"
+    version = 2  # v2: teacher scores from the training formulation (teacher_formulation)
     feature_types = frozenset({"continuous", "discrete"})
     formulations = frozenset({"ours"})
 

@@ -559,3 +559,29 @@ def test_residual_sb3_policy_and_plain_policy_agree(trained_residual):
     assert data["network"]["teacher_scores"] and data["observation_signature"]["teacher_scores"]
     cfg = tiny_config(trained_residual.parent, planner="rl_base_d", teacher_scores=True)
     assert_exported_policy_acts_like_sb3(trained_residual, cfg, steps=30)
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_residual_policy_sees_the_teacher_scores_it_was_trained_with(feature):
+    """The shipped residual rl_ours was trained under ``ours`` normalised by H_0; its
+    ``scores`` input comes from that formulation under either run formulation, so it acts
+    the same under both, while the two formulations' own scores differ once the map has
+    learned something (H_t < H_0)."""
+    from ippbench.observations import teacher_scores
+
+    mission = small_mission(feature, budget_s=80.0)
+    ctx = mission.reset(seed=2)
+    for a in (0, 1, 4, 0):  # fly a few moves so that H_t differs from H_0
+        if ctx.valid_mask[a]:
+            mission.step(a)
+            ctx = mission.context()
+    step = make_formulation("ours", mission.spec, normalise="step")
+    prior = make_formulation("ours", mission.spec, normalise="prior")
+    assert not np.allclose(teacher_scores(ctx, step), teacher_scores(ctx, prior), atol=1e-4)
+    logp = {}
+    for name, form in (("step", step), ("prior", prior)):
+        planner = registry.make("rl_ours")
+        planner.reset(mission.spec, form, np.random.default_rng(0))
+        assert planner._teacher.normalise == "prior"
+        logp[name] = planner.action_log_probs(ctx)
+    np.testing.assert_array_equal(logp["step"], logp["prior"])
