@@ -12,14 +12,15 @@ Usage::
     python benchmarks/compare_commits.py --missions 2 --rounds 2 \\
         old=/path/to/clone-old/.venv/bin/python new=.venv/bin/python
 
-The worker uses ``ippbench.missions.builders.build_mission``, so commits before the
-``missions`` package moved under ``ippbench`` (before 2026-12-15) cannot be measured with it.
+The worker imports ``build_mission`` from ``ippbench.missions.builders``, or from the
+top-level ``missions`` package of commits before it moved under ``ippbench``.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -36,9 +37,15 @@ import json, sys, time
 import numpy as np
 from ippbench.config import MissionConfig, ProtocolConfig, SensorConfig
 from ippbench.formulations import make_formulation
-from ippbench.missions.builders import build_mission
+try:
+    from ippbench.missions.builders import build_mission
+except ImportError:  # commits before the missions package moved under ippbench
+    from missions.builders import build_mission
 from ippbench.registry import registry
-from ippbench.threads import one_blas_thread
+try:
+    from ippbench.threads import one_blas_thread
+except ImportError:  # older commits: the worker's environment pins BLAS to one thread
+    from contextlib import nullcontext as one_blas_thread
 
 name, feature, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
 params = json.loads(sys.argv[4])
@@ -61,6 +68,12 @@ with one_blas_thread():
             ctx = m.context()
 print(json.dumps({"times": times, "acts": acts}))
 '''
+
+
+#: The workers' environment: one BLAS / OpenMP thread, for commits without
+#: ``ippbench.threads`` as for those with it.
+ONE_THREAD_ENV = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
+                  "MKL_NUM_THREADS": "1"}
 
 
 def main() -> None:
@@ -92,7 +105,7 @@ def main() -> None:
                         out = subprocess.run([python, str(worker), name, feature,
                                               str(args.missions), json.dumps(params)],
                                              capture_output=True, text=True, check=True,
-                                             cwd=tmp)
+                                             cwd=tmp, env=ONE_THREAD_ENV)
                         d = json.loads(out.stdout)
                         med[label].append(float(np.median(d["times"])) * 1e3)
                         acts[label] = d["acts"]
