@@ -28,9 +28,11 @@ from pathlib import Path
 
 import numpy as np
 
-#: (planner, params) rows of the table: the defaults, and MCTS at 25 simulations (its
-#: cost that does not grow with the search).
-SETTINGS = [("cmaes", {}), ("mcts", {}), ("mcts", {"n_simulations": 25}), ("greedy", {})]
+#: (planner, params) rows of the table: the defaults, MCTS at 25 simulations (its cost that
+#: does not grow with the search) and the reference MCTS settings.
+SETTINGS = [("cmaes", {}), ("mcts", {}), ("mcts", {"n_simulations": 25}), ("greedy", {}),
+            ("mcts", {"depth": 5, "gamma": 0.95, "epsilon_rollout": 0.5, "objective": "rate",
+                      "backup": "mean"})]  # the last: conf/planner/mcts_reference.yaml
 
 WORKER = '''
 import json, sys, time

@@ -240,7 +240,8 @@ class MCTSPlanner(Planner):
             # the first step leaves from the tree node itself, so scores computed for it
             # here serve its expansions later
             probe = node if k == 0 else Node(view, pos, budget,
-                                             np.flatnonzero(self.spec.valid_mask(pos, budget)))
+                                             np.flatnonzero(self.spec.valid_mask(pos, budget)),
+                                             depth=node.depth + k)
             valid = probe.valid
             if len(valid) == 0:
                 break
