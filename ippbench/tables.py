@@ -361,6 +361,9 @@ PAIRED_COMPARISONS = (
     (("rl_ours", "ours"), ("rl_base_d", "prev")),
     (("greedy", "ours"), ("greedy", "prev")), (("mcts", "ours"), ("mcts", "prev")),
     (("cmaes", "ours"), ("cmaes", "prev")),
+    # ours ≥ prev with eq. 6's reward normalised by the prior (Table III's third row)
+    (("greedy", "ours-H0"), ("greedy", "prev")), (("mcts", "ours-H0"), ("mcts", "prev")),
+    (("cmaes", "ours-H0"), ("cmaes", "prev")),
 )
 
 
