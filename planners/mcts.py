@@ -157,11 +157,17 @@ class MCTSPlanner(Planner):
         r = self.formulation.reward(node.view, view)
         return view, float(self._value(r, a, node.budget_left_s))
 
-    def _terminal(self, position: np.ndarray, budget_left_s: float) -> float:
+    def _terminal(self, budget_left_s: float) -> float:
         """Value of the budget left at the horizon: zero for objective ``rate`` and when no
-        move fits any more (the mission would end there, as on a path that runs out early)."""
-        if self.params.objective == "rate" or not self.spec.valid_mask(position,
-                                                                       budget_left_s).any():
+        move fits any more (the mission would end there, as on a path that runs out early).
+
+        Whether a move fits needs no mask: a one-step move, the cheapest there is, reaches a
+        lattice point from anywhere on a lattice of two or more points a side, so only the
+        budget decides, not the position."""
+        spec = self.spec
+        can_move = spec.lattice.n >= 2 \
+            and float(spec.action_costs_s.min()) <= budget_left_s + 1e-9  # valid_mask's tolerance
+        if self.params.objective == "rate" or not can_move:
             return 0.0
         return float(terminal_value(self.params.objective, self._rho, budget_left_s, self._b0))
 
@@ -263,7 +269,7 @@ class MCTSPlanner(Planner):
             pos = self.spec.destination(pos, a)
             budget -= float(self.spec.action_costs_s[a])
         else:
-            total += disc * self._terminal(pos, budget)
+            total += disc * self._terminal(budget)
         return total
 
     def _simulate(self, ctx: PlanningContext, root: Node) -> None:
@@ -281,7 +287,7 @@ class MCTSPlanner(Planner):
             node = self._select(node)
             path.append(node)
         else:  # the tree path itself reached the horizon
-            tail = self._terminal(node.position, node.budget_left_s)
+            tail = self._terminal(node.budget_left_s)
         ret = tail
         for nd in reversed(path):  # a node's value includes the reward of the edge into it
             ret = nd.reward + p.gamma * ret

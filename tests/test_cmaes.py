@@ -124,3 +124,4 @@ def test_the_plan_scored_is_the_plan_flown(feature):
     np.testing.assert_allclose(decoded[0], planner.last_path_m)  # a flyable path already
     assert planner.last_value == pytest.approx(planner.path_value(ctx, planner.last_path_m),
                                                rel=1e-10)
+
