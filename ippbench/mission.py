@@ -22,6 +22,9 @@ from ippbench.sensors import CameraSensor, Measurement, PointSensor, Sensor, Sit
 FEATURES = ("continuous", "discrete")
 MAP_KINDS = {"continuous": ("kf", "gp"), "discrete": ("categorical",)}
 SENSOR_KINDS = {"continuous": ("point", "camera"), "discrete": ("camera",)}
+#: Slack of every budget test (s): a move whose flight time equals the budget left up to
+#: round-off still fits.
+BUDGET_TOLERANCE_S = 1e-9
 
 
 #: The mission's sensor parameters: the fields and defaults of the config schema
@@ -125,10 +128,35 @@ class MissionSpec:
         """Lattice index reached by ``action`` from ``ij``, shape ``(2,)`` (may be outside)."""
         return np.asarray(ij) + self.actions.moves[action]
 
-    def valid_mask(self, ij: tuple[int, int] | np.ndarray, budget_left_s: float) -> np.ndarray:
-        """Actions that stay on the lattice and fit the remaining budget, shape ``(A,)``."""
-        dest = np.asarray(ij)[None, :] + self.actions.moves
-        return self.lattice.contains(dest) & (self.action_costs_s <= budget_left_s + 1e-9)
+    def fits_budget(self, cost_s, budget_left_s) -> np.ndarray | bool:
+        """Whether flight time ``cost_s`` fits ``budget_left_s`` (arrays broadcast), up to
+        :data:`BUDGET_TOLERANCE_S`, the test :meth:`valid_mask` applies to every action
+        (written out there, where one point is a hot path); planners use it for paths."""
+        return np.asarray(cost_s) <= np.asarray(budget_left_s) + BUDGET_TOLERANCE_S
+
+    def valid_mask(self, ij: tuple[int, int] | np.ndarray, budget_left_s) -> np.ndarray:
+        """Actions that stay on the lattice and fit the remaining budget.
+
+        Args:
+            ij: A lattice point ``(row, col)``, shape ``(2,)``, or ``B`` of them, ``(B, 2)``.
+            budget_left_s: Seconds left: a number, or an array of shape ``(B,)`` with ``B``
+                points.
+
+        Returns:
+            Shape ``(A,)``, or ``(B, A)`` for ``B`` points.
+        """
+        dest = np.asarray(ij)[..., None, :] + self.actions.moves
+        if isinstance(budget_left_s, np.ndarray):  # one budget per point; the scalar case
+            budget_left_s = budget_left_s[..., None]  # is a hot path and skips this
+        return self.lattice.contains(dest) & (self.action_costs_s
+                                              <= budget_left_s + BUDGET_TOLERANCE_S)
+
+    def any_move_fits(self, budget_left_s: float) -> bool:
+        """``valid_mask(ij, budget_left_s).any()`` for every ``ij``: a one-step move, the
+        cheapest there is, stays on a lattice of two or more points a side from anywhere on
+        it, so only the budget decides, not the position."""
+        return self.lattice.n >= 2 and bool(self.fits_budget(self.action_costs_s.min(),
+                                                             budget_left_s))
 
     def make_sensor(self) -> Sensor:
         s = self.sensor

@@ -79,7 +79,7 @@ class CMAESPlanner(Planner):
             t = float(self.spec.kinematics.flight_time(float(np.hypot(*(wp - prev)))))
             if t <= 1e-9:
                 continue
-            if total_t + t > budget + 1e-9:  # the tolerance of the valid-action mask
+            if not self.spec.fits_budget(total_t + t, budget):
                 break
             nxt = view.simulate(ctx.sensor.sites(prev, wp))
             total_r += self.formulation.reward(view, nxt)
@@ -102,8 +102,8 @@ class CMAESPlanner(Planner):
         t = np.asarray(self.spec.kinematics.flight_time(d), float).reshape(B, H)
         moving = t > 1e-9
         # truncation: a segment counts while the counted time so far fits the budget
-        counted = moving & (np.cumsum(np.where(moving, t, 0.0), axis=1)
-                            <= ctx.budget_left_s + 1e-9)  # the valid-action mask's tolerance
+        counted = moving & self.spec.fits_budget(np.cumsum(np.where(moving, t, 0.0), axis=1),
+                                                 ctx.budget_left_s)
         path, step = np.nonzero(counted)
         total_t = np.where(counted, t, 0.0).sum(axis=1)
         if len(path) == 0:
@@ -141,7 +141,7 @@ class CMAESPlanner(Planner):
         out, first = np.empty((B, H, 2)), np.full(B, -1, np.int64)
         for k in range(H):  # H is a handful; each step is one (B, A) array operation
             dest = pos[:, None, :] + moves[None]
-            ok = spec.lattice.contains(dest) & (costs[None] <= budget[:, None] + 1e-9)
+            ok = spec.valid_mask(pos, budget)  # (B, A)
             gap = spec.lattice.position_m(dest) - paths_m[:, k, None, :]
             # distances in metres dominate; the cost (seconds) only breaks exact ties
             key = np.where(ok, np.hypot(gap[..., 0], gap[..., 1]) * 1e3 + costs[None], np.inf)

@@ -159,15 +159,9 @@ class MCTSPlanner(Planner):
 
     def _terminal(self, budget_left_s: float) -> float:
         """Value of the budget left at the horizon: zero for objective ``rate`` and when no
-        move fits any more (the mission would end there, as on a path that runs out early).
-
-        Whether a move fits needs no mask: a one-step move, the cheapest there is, reaches a
-        lattice point from anywhere on a lattice of two or more points a side, so only the
-        budget decides, not the position."""
-        spec = self.spec
-        can_move = spec.lattice.n >= 2 \
-            and float(spec.action_costs_s.min()) <= budget_left_s + 1e-9  # valid_mask's tolerance
-        if self.params.objective == "rate" or not can_move:
+        move fits any more (the mission would end there, as on a path that runs out early;
+        the budget alone decides that, ``MissionSpec.any_move_fits``)."""
+        if self.params.objective == "rate" or not self.spec.any_move_fits(budget_left_s):
             return 0.0
         return float(terminal_value(self.params.objective, self._rho, budget_left_s, self._b0))
 

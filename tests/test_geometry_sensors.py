@@ -518,9 +518,9 @@ def test_sensor_spec_is_the_config_schema_frozen():
 
 
 def test_a_move_fits_wherever_the_cheapest_move_fits_the_budget():
-    """MCTS's terminal value relies on it: from every lattice point some one-step move
-    (the cheapest kind) stays on the lattice, so whether any move fits depends only on the
-    budget."""
+    """``MissionSpec.any_move_fits`` (MCTS's terminal value) relies on it: from every lattice
+    point some one-step move (the cheapest kind) stays on the lattice, so whether any move
+    fits depends only on the budget."""
     from ippbench.conformance import small_mission
 
     spec = small_mission("continuous").spec
@@ -529,3 +529,4 @@ def test_a_move_fits_wherever_the_cheapest_move_fits_the_budget():
         for j in range(spec.lattice.n):
             for budget in (cheapest - 1e-6, cheapest, cheapest + 0.5, 0.0, 100.0):
                 assert spec.valid_mask((i, j), budget).any() == (cheapest <= budget + 1e-9)
+                assert spec.any_move_fits(budget) == spec.valid_mask((i, j), budget).any()
