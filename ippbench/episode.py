@@ -43,10 +43,10 @@ class MetricRecorder:
             self.h0 = np.array(prior.variance, copy=True)
         else:
             self.roi = metrics.roi_discrete(truth, np.array(spec.interesting_classes)) & valid
-            # mIoU / F1 average over the classes that occur in the scored cells: the
-            # interesting classes present in the true ROI (an absent one would add a 0 that
-            # no map can avoid)
-            self.labels = np.unique(np.asarray(truth)[self.roi]).astype(np.int64)
+            # mIoU / F1 are scored over every valid cell for the interesting classes, so a
+            # false positive outside the ROI costs (metrics.miou)
+            self.scored = valid
+            self.labels = np.array(spec.interesting_classes, dtype=np.int64)
             self.h0 = np.array(prior.uncertainty("entropy"), copy=True)
 
     def record(self, belief) -> dict[str, float]:
@@ -60,8 +60,8 @@ class MetricRecorder:
         pred = np.argmax(belief.probs, axis=1)
         k, labels = self.spec.n_classes, self.labels
         return {"unc": self.unc(belief), "rmse": nan, "mll": nan,
-                "miou": metrics.miou(pred, self.truth, self.roi, k, labels),
-                "f1": metrics.f1(pred, self.truth, self.roi, k, labels)}
+                "miou": metrics.miou(pred, self.truth, self.scored, k, labels),
+                "f1": metrics.f1(pred, self.truth, self.scored, k, labels)}
 
     def unc(self, belief) -> float:
         """Unc. of ``belief`` alone (cheaper than :meth:`record`; for capture-time curves)."""

@@ -1,4 +1,7 @@
-"""Evaluation metrics: pure functions over arrays, computed on the TRUE area of interest.
+"""Evaluation metrics: pure functions over arrays, computed against the TRUE terrain.
+
+Uncertainty, RMSE and MLL are computed on the TRUE area of interest; mIoU and F1 on every
+valid cell, for the interesting classes (so false positives outside it count).
 
 ``ξ_I = {x : F(x) >= f_th}`` (continuous) or ``{x : F(x) ∈ F_I}`` (discrete), taken from
 ground truth, never from the belief. All arrays are flat over the ``n = G*G`` map cells.
@@ -94,42 +97,53 @@ def mll(mean: np.ndarray, var: np.ndarray, truth: np.ndarray, roi: np.ndarray) -
     return float(np.mean(0.5 * np.log(2 * np.pi * v) + (truth[roi] - mean[roi]) ** 2 / (2 * v)))
 
 
-def _confusion_counts(pred: np.ndarray, truth: np.ndarray, roi: np.ndarray,
+def _confusion_counts(pred: np.ndarray, truth: np.ndarray, scored: np.ndarray,
                       n_classes: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    p, t = np.asarray(pred)[roi], np.asarray(truth)[roi]
+    p, t = np.asarray(pred)[scored], np.asarray(truth)[scored]
     cm = np.bincount(t * n_classes + p, minlength=n_classes**2).reshape(n_classes, n_classes)
     tp = np.diag(cm).astype(float)
     return tp, cm.sum(axis=0) - tp, cm.sum(axis=1) - tp  # tp, fp, fn per class
 
 
-def miou(pred: np.ndarray, truth: np.ndarray, roi: np.ndarray, n_classes: int,
+def _macro(num: np.ndarray, den: np.ndarray) -> float:
+    """Mean of ``num / den`` over the classes with ``den > 0``; NaN if there are none.
+
+    A class with no true and no predicted cell has an undefined score (0/0): it is left out
+    of the mean rather than counted as 0 (a class absent from a terrain would cap every map's
+    score) or as 1 (a map would gain from a class it never had to find).
+    """
+    defined = den > 0
+    if not defined.any():
+        return float("nan")
+    return float(np.mean(num[defined] / den[defined]))
+
+
+def miou(pred: np.ndarray, truth: np.ndarray, scored: np.ndarray, n_classes: int,
          labels: np.ndarray) -> float:
-    """Macro IoU over the classes ``labels`` on the ROI cells.
+    """Macro IoU of the interesting classes ``labels`` (``F_I``) over the cells ``scored``.
 
-    The ROI holds only interesting classes, so ``labels`` is ``F_I``: averaging over all K
-    classes would add a 0 for every class with no true cell there and cap the score at
-    ``|F_I|/K``. Equals scikit-learn's ``jaccard_score(truth[roi], pred[roi],
-    labels=sorted(F_I), average="macro", zero_division=0)``. ``pred`` is the arg-max class
-    map, shape ``(n,)``.
+    ``scored`` is every valid cell of the terrain, not the true ROI: true positives, false
+    positives and false negatives are counted everywhere, so calling a cell interesting
+    outside the ROI costs (a map that labels every cell with an interesting class does not
+    score 1). Per class ``IoU_c = TP_c / (TP_c + FP_c + FN_c)``; the mean runs over the
+    classes of ``labels`` whose denominator is non-zero (:func:`_macro`). Equals
+    scikit-learn's ``jaccard_score(truth[scored], pred[scored], labels=sorted(F_I),
+    average="macro", zero_division=np.nan)`` up to that convention. ``pred`` is the arg-max
+    class map, shape ``(n,)``; NaN if no cell is scored.
     """
-    if not roi.any():
+    if not np.any(scored):
         return float("nan")
-    tp, fp, fn = _confusion_counts(pred, truth, roi, n_classes)
+    tp, fp, fn = _confusion_counts(pred, truth, scored, n_classes)
     lab = np.asarray(labels, dtype=np.int64)
-    tp, den = tp[lab], (tp + fp + fn)[lab]
-    return float(np.mean(np.divide(tp, den, out=np.zeros_like(tp), where=den > 0)))
+    return _macro(tp[lab], (tp + fp + fn)[lab])
 
 
-def f1(pred: np.ndarray, truth: np.ndarray, roi: np.ndarray, n_classes: int,
+def f1(pred: np.ndarray, truth: np.ndarray, scored: np.ndarray, n_classes: int,
        labels: np.ndarray) -> float:
-    """Macro F1 over the classes ``labels`` (``F_I``) on the ROI cells (see :func:`miou`).
-
-    Equals scikit-learn's ``f1_score(truth[roi], pred[roi], labels=sorted(F_I),
-    average="macro", zero_division=0)``.
-    """
-    if not roi.any():
+    """Macro F1 of the interesting classes ``labels`` over the cells ``scored`` (see
+    :func:`miou`): ``F1_c = 2 TP_c / (2 TP_c + FP_c + FN_c)``."""
+    if not np.any(scored):
         return float("nan")
-    tp, fp, fn = _confusion_counts(pred, truth, roi, n_classes)
+    tp, fp, fn = _confusion_counts(pred, truth, scored, n_classes)
     lab = np.asarray(labels, dtype=np.int64)
-    tp, den = tp[lab], (2 * tp + fp + fn)[lab]
-    return float(np.mean(np.divide(2 * tp, den, out=np.zeros_like(tp), where=den > 0)))
+    return _macro(2 * tp[lab], (2 * tp + fp + fn)[lab])

@@ -213,63 +213,103 @@ def test_miou_f1_hand():
 
 
 def test_miou_f1_hand_interesting_classes_only():
-    # K = 3, F_I = {0, 2}: the true ROI holds classes 0 and 2 only; predicting the
-    # uninteresting class 1 there is a miss of the interesting one.
+    # K = 3, F_I = {0, 2}; every cell is scored. Predicting the uninteresting class 1 on an
+    # interesting cell is a miss of the interesting one.
     truth = np.array([0, 0, 2, 2, 1])
     pred = np.array([0, 1, 2, 0, 1])
-    roi = metrics.roi_discrete(truth, np.array([0, 2]))  # cells 0..3
+    every = np.ones(5, bool)
     # class 0: tp 1 (cell 0), fp 1 (cell 3), fn 1 (cell 1) -> IoU 1/3, F1 2/4
     # class 2: tp 1 (cell 2), fp 0,          fn 1 (cell 3) -> IoU 1/2, F1 2/3
     # miou = (1/3 + 1/2)/2 = 5/12; f1 = (1/2 + 2/3)/2 = 7/12 (class 1 is not averaged)
-    assert metrics.miou(pred, truth, roi, 3, np.array([0, 2])) == pytest.approx(5 / 12,
+    assert metrics.miou(pred, truth, every, 3, np.array([0, 2])) == pytest.approx(5 / 12,
+                                                                                  abs=1e-12)
+    assert metrics.f1(pred, truth, every, 3, np.array([0, 2])) == pytest.approx(7 / 12,
                                                                                 abs=1e-12)
-    assert metrics.f1(pred, truth, roi, 3, np.array([0, 2])) == pytest.approx(7 / 12,
-                                                                              abs=1e-12)
+    # the uninteresting cell 4 called class 2: a false positive outside the true ROI
+    # class 2 now: tp 1, fp 1, fn 1 -> IoU 1/3, F1 1/2; miou = 1/3, f1 = 1/2
+    pred[4] = 2
+    assert metrics.miou(pred, truth, every, 3, np.array([0, 2])) == pytest.approx(1 / 3,
+                                                                                  abs=1e-12)
+    assert metrics.f1(pred, truth, every, 3, np.array([0, 2])) == pytest.approx(1 / 2,
+                                                                                abs=1e-12)
+
+
+def test_false_positives_outside_the_roi_cost():
+    # K = 3, F_I = {1}: a map that calls every cell the interesting class finds the whole
+    # ROI (2 cells) and 4 false positives: IoU 2/6, F1 4/8 -- not 1, as an ROI-only score
+    # would give.
+    truth = np.array([1, 1, 0, 0, 2, 2])
+    pred = np.ones(6, np.int64)
+    every = np.ones(6, bool)
+    assert metrics.miou(pred, truth, every, 3, np.array([1])) == pytest.approx(1 / 3,
+                                                                               abs=1e-12)
+    assert metrics.f1(pred, truth, every, 3, np.array([1])) == pytest.approx(1 / 2,
+                                                                             abs=1e-12)
+    # the ROI-only score the metric must not be
+    roi = metrics.roi_discrete(truth, np.array([1]))
+    assert jaccard_score(truth[roi], pred[roi], labels=[1], average="macro") == 1.0
+    # a cell left out of scoring (no data) is not a false positive
+    valid = np.array([True, True, True, False, False, False])
+    assert metrics.miou(pred, truth, valid, 3, np.array([1])) == pytest.approx(2 / 3,
+                                                                               abs=1e-12)
 
 
 @pytest.mark.parametrize("interesting", [(0, 2), (1,), (0, 1)])
-def test_perfectly_known_roi_scores_one(interesting):
-    # |F_I| < K = 3. pred == truth on the ROI (and wrong everywhere else): a perfect map of
-    # the area of interest scores mIoU = F1 = 1. Averaged over all K classes, the classes
-    # absent from the ROI would add zeros and cap it at |F_I|/K.
+def test_perfect_map_scores_one_and_false_positives_lower_it(interesting):
+    # |F_I| < K = 3. A map equal to the truth on every cell scores 1 (averaged over all K
+    # classes the uninteresting ones would not be scored at all). Right on the ROI but
+    # calling every other cell the first interesting class: lower, and equal to sklearn.
     rng = np.random.default_rng(7)
     truth = rng.integers(0, 3, 200)
     labels = np.array(interesting)
+    every = np.ones(200, bool)
+    assert metrics.miou(truth, truth, every, 3, labels) == pytest.approx(1.0, abs=1e-12)
+    assert metrics.f1(truth, truth, every, 3, labels) == pytest.approx(1.0, abs=1e-12)
     roi = metrics.roi_discrete(truth, labels)
     assert 0 < roi.sum() < len(roi)
-    pred = np.where(roi, truth, (truth + 1) % 3)
-    assert metrics.miou(pred, truth, roi, 3, labels) == pytest.approx(1.0, abs=1e-12)
-    assert metrics.f1(pred, truth, roi, 3, labels) == pytest.approx(1.0, abs=1e-12)
-    # independent references: sklearn over F_I gives 1, over all K gives the old ceiling
-    kw = {"average": "macro", "zero_division": 0}
-    assert jaccard_score(truth[roi], pred[roi], labels=sorted(interesting), **kw) == 1.0
-    capped = jaccard_score(truth[roi], pred[roi], labels=[0, 1, 2], **kw)
-    assert capped == pytest.approx(len(interesting) / 3, abs=1e-12)
+    pred = np.where(roi, truth, interesting[0])
+    kw = {"labels": sorted(interesting), "average": "macro", "zero_division": 0}
+    got = metrics.miou(pred, truth, every, 3, labels)
+    assert got == pytest.approx(jaccard_score(truth, pred, **kw), abs=1e-12)
+    assert got < 0.75
+    assert metrics.f1(pred, truth, every, 3, labels) == pytest.approx(
+        f1_score(truth, pred, **kw), abs=1e-12)
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_miou_f1_match_sklearn_on_roi_with_absent_class(seed):
+def test_miou_f1_match_sklearn_over_valid_cells_with_absent_class(seed):
     rng = np.random.default_rng(seed)
     k = 4
-    # F_I = {0, 2, 3}: class 3 never appears in truth or prediction (counts as 0); class 2
-    # appears in truth only; the uninteresting class 1 appears in predictions
+    # F_I = {0, 2, 3}: class 3 never appears in truth or prediction (0/0: left out of the
+    # mean); class 2 appears in truth only (counts, as 0); the uninteresting class 1
+    # appears in predictions
     interesting = (3, 0, 2)  # unsorted on purpose
     n = 300
     truth = rng.integers(0, 3, n)
     pred = np.where(rng.random(n) < 0.6, truth, rng.integers(0, 3, n))
     pred[pred == 2] = rng.choice([0, 1], size=(pred == 2).sum())  # class 2: truth only
-    roi = metrics.roi_discrete(truth, np.array(interesting)) & (rng.random(n) < 0.7)
+    valid = rng.random(n) < 0.7
     labels = np.array(interesting)
-    kw = {"labels": sorted(interesting), "average": "macro", "zero_division": 0}
-    ref_iou = jaccard_score(truth[roi], pred[roi], **kw)
-    ref_f1 = f1_score(truth[roi], pred[roi], **kw)
-    assert metrics.miou(pred, truth, roi, k, labels) == pytest.approx(ref_iou, abs=1e-12)
-    assert metrics.f1(pred, truth, roi, k, labels) == pytest.approx(ref_f1, abs=1e-12)
-    # the ROI restriction matters: the full-map scores differ
-    full = np.ones(n, bool)
-    assert metrics.miou(pred, truth, full, k, labels) != pytest.approx(ref_iou, abs=1e-9)
-    # and so does the label set: macro over all K classes differs
-    assert metrics.miou(pred, truth, roi, k, np.arange(k)) != pytest.approx(ref_iou, abs=1e-9)
+    # independent reference: sklearn over the interesting classes that occur in truth or
+    # prediction on the valid cells (3 is absent from both)
+    kw = {"labels": [0, 2], "average": "macro", "zero_division": 0}
+    ref_iou = jaccard_score(truth[valid], pred[valid], **kw)
+    ref_f1 = f1_score(truth[valid], pred[valid], **kw)
+    assert metrics.miou(pred, truth, valid, k, labels) == pytest.approx(ref_iou, abs=1e-12)
+    assert metrics.f1(pred, truth, valid, k, labels) == pytest.approx(ref_f1, abs=1e-12)
+    # counting the absent class 3 as 0 (sklearn's zero_division=0 over F_I) would differ
+    capped = jaccard_score(truth[valid], pred[valid], labels=sorted(interesting),
+                           average="macro", zero_division=0)
+    assert metrics.miou(pred, truth, valid, k, labels) != pytest.approx(capped, abs=1e-9)
+    # scoring the ROI only would differ too
+    roi = metrics.roi_discrete(truth, labels) & valid
+    assert metrics.miou(pred, truth, roi, k, labels) != pytest.approx(ref_iou, abs=1e-9)
+
+
+def test_miou_is_nan_when_no_interesting_class_occurs():
+    truth = np.array([1, 1, 0])
+    assert math.isnan(metrics.miou(truth, truth, np.ones(3, bool), 3, np.array([2])))
+    assert math.isnan(metrics.f1(truth, truth, np.ones(3, bool), 3, np.array([2])))
 
 
 def test_empty_roi_gives_nan_for_every_metric():
