@@ -18,12 +18,27 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ippbench import metrics
-from ippbench.mission import Mission, MissionSpec
+from ippbench.mission import Mission, MissionSpec, PlanningContext
+from ippbench.planner import one_step_rewards
 
 #: Per-step metric columns, in order.
 STEP_METRICS = ("unc", "rmse", "mll", "miou", "f1")
 #: Metrics also reported for the prior (step 0), so improvement over it is visible.
 PRIOR_METRICS = ("rmse", "mll", "miou", "f1")
+
+
+#: A step whose every valid move has a formulation reward at most this large gives the
+#: planner no signal (:func:`gives_no_signal`).
+ZERO_REWARD = 1e-12
+
+
+def gives_no_signal(ctx: PlanningContext, formulation) -> bool:
+    """Whether every valid move from ``ctx`` is worth at most :data:`ZERO_REWARD` under
+    ``formulation``: the planner's choice then rests on its tie-break alone (e.g. prev-C
+    when no cell's ``μ + βσ`` reaches ``f_th``). One batched one-step look-ahead."""
+    valid = np.flatnonzero(ctx.valid_mask)
+    rewards = one_step_rewards(ctx, formulation, valid, ctx.belief)
+    return bool(np.all(rewards <= ZERO_REWARD))
 
 
 class PlannerError(RuntimeError):
@@ -103,17 +118,22 @@ def run_episode(mission: Mission, planner, formulation,
     recorder = MetricRecorder(mission.spec, mission.truth, mission.belief, mission.valid)
     prior = recorder.record(mission.belief)
     rows = [{"step": 0, "budget_used_s": 0.0, **prior, "replan_time_s": float("nan"),
-             "action": -1, "row": ctx.position[0], "col": ctx.position[1]}]
+             "action": -1, "row": ctx.position[0], "col": ctx.position[1],
+             "zero_reward": False, "capture_budget_s": [], "capture_unc": []}]
     # The Unc.-over-budget curve of the II: one point per camera image (held from its
     # capture), or one point per step for point samples (interpolated along the segment).
+    # The camera's points are recorded in the step rows too (capture_budget_s,
+    # capture_unc), so the II can be recomputed from steps.parquet alone.
     hold = mission.sensor.kind == "camera"
     curve: list[tuple[float, float]] = [(0.0, prior["unc"])]
+    captures: list[tuple[float, float]] = []
 
     def on_capture(budget_used_s: float) -> None:
-        curve.append((budget_used_s, recorder.unc(mission.belief)))
+        captures.append((budget_used_s, recorder.unc(mission.belief)))
 
     n_measurements = 0
     while not mission.done:
+        no_signal = gives_no_signal(ctx, formulation)  # before plan(): not in its time
         t0 = time.perf_counter()
         action = planner.plan(ctx)
         dt = time.perf_counter() - t0
@@ -122,13 +142,18 @@ def run_episode(mission: Mission, planner, formulation,
                 or not ctx.valid_mask[action]:
             raise PlannerError(f"planner {planner.id} returned invalid action {action!r} at "
                                f"step {ctx.step} (valid: {np.flatnonzero(ctx.valid_mask)})")
+        captures.clear()
         outcome = mission.step(int(action), on_capture if hold else None)
+        curve.extend(captures)
         n_measurements += len(outcome.capture_times_s) if hold \
             else len(outcome.measurement.sites)
         ctx = mission.context()
         rows.append({"step": ctx.step, "budget_used_s": mission.budget_used_s,
                      **recorder.record(mission.belief), "replan_time_s": dt,
-                     "action": int(action), "row": ctx.position[0], "col": ctx.position[1]})
+                     "action": int(action), "row": ctx.position[0], "col": ctx.position[1],
+                     "zero_reward": no_signal,
+                     "capture_budget_s": [t for t, _ in captures],
+                     "capture_unc": [u for _, u in captures]})
         if not hold:
             curve.append((mission.budget_used_s, rows[-1]["unc"]))
     b_curve, unc_curve = (np.array(v) for v in zip(*curve, strict=True))
@@ -143,6 +168,7 @@ def run_episode(mission: Mission, planner, formulation,
         "replan_time_mean_s": float(np.mean(times)) if len(times) else float("nan"),
         "n_steps": len(rows) - 1,
         "n_measurements": n_measurements,
+        "zero_reward_steps": int(sum(r["zero_reward"] for r in rows[1:])),
         "roi_cells": int(recorder.roi.sum()),
         "budget_used_s": float(final["budget_used_s"]),
     }

@@ -41,6 +41,55 @@ def first_best(scores: np.ndarray) -> int:
     return int(np.flatnonzero(scores >= top - tol)[0])
 
 
+def tied_best(scores: np.ndarray) -> np.ndarray:
+    """Indices of every score tied with the best one (within :data:`TIE_RTOL`, see
+    :func:`first_best`), ascending, shape ``(k,)`` with ``k >= 1``."""
+    scores = np.asarray(scores, float)
+    top = scores.max()
+    tol = TIE_RTOL * max(abs(top), np.abs(scores).max(), 1e-300)
+    return np.flatnonzero(scores >= top - tol)
+
+
+def exploration_gains(ctx: PlanningContext, formulation, actions: np.ndarray, view=None,
+                      origin=None) -> np.ndarray:
+    """The formulation-free worth of each action: the uncertainty its look-ahead removes
+    from the whole map, summed over the observable cells (the formulation's own reward
+    measure ``H``, unweighted), per second of flight. Shape ``(m,)``.
+
+    The tie-break of :func:`break_ties`: when a formulation weights no cell a move can
+    inform (prev-C with an empty approximate ROI, prev-D far from any undecided cell), this
+    is what is still worth doing -- learning the map, which is also what can make the
+    formulation's weights non-zero again.
+    """
+    view = ctx.belief if view is None else view
+    measure, _ = formulation.reward_terms(view)
+    sites = [ctx.sites(int(a), origin) for a in actions]
+    path = np.repeat(np.arange(len(sites)), [len(s) for s in sites])
+    batch = PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64), len(sites), 1)
+    after = view.simulate_paths(batch).step(1)
+    gain = view.uncertainty(measure) - after.uncertainty(measure)
+    observable = getattr(ctx.spec, "observable", None)
+    if observable is not None:
+        gain = gain * observable
+    return gain.sum(axis=-1) / ctx.action_costs_s[actions]
+
+
+def break_ties(ctx: PlanningContext, formulation, actions: np.ndarray, scores: np.ndarray,
+               view=None, origin=None) -> int:
+    """Index into ``actions`` of the best action by ``scores``, ties broken on principle.
+
+    Lexicographic: the formulation's score first; among actions tied at the top (within
+    :data:`TIE_RTOL`), the largest :func:`exploration_gains`; among those still tied (a
+    symmetric prior), the lowest action index, so the choice is deterministic. Only the
+    tied actions are looked ahead again, so a planner pays for this only on ties.
+    """
+    tied = tied_best(scores)
+    if len(tied) == 1:
+        return int(tied[0])
+    gains = exploration_gains(ctx, formulation, np.asarray(actions)[tied], view, origin)
+    return int(tied[first_best(gains)])
+
+
 def one_step_scores(ctx: PlanningContext, formulation, actions: np.ndarray,
                     per_cost: bool = True, view=None, origin=None) -> np.ndarray:
     """Formulation reward of each action in ``actions`` from ``view`` (default: the belief).

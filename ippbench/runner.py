@@ -151,7 +151,24 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
     print("mean (std over missions); accuracy metrics x100, replanning time in s")
     print(table)
     print(f"results: {run_dir}")
+    warn_no_signal(episodes)
     return table
+
+
+def warn_no_signal(episodes) -> None:
+    """Warn (stderr) when the formulation gave the planner no signal on some steps: every
+    valid move's reward was ~0 (``zero_reward_steps``), so those moves came from the
+    planner's tie-break, not from the map."""
+    if "zero_reward_steps" not in episodes or not len(episodes):
+        return
+    zero = episodes["zero_reward_steps"].fillna(0).astype(int)
+    if zero.sum() == 0:
+        return
+    log.warning("the formulation gave no signal (every move's reward <= 1e-12) on %d of %d "
+                "steps, in %d of %d missions: those moves came from the planner's tie-break "
+                "(e.g. prev-C's approximate ROI mu + beta*sigma >= f_th is empty under this "
+                "prior); see the zero_reward_steps column", int(zero.sum()),
+                int(episodes["n_steps"].sum()), int((zero > 0).sum()), len(episodes))
 
 
 def summarize(paths: list[Path]) -> str:

@@ -39,7 +39,7 @@ import numpy as np
 
 from ippbench.errors import IppbenchError, check_positive
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner, first_best, one_step_scores
+from ippbench.planner import Planner, break_ties, one_step_scores
 from ippbench.sensors import PathSites
 
 
@@ -163,7 +163,7 @@ class CMAESPlanner(Planner):
             if len(valid) == 0:
                 break
             scores = one_step_scores(ctx, self.formulation, valid, True, view, pos)
-            a = int(valid[first_best(scores)])
+            a = int(valid[break_ties(ctx, self.formulation, valid, scores, view, pos)])
             view = view.simulate(ctx.sites(a, pos))
             budget -= float(spec.action_costs_s[a])
             pos = spec.destination(pos, a)

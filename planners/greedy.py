@@ -3,8 +3,10 @@
 For every valid action, simulate the measurement it would take with the belief's
 look-ahead (expected observations for discrete maps), score it with the formulation's
 reward, divide by the action's flight time (``per_cost``; moves differ in cost), and take
-the best (the reference greedy). Deterministic: ties (scores within a relative 1e-9,
-:func:`~ippbench.planner.first_best`) go to the lowest action index.
+the best (the reference greedy). Deterministic: ties (scores within a relative 1e-9) go to
+the move that removes the most uncertainty from the whole map, then to the lowest action
+index (:func:`~ippbench.planner.break_ties`), so a formulation that gives no signal
+explores instead of repeating action 0.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner, first_best, one_step_scores
+from ippbench.planner import Planner, break_ties, one_step_scores
 
 
 class GreedyPlanner(Planner):
@@ -34,4 +36,4 @@ class GreedyPlanner(Planner):
     def plan(self, ctx: PlanningContext) -> int:
         valid = np.flatnonzero(ctx.valid_mask)
         scores = one_step_scores(ctx, self.formulation, valid, per_cost=self.params.per_cost)
-        return int(valid[first_best(scores)])
+        return int(valid[break_ties(ctx, self.formulation, valid, scores)])

@@ -30,7 +30,9 @@ Every replanning step builds a fresh tree over action sequences from the current
   uncertainty after those observations, while ``p_I`` stays the current belief's (its
   expectation).
 * **Decision**: the root child with the highest value (ties: more visits), as the
-  reference.
+  reference; children still tied go to greedy's tie-break
+  (:func:`~ippbench.planner.break_ties`: most uncertainty removed from the whole map, then
+  the lowest action index), so a formulation that gives no signal explores.
 
 **Defaults, and why they differ from the reference** (``planner=mcts_reference``:
 ``depth=5 gamma=0.95 epsilon_rollout=0.5 objective=rate backup=mean``). With 100
@@ -58,7 +60,7 @@ import numpy as np
 
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner, one_step_rewards
+from ippbench.planner import Planner, break_ties, one_step_rewards, tied_best
 from ippbench.planners.objectives import (
     check_objective,
     opportunity_rate,
@@ -303,5 +305,14 @@ class MCTSPlanner(Planner):
             self._simulate(ctx, root)
         kids = sorted(root.children.items())
         b = self.params.backup
-        best = max(kids, key=lambda kv: (kv[1].value(b), kv[1].n))
-        return int(best[0])
+        # best value, then most visits; children still tied (e.g. every return 0: the
+        # formulation gave no signal) go to greedy's principled tie-break (break_ties)
+        values = np.array([kid.value(b) for _, kid in kids])
+        tied = tied_best(values)
+        visits = np.array([kids[i][1].n for i in tied])
+        tied = tied[visits == visits.max()]
+        if len(tied) > 1:
+            actions = np.array([kids[i][0] for i in tied])
+            return int(actions[break_ties(ctx, self.formulation, actions,
+                                          np.zeros(len(actions)))])
+        return int(kids[int(tied[0])][0])
