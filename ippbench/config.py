@@ -50,6 +50,9 @@ class TerrainConfig:
     # continuous: accept an integer raster of <= 32 distinct levels (e.g. a DEM in whole
     # metres over low relief), refused by default as a class map run as a continuous field
     quantised: bool = False
+    # allow a window of fewer raster pixels a side than map cells (each cell then
+    # interpolated from under one pixel: detail the raster lacks); refused by default
+    upsample: bool = False
 
 
 @dataclass

@@ -331,10 +331,36 @@ def window_pixels(raster: Raster, side_m: float, cell_size_m: float | None) -> i
     return n
 
 
+def check_no_upsampling(raster: Raster, n: int, grid_size: int, cell_size_m: float | None,
+                        upsample: bool) -> None:
+    """Refuse a window of ``n`` pixels a side mapped onto ``grid_size > n`` cells a side
+    unless the user asked for it (``mission.terrain.upsample=true``).
+
+    Each map cell should average at least one real pixel: below that the ground truth's
+    detail at the map's resolution is interpolation, not data, and a planner is scored on
+    how well it maps that invention.
+    """
+    if n >= grid_size or upsample:
+        return
+    where = (f"a {n}x{n}-pixel window (mission.side_m at mission.terrain.cell_size_m="
+             f"{cell_size_m:g})" if cell_size_m is not None else f"the whole {n}x{n} raster")
+    raise IppbenchError(
+        f"raster {raster.name!r}: {where} has fewer pixels than the "
+        f"{grid_size}x{grid_size} map grid has cells ({n / grid_size:.2f} pixels per cell a "
+        f"side): it would be upsampled by interpolation. Lower mission.grid_size to at most "
+        f"{n}, raise mission.side_m, or set mission.terrain.upsample=true to interpolate "
+        "on purpose")
+
+
 def cut_terrain(raster: Raster, grid_size: int, rng: np.random.Generator | None = None, *,
                 side_m: float | None = None, cell_size_m: float | None = None,
-                augment: bool = False) -> tuple[np.ndarray, np.ndarray, str]:
+                augment: bool = False, upsample: bool = False
+                ) -> tuple[np.ndarray, np.ndarray, str]:
     """One mission's terrain: ``(field (G, G), valid (G, G), description)``.
+
+    A window of fewer raster pixels a side than ``grid_size`` map cells would be
+    interpolated up (detail the raster does not have, invented by bilinear interpolation):
+    refused unless ``upsample`` (:func:`check_no_upsampling`).
 
     Each draw takes, in this order, a window row and column (uniform over every position
     where the window fits), a rotation ``k ~ U{0..3}`` and a mirror flag from ``rng``; the
@@ -347,6 +373,7 @@ def cut_terrain(raster: Raster, grid_size: int, rng: np.random.Generator | None 
     the 8 orientations multiply the distinct terrains a small raster yields.
     """
     n = window_pixels(raster, side_m, cell_size_m)
+    check_no_upsampling(raster, n, grid_size, cell_size_m, upsample)
     h, w = raster.shape
     whole = cell_size_m is None
     if rng is None:
@@ -386,12 +413,14 @@ def prepare_raster(raw: np.ndarray, *, feature: str, grid_size: int, name: str =
                    class_map: dict | None = None, n_classes: int = 3,
                    quantised: bool = False, rng: np.random.Generator | None = None,
                    side_m: float | None = None, cell_size_m: float | None = None,
-                   augment: bool = False) -> tuple[np.ndarray, np.ndarray]:
+                   augment: bool = False, upsample: bool = False
+                   ) -> tuple[np.ndarray, np.ndarray]:
     """:func:`load_raster` then :func:`cut_terrain`: ``(field (G, G), valid (G, G))``."""
     raster = load_raster(raw, feature=feature, name=name, band=band, nodata=nodata,
                          class_map=class_map, n_classes=n_classes, quantised=quantised)
     field, valid, _ = cut_terrain(raster, grid_size, rng, side_m=side_m,
-                                  cell_size_m=cell_size_m, augment=augment)
+                                  cell_size_m=cell_size_m, augment=augment,
+                                  upsample=upsample)
     return field, valid
 
 

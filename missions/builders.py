@@ -133,7 +133,8 @@ def terrain_field(cfg: MissionConfig, rng: np.random.Generator, l_gp: float
     if t.source == "raster":
         field, valid, desc = rasters.cut_terrain(_raster_field(cfg), cfg.grid_size, rng,
                                                  side_m=cfg.side_m, cell_size_m=t.cell_size_m,
-                                                 augment=bool(t.augment))
+                                                 augment=bool(t.augment),
+                                                 upsample=bool(t.upsample))
         return field, desc, valid
     raise IppbenchError(f"mission.terrain.source must be 'synthetic' or 'raster', "
                         f"got {t.source!r}")

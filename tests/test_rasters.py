@@ -234,7 +234,7 @@ def test_continuous_normalised_min_max_identity_resample():
 @pytest.mark.parametrize("shape", [(5, 5), (12, 12), (40, 40)])
 def test_continuous_output_range_and_shape(shape):
     raw = np.random.default_rng(2).normal(100.0, 20.0, shape)
-    out = cont(raw, g=12)
+    out = cont(raw, g=12, upsample=shape[0] < 12)
     assert out.shape == (12, 12)
     assert out.min() >= 0.0 and out.max() <= 1.0
     assert out.std() > 0.05
@@ -256,7 +256,26 @@ def test_discrete_class_map_applied():
 def test_discrete_nearest_resample():
     raw = np.array([[0, 1], [2, 0]])
     # 2x2 -> 4x4 nearest neighbour: every raw cell becomes a 2x2 block
-    np.testing.assert_array_equal(disc(raw, g=4), np.kron(raw, np.ones((2, 2), int)))
+    np.testing.assert_array_equal(disc(raw, g=4, upsample=True),
+                                  np.kron(raw, np.ones((2, 2), int)))
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_upsampling_is_refused_unless_asked_for(feature):
+    raw = np.random.default_rng(1).normal(size=(5, 5)) if feature == "continuous" \
+        else np.arange(25).reshape(5, 5) % 3
+    with pytest.raises(IppbenchError, match=r"5x5 raster has fewer pixels than the 12x12 map "
+                                            r"grid.*mission.terrain.upsample=true"):
+        prepare_raster(raw, feature=feature, grid_size=12)
+    # a window at a cell size: 20 m at 4 m per pixel is 5 pixels for 12 cells
+    big = np.random.default_rng(0).normal(size=(40, 40)) if feature == "continuous" \
+        else np.arange(1600).reshape(40, 40) % 3
+    with pytest.raises(IppbenchError, match=r"5x5-pixel window.*0\.42 pixels per cell"):
+        prepare_raster(big, feature=feature, grid_size=12, side_m=20.0, cell_size_m=4.0,
+                       rng=np.random.default_rng(0))
+    # one pixel per cell is not upsampling
+    assert prepare_raster(big, feature=feature, grid_size=5, side_m=20.0, cell_size_m=4.0,
+                          rng=np.random.default_rng(0))[0].shape == (5, 5)
 
 
 def test_nodata_is_masked_not_filled_and_not_normalised_continuous():
@@ -278,7 +297,7 @@ def test_bilinear_validity_every_source_pixel_must_be_valid():
     # 0.75, 1.25, 1.75, 2.25, 2.75, 3.25 (clamped to 3); pixel 1 is a source of cells 1..4
     a = smooth((4, 4), 4)
     a[1, 1] = np.nan
-    field, valid = prepare_raster(a, feature="continuous", grid_size=8)
+    field, valid = prepare_raster(a, feature="continuous", grid_size=8, upsample=True)
     expected = np.ones((8, 8), bool)
     expected[1:5, 1:5] = False
     np.testing.assert_array_equal(valid, expected)
@@ -309,8 +328,8 @@ def test_round_trip_npy(tmp_path):
     a = np.random.default_rng(3).random((9, 7))
     np.save(tmp_path / "f.npy", a)
     np.testing.assert_array_equal(read_array(tmp_path / "f.npy"), a)
-    assert cont(read_array(tmp_path / "f.npy"), g=8, side_m=7.0, cell_size_m=1.0,
-                rng=np.random.default_rng(0)).shape == (8, 8)
+    assert cont(read_array(tmp_path / "f.npy"), g=7, side_m=7.0, cell_size_m=1.0,
+                rng=np.random.default_rng(0)).shape == (7, 7)
 
 
 def test_round_trip_npz_with_key(tmp_path):
