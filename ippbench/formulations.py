@@ -93,7 +93,14 @@ class Formulation:
 
     def reward_terms(self, before) -> tuple[str, np.ndarray]:
         """The uncertainty measure ``H`` and the per-cell weights ``w`` (shape ``(..., n)``)
-        of the reward ``Σ_x (H_before(x) − H_after(x)) · w(x)``."""
+        of the reward ``Σ_x (H_before(x) − H_after(x)) · w(x)``; ``w = 0`` on the
+        mission's no-data cells (:attr:`~ippbench.mission.MissionSpec.observable`)."""
+        measure, weights = self.cell_weights(before)
+        observable = getattr(self.spec, "observable", None)
+        return measure, weights if observable is None else weights * observable
+
+    def cell_weights(self, before) -> tuple[str, np.ndarray]:
+        """:meth:`reward_terms` before no-data cells are zeroed: the formulation's own."""
         raise NotImplementedError
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
@@ -173,7 +180,7 @@ class OursFormulation(Formulation):
         """``(l_GP, f_th)`` as the policy sees them."""
         return self.spec.l_gp_encoded, self.spec.f_th_encoded
 
-    def reward_terms(self, before) -> tuple[str, np.ndarray]:
+    def cell_weights(self, before) -> tuple[str, np.ndarray]:
         m = self.reward_measure
         scale = before.uncertainty(m) if self.normalise == "step" else self.prior_uncertainty
         return m, before.interest_probability() / scale
@@ -217,7 +224,7 @@ class PrevFormulation(Formulation):
         w[p_i < prior - self.undecided_margin] = 0.0
         return w
 
-    def reward_terms(self, before) -> tuple[str, np.ndarray]:
+    def cell_weights(self, before) -> tuple[str, np.ndarray]:
         m = "variance" if self.spec.feature == "continuous" else "entropy"
         return m, self.interest_weights(before)
 

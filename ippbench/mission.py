@@ -9,7 +9,7 @@ never the planner, charges flight time against the budget; it ends when no actio
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields, make_dataclass
+from dataclasses import dataclass, field, fields, make_dataclass, replace
 
 import numpy as np
 
@@ -56,6 +56,10 @@ class MissionSpec:
         signal_var, prior_mean: GP prior ``σ_f²`` and mean.
         start: Start lattice index ``(row, col)``.
         protocol, mission_index, root_seed, terrain: Provenance of this mission.
+        observable: Cells with data, flat bool ``(G*G,)`` (read-only), or ``None``: every
+            cell. No-data cells of a raster are out of the mission: the sensor measures
+            nothing there and no formulation rewards them (known before flight, as a survey
+            area's outline is), besides never being scored.
     """
 
     feature: str
@@ -77,6 +81,7 @@ class MissionSpec:
     mission_index: int = 0
     root_seed: int = 0
     terrain: str = ""
+    observable: np.ndarray | None = field(default=None, repr=False, compare=False)
     action_costs_s: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -104,6 +109,13 @@ class MissionSpec:
         if not bool(self.lattice.contains(np.array(self.start))):
             raise IppbenchError(f"start {self.start} lies outside the {self.lattice.n}x"
                                 f"{self.lattice.n} waypoint lattice")
+        if self.observable is not None:
+            obs = np.array(self.observable, bool).ravel()
+            if obs.shape != (self.grid.n_cells,):
+                raise IppbenchError(f"observable cells must have shape ({self.grid.n_cells},), "
+                                    f"got {obs.shape}")
+            obs.flags.writeable = False
+            object.__setattr__(self, "observable", obs)
         costs = move_costs(self.lattice, self.actions, self.kinematics)
         costs.flags.writeable = False
         object.__setattr__(self, "action_costs_s", costs)
@@ -162,10 +174,11 @@ class MissionSpec:
         s = self.sensor
         if s.kind == "point":
             return PointSensor(self.grid, self.feature, spacing_m=s.spacing_m,
-                               noise_std=s.noise_std)
+                               noise_std=s.noise_std, observable=self.observable)
         return CameraSensor(self.grid, self.feature, spacing_m=s.spacing_m,
                             altitude_m=s.altitude_m, fov_deg=s.fov_deg, noise_std=s.noise_std,
-                            flip_prob=s.flip_prob, n_classes=self.n_classes)
+                            flip_prob=s.flip_prob, n_classes=self.n_classes,
+                            observable=self.observable)
 
     def make_belief(self, sensor: Sensor):
         """A fresh prior belief of this mission's map kind.
@@ -251,8 +264,8 @@ class Mission:
             cells are arbitrary (never read by the metrics).
         valid: Cells whose ground truth is known, flat bool ``(G*G,)``; ``None`` means all.
             No-data cells of a raster are invalid: never scored, never in the true ROI,
-            never in an Unc. trace (a sensor reading one returns the arbitrary fill value,
-            as a real sensor returns *something* there; the map is never scored on it).
+            never in an Unc. trace, never measured and never rewarded (the spec's
+            :attr:`MissionSpec.observable`, set from ``valid`` when the spec has none).
     """
 
     def __init__(self, spec: MissionSpec, truth: np.ndarray,
@@ -265,6 +278,8 @@ class Mission:
         if valid.shape != truth.shape:
             raise IppbenchError(f"validity mask must have shape {truth.shape}, got {valid.shape}")
         valid.flags.writeable = False
+        if spec.observable is None and not valid.all():
+            spec = replace(spec, observable=valid)
         self.spec = spec
         self.truth = truth
         self.valid = valid

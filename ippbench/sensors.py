@@ -22,12 +22,16 @@ and one 10 m move give exactly the same count. Planners' look-aheads call the sa
   class (:func:`confusion_matrix`). A cell seen by two images of one segment is observed
   twice (independent draws).
 
+**No-data cells** (:attr:`~ippbench.mission.MissionSpec.observable`) are measured nowhere:
+a point sample above one, or the part of a footprint over them, yields no site.
+
 Every site records the fraction of the segment flown when it was captured
 (:attr:`Sites.frac`), so the metrics can count an image from its capture time.
 """
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -142,10 +146,16 @@ class Sensor:
 
     kind: str = ""
 
-    def __init__(self, grid: Grid, feature: str, spacing_m: float) -> None:
+    def __init__(self, grid: Grid, feature: str, spacing_m: float,
+                 observable: np.ndarray | None = None) -> None:
         self.grid = grid
         self.feature = feature
         self.spacing_m = check_positive("sensor.spacing_m", spacing_m)
+        # no-data cells are measured nowhere: their sites are dropped from every capture
+        self.observable = None if observable is None or np.all(observable) \
+            else np.asarray(observable, bool).ravel()
+        self._observable_key = None if self.observable is None \
+            else hashlib.sha256(np.packbits(self.observable).tobytes()).hexdigest()
         self._cache: dict[tuple[float, ...], Sites] = {}
         self._moves: dict[tuple, Sites] = {}
 
@@ -156,7 +166,7 @@ class Sensor:
         if hit is None:  # the scalar form of segments_sites (a tenth of its overhead)
             a, b = np.asarray(from_m, float), np.asarray(to_m, float)
             frac = capture_fractions(float(np.hypot(*(b - a))), self.spacing_m)
-            hit, _ = self._captures(a + frac[:, None] * (b - a), frac)
+            hit, _ = self._observed(*self._captures(a + frac[:, None] * (b - a), frac))
             if len(self._cache) < 65536:  # lattice moves repeat; arbitrary waypoints do not
                 self._cache[key] = hit
         return hit
@@ -181,7 +191,7 @@ class Sensor:
         """Everything :meth:`sites` depends on (the key of the shared lattice tables)."""
         g = self.grid
         return (type(self).__name__, g.size, g.side_m, self.feature, self.spacing_m,
-                getattr(self, "noise_std", None))
+                getattr(self, "noise_std", None), self._observable_key)
 
     def segments_sites(self, from_m: np.ndarray, to_m: np.ndarray) -> tuple[Sites, np.ndarray]:
         """Sites of ``S`` segments at once, as :meth:`sites` would give each of them.
@@ -199,8 +209,16 @@ class Sensor:
         n = np.maximum(1, np.rint(d / self.spacing_m + 1e-9)).astype(np.int64)  # as
         seg = np.repeat(np.arange(len(n)), n)  # capture_fractions, for every segment at once
         frac = (np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n) + 1) / n[seg]
-        sites, capture = self._captures(a[seg] + frac[:, None] * (b[seg] - a[seg]), frac)
+        sites, capture = self._observed(
+            *self._captures(a[seg] + frac[:, None] * (b[seg] - a[seg]), frac))
         return sites, seg[capture]
+
+    def _observed(self, sites: Sites, capture: np.ndarray) -> tuple[Sites, np.ndarray]:
+        """``(sites, capture)`` without the sites on no-data cells."""
+        if self.observable is None:
+            return sites, capture
+        keep = self.observable[sites.cells]
+        return (sites, capture) if keep.all() else (sites.select(keep), capture[keep])
 
     def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> tuple[Sites, np.ndarray]:
         """Sites of captures at ``points_m`` (shape ``(c, 2)``, metres) flown at ``frac``,
@@ -230,13 +248,14 @@ class PointSensor(Sensor):
 
     kind = "point"
 
-    def __init__(self, grid: Grid, feature: str, *, spacing_m: float, noise_std: float) -> None:
+    def __init__(self, grid: Grid, feature: str, *, spacing_m: float, noise_std: float,
+                 observable: np.ndarray | None = None) -> None:
         if feature != "continuous":
             raise IppbenchError(
                 "sensor.kind='point' measures continuous features only; use sensor.kind="
                 f"'camera' for mission.feature={feature!r}"
             )
-        super().__init__(grid, feature, spacing_m)
+        super().__init__(grid, feature, spacing_m, observable)
         self.noise_std = check_positive("sensor.noise_std", noise_std)
 
     def _captures(self, points_m: np.ndarray, frac: np.ndarray) -> tuple[Sites, np.ndarray]:
@@ -251,8 +270,8 @@ class CameraSensor(Sensor):
 
     def __init__(self, grid: Grid, feature: str, *, spacing_m: float, altitude_m: float,
                  fov_deg: float, noise_std: float, flip_prob: float | None,
-                 n_classes: int) -> None:
-        super().__init__(grid, feature, spacing_m)
+                 n_classes: int, observable: np.ndarray | None = None) -> None:
+        super().__init__(grid, feature, spacing_m, observable)
         self.altitude_m = check_positive("sensor.altitude_m", altitude_m)
         self.fov_deg = check_range("sensor.fov_deg", fov_deg, 1.0, 170.0)
         self.noise_std = check_positive("sensor.noise_std", noise_std)

@@ -274,6 +274,5 @@ def build_mission(cfg: MissionConfig, protocol: ProtocolConfig, root_seed: int,
         interesting_classes=hyper.interesting_classes, n_classes=int(cfg.n_classes),
         signal_var=float(cfg.signal_var), prior_mean=float(cfg.prior_mean),
         protocol=protocol.name, mission_index=int(index), root_seed=int(root_seed),
-        terrain=desc)
-    return Mission(spec, np.asarray(field).ravel(),
-                   valid=None if valid is None else np.asarray(valid).ravel())
+        terrain=desc, observable=None if valid is None else np.asarray(valid).ravel())
+    return Mission(spec, np.asarray(field).ravel(), valid=spec.observable)
