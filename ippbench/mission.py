@@ -125,6 +125,11 @@ class MissionSpec:
         return self.actions.n_actions
 
     @property
+    def move_lengths_m(self) -> np.ndarray:
+        """Length of every action's segment in metres, shape ``(A,)``."""
+        return np.hypot(*self.actions.moves.T) * self.lattice.spacing_m
+
+    @property
     def f_th_encoded(self) -> float:
         """``f_th`` as the unified state encodes it: ``1 − |F_I|/K`` for discrete missions."""
         if self.feature == "continuous":
@@ -209,6 +214,8 @@ class PlanningContext:
         valid_mask: Valid actions now, shape ``(A,)``, bool.
         step: Number of actions executed so far.
         sensor: The mission's sensor, for :meth:`sites` of hypothetical moves.
+        carry_m: Metres flown since the sensor's last capture (it captures every
+            ``spacing_m`` of path, the spacing carried across moves: :mod:`ippbench.sensors`).
     """
 
     spec: MissionSpec
@@ -218,6 +225,7 @@ class PlanningContext:
     valid_mask: np.ndarray
     step: int
     sensor: Sensor
+    carry_m: float = 0.0
 
     @property
     def action_costs_s(self) -> np.ndarray:
@@ -228,11 +236,21 @@ class PlanningContext:
     def position_m(self) -> np.ndarray:
         return self.spec.lattice.position_m(self.position)
 
-    def sites(self, action: int, origin: tuple[int, int] | np.ndarray | None = None) -> Sites:
-        """Measurement sites of ``action`` taken from ``origin`` (default: current pose)."""
+    def sites(self, action: int, origin: tuple[int, int] | np.ndarray | None = None,
+              carry_m: float | None = None) -> Sites:
+        """Measurement sites of ``action`` taken from ``origin`` (default: current pose) with
+        ``carry_m`` metres flown since the last capture (default: :attr:`carry_m`, the
+        current pose's; a look-ahead passes the carry it reached, :meth:`carry_after`)."""
         i, j = self.position if origin is None else origin
+        carry = self.carry_m if carry_m is None else carry_m
         return self.sensor.lattice_sites(self.spec.lattice, self.spec.actions, (int(i), int(j)),
-                                         int(action))
+                                         int(action), carry)
+
+    def carry_after(self, action, carry_m: float | None = None):
+        """The carry after flying ``action`` (an index, or an array of them) with
+        ``carry_m`` (default: :attr:`carry_m`)."""
+        carry = self.carry_m if carry_m is None else carry_m
+        return self.sensor.carry_after(self.spec.move_lengths_m[action], carry)
 
 
 @dataclass(frozen=True)
@@ -297,6 +315,7 @@ class Mission:
         self.position = tuple(int(v) for v in self.spec.start)
         self.budget_left_s = float(self.spec.budget_s)
         self.steps = 0
+        self.carry_m = 0.0
         return self.context()
 
     @property
@@ -314,7 +333,7 @@ class Mission:
         mask = self.valid_mask()
         mask.flags.writeable = False
         return PlanningContext(self.spec, self.belief, self.position, self.budget_left_s, mask,
-                               self.steps, self.sensor)
+                               self.steps, self.sensor, self.carry_m)
 
     def step(self, action: int, on_capture: Callable[[float], None] | None = None
              ) -> StepOutcome:
@@ -333,7 +352,8 @@ class Mission:
                              f"{self.budget_left_s:.2f} s left")
         lat = self.spec.lattice
         dest = self.spec.destination(self.position, a)
-        sites = self.sensor.sites(lat.position_m(self.position), lat.position_m(dest))
+        sites = self.sensor.sites(lat.position_m(self.position), lat.position_m(dest),
+                                  self.carry_m)
         meas = self.sensor.read(sites, self.truth, self._rng)
         cost = float(self.spec.action_costs_s[a])
         t0 = self.budget_used_s
@@ -350,6 +370,7 @@ class Mission:
         else:
             self.belief.update(meas)
         self.budget_left_s -= cost
+        self.carry_m = float(self.sensor.carry_after(self.spec.move_lengths_m[a], self.carry_m))
         self.position = (int(dest[0]), int(dest[1]))
         self.steps += 1
         return StepOutcome(meas, cost, self.done, capture_times)

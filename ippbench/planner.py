@@ -51,7 +51,7 @@ def tied_best(scores: np.ndarray) -> np.ndarray:
 
 
 def exploration_gains(ctx: PlanningContext, formulation, actions: np.ndarray, view=None,
-                      origin=None) -> np.ndarray:
+                      origin=None, carry_m: float | None = None) -> np.ndarray:
     """The formulation-free worth of each action: the uncertainty its look-ahead removes
     from the whole map, summed over the observable cells (the formulation's own reward
     measure ``H``, unweighted), per second of flight. Shape ``(m,)``.
@@ -63,7 +63,7 @@ def exploration_gains(ctx: PlanningContext, formulation, actions: np.ndarray, vi
     """
     view = ctx.belief if view is None else view
     measure, _ = formulation.reward_terms(view)
-    sites = [ctx.sites(int(a), origin) for a in actions]
+    sites = [ctx.sites(int(a), origin, carry_m) for a in actions]
     path = np.repeat(np.arange(len(sites)), [len(s) for s in sites])
     batch = PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64), len(sites), 1)
     after = view.simulate_paths(batch).step(1)
@@ -75,7 +75,7 @@ def exploration_gains(ctx: PlanningContext, formulation, actions: np.ndarray, vi
 
 
 def break_ties(ctx: PlanningContext, formulation, actions: np.ndarray, scores: np.ndarray,
-               view=None, origin=None) -> int:
+               view=None, origin=None, carry_m: float | None = None) -> int:
     """Index into ``actions`` of the best action by ``scores``, ties broken on principle.
 
     Lexicographic: the formulation's score first; among actions tied at the top (within
@@ -86,12 +86,14 @@ def break_ties(ctx: PlanningContext, formulation, actions: np.ndarray, scores: n
     tied = tied_best(scores)
     if len(tied) == 1:
         return int(tied[0])
-    gains = exploration_gains(ctx, formulation, np.asarray(actions)[tied], view, origin)
+    gains = exploration_gains(ctx, formulation, np.asarray(actions)[tied], view, origin,
+                              carry_m)
     return int(tied[first_best(gains)])
 
 
 def one_step_scores(ctx: PlanningContext, formulation, actions: np.ndarray,
-                    per_cost: bool = True, view=None, origin=None) -> np.ndarray:
+                    per_cost: bool = True, view=None, origin=None,
+                    carry_m: float | None = None) -> np.ndarray:
     """Formulation reward of each action in ``actions`` from ``view`` (default: the belief).
 
     Args:
@@ -101,26 +103,28 @@ def one_step_scores(ctx: PlanningContext, formulation, actions: np.ndarray,
         per_cost: Divide each reward by the action's flight time in seconds.
         view: Belief or look-ahead view to score from.
         origin: Lattice index the actions start from (default: the current pose).
+        carry_m: The sensor's carry there (default: the current pose's,
+            :meth:`~ippbench.mission.PlanningContext.sites`).
 
     Returns:
         Scores, shape ``(m,)``.
     """
     view = ctx.belief if view is None else view
-    scores = one_step_rewards(ctx, formulation, actions, view, origin)
+    scores = one_step_rewards(ctx, formulation, actions, view, origin, carry_m)
     if per_cost:
         scores = scores / ctx.action_costs_s[actions]
     return scores
 
 
 def one_step_rewards(ctx: PlanningContext, formulation, actions: np.ndarray, view,
-                     origin=None) -> np.ndarray:
+                     origin=None, carry_m: float | None = None) -> np.ndarray:
     """Formulation reward of each action in ``actions`` from ``view``, shape ``(m,)``.
 
     All actions are looked ahead in one batch (``simulate_paths`` with one segment per
     path); no view is built, so a planner that needs the view of one chosen action calls
-    ``view.simulate`` for that one.
+    ``view.simulate`` for that one. ``origin`` and ``carry_m`` as in :func:`one_step_scores`.
     """
-    sites = [ctx.sites(int(a), origin) for a in actions]
+    sites = [ctx.sites(int(a), origin, carry_m) for a in actions]
     path = np.repeat(np.arange(len(sites)), [len(s) for s in sites])
     batch = PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64), len(sites), 1)
     return formulation.pair_rewards(view, view.simulate_paths(batch).step(1))

@@ -4,14 +4,17 @@ A sensor first turns a move into measurement *sites* (:class:`Sites`), which dep
 geometry, so planners can simulate them without knowing the terrain. The mission then
 reads the sites against the ground truth with the sensor stream's noise.
 
-**Captures along a segment (both sensors).** How many measurements a planner gets is set
-by the sensor and the distance flown, never by how the planner chops its path into moves:
-a segment of length ``d`` yields ``n = max(1, round(d / spacing_m))`` captures, evenly
-spaced, the last one at the arrival waypoint (:func:`capture_fractions`). The rounding error
-is at most half a capture per segment, in either direction; when the spacing divides the
-lattice spacing (the defaults: 1.25 m samples, 5 m images on a 5 m lattice), two 5 m moves
-and one 10 m move give exactly the same count. Planners' look-aheads call the same
-:meth:`Sensor.sites`, so they simulate exactly what the sensor will do.
+**Captures along the flown path (both sensors).** The sensor captures every ``spacing_m``
+metres of path flown, the spacing carried across segments: a segment of length ``d`` flown
+``c`` metres after the last capture (the *carry*, ``0 <= c < spacing_m``) captures at
+``spacing_m − c, 2·spacing_m − c, …`` metres along it, up to its end, and leaves the carry
+``c + d − n·spacing_m`` (:func:`capture_distances`). Images and samples per metre are then
+the same whatever the direction of the moves (a 7.07 m diagonal does not round to one image
+and a 14.1 m one to three), and how many measurements a planner gets never depends on how it
+chops its path into moves. A mission starts with carry 0, so a move of exactly one spacing
+captures at its arrival. Planners' look-aheads call the same :meth:`Sensor.sites` with the
+carry of the pose they look ahead from (:meth:`Sensor.carry_after`), so they simulate
+exactly what the sensor will do.
 
 * ``point``: noisy point samples ``z = F(x) + ε``, ``ε ~ N(0, σ_n²)``, one per capture.
   ``F(x)`` is the ground-truth value of the map cell containing ``x``.
@@ -53,7 +56,7 @@ class Sites:
         xy: Site coordinates normalised to ``[0, 1]²``, shape ``(m, 2)``.
         noise_var: Measurement noise variance of every site (continuous), shape ``(m,)``;
             zeros for discrete sensors.
-        frac: Fraction of the segment flown when each site was captured, in ``(0, 1]``,
+        frac: Fraction of the segment flown when each site was captured, in ``[0, 1]``,
             shape ``(m,)``; ``None`` means all at arrival (1).
     """
 
@@ -114,15 +117,37 @@ class Measurement:
     values: np.ndarray
 
 
-def capture_fractions(distance_m: float, spacing_m: float) -> np.ndarray:
-    """Where along a segment of ``distance_m`` metres the sensor captures, as fractions.
+#: Slack of the capture rule (m): a capture due within this of a segment's end is taken
+#: at the end, so lengths such as 10.000000001 do not depend on the last bit.
+CAPTURE_TOLERANCE_M = 1e-9
 
-    ``n = max(1, round(d / spacing_m))`` evenly spaced captures, the last at arrival:
-    ``frac = (1..n) / n``, shape ``(n,)``. Half-way cases round up (a 1e-9 nudge keeps
-    floating-point lengths such as 10.000000001 / 5 from depending on the last bit).
-    """
-    n = max(1, round(float(distance_m) / float(spacing_m) + 1e-9))
-    return np.arange(1, n + 1) / n
+
+def capture_count(distance_m, spacing_m: float, carry_m=0.0):
+    """Captures of a segment of ``distance_m`` flown ``carry_m`` after the last capture:
+    ``floor((c + d) / spacing)`` (arrays broadcast)."""
+    total = np.asarray(carry_m, float) + np.asarray(distance_m, float)
+    return np.floor(total / float(spacing_m) + CAPTURE_TOLERANCE_M / float(spacing_m)
+                    ).astype(np.int64)
+
+
+def carry_after(distance_m, spacing_m: float, carry_m=0.0):
+    """The carry (metres flown since the last capture) after a segment of ``distance_m``
+    flown with ``carry_m``: ``c + d − n·spacing``, in ``[0, spacing)`` (arrays broadcast)."""
+    n = capture_count(distance_m, spacing_m, carry_m)
+    left = np.asarray(carry_m, float) + np.asarray(distance_m, float) - n * float(spacing_m)
+    return np.where(left <= CAPTURE_TOLERANCE_M, 0.0, left)  # a capture at the end: 0
+
+
+def capture_distances(distance_m: float, spacing_m: float, carry_m: float = 0.0
+                      ) -> np.ndarray:
+    """Where along a segment of ``distance_m`` metres the sensor captures, in metres from its
+    start, when ``carry_m`` metres have been flown since the last capture: ``k·spacing − c``
+    for ``k = 1..n`` (:func:`capture_count`), shape ``(n,)``; a capture due within
+    :data:`CAPTURE_TOLERANCE_M` of the end is taken at the end."""
+    n = int(capture_count(distance_m, spacing_m, carry_m))
+    d = float(distance_m)
+    at = np.arange(1, n + 1) * float(spacing_m) - float(carry_m)
+    return np.where(d - at <= CAPTURE_TOLERANCE_M, d, at)
 
 
 def flip_probability(altitude_m: float) -> float:
@@ -159,32 +184,48 @@ class Sensor:
         self._cache: dict[tuple[float, ...], Sites] = {}
         self._moves: dict[tuple, Sites] = {}
 
-    def sites(self, from_m: np.ndarray, to_m: np.ndarray) -> Sites:
-        """Sites of the measurements taken while flying ``from_m -> to_m`` (metres)."""
-        key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist())
+    def sites(self, from_m: np.ndarray, to_m: np.ndarray, carry_m: float = 0.0) -> Sites:
+        """Sites of the measurements taken while flying ``from_m -> to_m`` (metres),
+        ``carry_m`` metres after the last capture (see the module docstring)."""
+        key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist(),
+               round(float(carry_m), 9))
         hit = self._cache.get(key)
         if hit is None:  # the scalar form of segments_sites (a tenth of its overhead)
             a, b = np.asarray(from_m, float), np.asarray(to_m, float)
-            frac = capture_fractions(float(np.hypot(*(b - a))), self.spacing_m)
+            d = float(np.hypot(*(b - a)))
+            frac = capture_distances(d, self.spacing_m, carry_m) / d if d > 0 else np.zeros(0)
             hit, _ = self._observed(*self._captures(a + frac[:, None] * (b - a), frac))
             if len(self._cache) < 65536:  # lattice moves repeat; arbitrary waypoints do not
                 self._cache[key] = hit
         return hit
 
-    def lattice_sites(self, lattice, actions, ij: tuple[int, int], action: int) -> Sites:
+    def carry_after(self, distance_m, carry_m=0.0):
+        """The carry after flying ``distance_m`` with ``carry_m`` (:func:`carry_after`)."""
+        return carry_after(distance_m, self.spacing_m, carry_m)
+
+    def lattice_sites(self, lattice, actions, ij: tuple[int, int], action: int,
+                      carry_m: float = 0.0) -> Sites:
         """:meth:`sites` of lattice move ``action`` (of ``actions``) from point ``ij``.
 
         Search planners ask for hundreds of lattice moves per replanning step and every
-        mission of a run flies the same lattice, so the sites of every (point, move) are
-        computed once per sensor geometry in one :meth:`segments_sites` call and shared by
-        all missions of the process; a lookup slices read-only arrays.
+        mission of a run flies the same lattice, so the sites of every (point, move) at
+        carry 0 are computed once per sensor geometry in one :meth:`segments_sites` call and
+        shared by all missions of the process (a lookup slices read-only arrays); other
+        carries are computed on first use and kept per sensor.
         """
-        key = (ij[0], ij[1], action)
+        carry = round(float(carry_m), 9)
+        key = (ij[0], ij[1], action, carry)
         hit = self._moves.get(key)
         if hit is None:
-            table = _lattice_table(self, lattice, actions)
-            hit = table.segment((ij[0] * lattice.n + ij[1]) * actions.n_actions + action)
-            self._moves[key] = hit
+            if carry == 0.0:
+                table = _lattice_table(self, lattice, actions)
+                hit = table.segment((ij[0] * lattice.n + ij[1]) * actions.n_actions + action)
+            else:
+                start = np.array(ij)
+                hit = self.sites(lattice.position_m(start),
+                                 lattice.position_m(start + actions.moves[action]), carry)
+            if len(self._moves) < 262144:
+                self._moves[key] = hit
         return hit
 
     def geometry(self) -> tuple:
@@ -193,12 +234,14 @@ class Sensor:
         return (type(self).__name__, g.size, g.side_m, self.feature, self.spacing_m,
                 getattr(self, "noise_std", None), self._observable_key)
 
-    def segments_sites(self, from_m: np.ndarray, to_m: np.ndarray) -> tuple[Sites, np.ndarray]:
+    def segments_sites(self, from_m: np.ndarray, to_m: np.ndarray,
+                       carry_m: np.ndarray | None = None) -> tuple[Sites, np.ndarray]:
         """Sites of ``S`` segments at once, as :meth:`sites` would give each of them.
 
         Args:
             from_m: Segment starts in metres, shape ``(S, 2)``.
             to_m: Segment ends in metres, shape ``(S, 2)``.
+            carry_m: Each segment's carry, shape ``(S,)``; ``None``: 0 for all.
 
         Returns:
             The sites of all segments concatenated in segment order (each segment's sites
@@ -206,9 +249,13 @@ class Sensor:
         """
         a, b = np.asarray(from_m, float), np.asarray(to_m, float)
         d = np.hypot(b[:, 0] - a[:, 0], b[:, 1] - a[:, 1])
-        n = np.maximum(1, np.rint(d / self.spacing_m + 1e-9)).astype(np.int64)  # as
-        seg = np.repeat(np.arange(len(n)), n)  # capture_fractions, for every segment at once
-        frac = (np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n) + 1) / n[seg]
+        c = np.zeros(len(d)) if carry_m is None else np.asarray(carry_m, float)
+        n = capture_count(d, self.spacing_m, c)  # capture_distances, for every segment
+        seg = np.repeat(np.arange(len(n)), n)
+        k = np.arange(len(seg)) - np.repeat(np.cumsum(n) - n, n) + 1
+        at = k * self.spacing_m - c[seg]
+        dist = np.where(d[seg] - at <= CAPTURE_TOLERANCE_M, d[seg], at)
+        frac = dist / np.where(d[seg] > 0, d[seg], 1.0)
         sites, capture = self._observed(
             *self._captures(a[seg] + frac[:, None] * (b[seg] - a[seg]), frac))
         return sites, seg[capture]

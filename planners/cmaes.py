@@ -73,18 +73,19 @@ class CMAESPlanner(Planner):
     def path_value(self, ctx: PlanningContext, waypoints_m: np.ndarray) -> float:
         """Reward per second of flight along ``waypoints_m`` (shape ``(H, 2)``), truncated to
         the remaining budget."""
-        view, prev = ctx.belief, ctx.position_m
+        view, prev, carry = ctx.belief, ctx.position_m, ctx.carry_m
         total_r, total_t, budget = 0.0, 0.0, ctx.budget_left_s
         for wp in waypoints_m:
-            t = float(self.spec.kinematics.flight_time(float(np.hypot(*(wp - prev)))))
+            d = float(np.hypot(*(wp - prev)))
+            t = float(self.spec.kinematics.flight_time(d))
             if t <= 1e-9:
                 continue
             if not self.spec.fits_budget(total_t + t, budget):
                 break
-            nxt = view.simulate(ctx.sensor.sites(prev, wp))
+            nxt = view.simulate(ctx.sensor.sites(prev, wp, carry))
             total_r += self.formulation.reward(view, nxt)
             total_t += t
-            view, prev = nxt, wp
+            view, prev, carry = nxt, wp, float(ctx.sensor.carry_after(d, carry))
         return total_r / total_t if total_t > 0 else 0.0
 
     def path_values(self, ctx: PlanningContext, paths_m: np.ndarray) -> np.ndarray:
@@ -108,7 +109,14 @@ class CMAESPlanner(Planner):
         total_t = np.where(counted, t, 0.0).sum(axis=1)
         if len(path) == 0:
             return np.zeros(B)
-        sites, seg = ctx.sensor.segments_sites(starts[path, step], paths_m[path, step])
+        # the sensor's carry at the start of every segment, flown in order along its path
+        carry = np.empty((B, H))
+        c = np.full(B, float(ctx.carry_m))
+        for k in range(H):
+            carry[:, k] = c
+            c = np.where(counted[:, k], ctx.sensor.carry_after(d[:, k], c), c)
+        sites, seg = ctx.sensor.segments_sites(starts[path, step], paths_m[path, step],
+                                               carry[path, step])
         states = ctx.belief.simulate_paths(PathSites(sites, path[seg], step[seg], B, H))
         r = self.formulation.pair_rewards(states.step(slice(None, -1)),
                                           states.step(slice(1, None))).sum(axis=1)
@@ -158,13 +166,15 @@ class CMAESPlanner(Planner):
         """Sequential greedy lattice path of up to ``horizon`` waypoints, shape ``(H, 2)``."""
         spec, view = self.spec, ctx.belief
         pos, budget, pts = np.asarray(ctx.position), ctx.budget_left_s, []
+        carry = ctx.carry_m
         for _ in range(int(self.params.horizon)):
             valid = np.flatnonzero(spec.valid_mask(pos, budget))
             if len(valid) == 0:
                 break
-            scores = one_step_scores(ctx, self.formulation, valid, True, view, pos)
-            a = int(valid[break_ties(ctx, self.formulation, valid, scores, view, pos)])
-            view = view.simulate(ctx.sites(a, pos))
+            scores = one_step_scores(ctx, self.formulation, valid, True, view, pos, carry)
+            a = int(valid[break_ties(ctx, self.formulation, valid, scores, view, pos, carry)])
+            view = view.simulate(ctx.sites(a, pos, carry))
+            carry = float(ctx.carry_after(a, carry))
             budget -= float(spec.action_costs_s[a])
             pos = spec.destination(pos, a)
             pts.append(spec.lattice.position_m(pos))

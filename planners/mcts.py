@@ -86,6 +86,7 @@ class Node:
     depth: int = 0  # tree depth (root 0); a node at the horizon needs no view
     # action -> (view, objective value, reward rate), computed once per node
     scores: dict[int, tuple[object, float, float]] | None = None
+    carry_m: float = 0.0  # metres flown since the sensor's last capture (ctx.carry_after)
 
     @property
     def q(self) -> float:
@@ -144,9 +145,9 @@ class MCTSPlanner(Planner):
         check_objective(p.objective, p.opportunity)
 
     # --- tree mechanics --------------------------------------------------------------------
-    def _node(self, view, position: np.ndarray, budget: float) -> Node:
+    def _node(self, view, position: np.ndarray, budget: float, carry_m: float) -> Node:
         valid = np.flatnonzero(self.spec.valid_mask(position, budget))
-        return Node(view, position, budget, valid)
+        return Node(view, position, budget, valid, carry_m=carry_m)
 
     def _value(self, reward, actions, budget_before):
         """Objective value of the formulation ``reward`` of ``actions`` taken with
@@ -155,7 +156,7 @@ class MCTSPlanner(Planner):
                            budget_before, self._b0)
 
     def _edge(self, ctx: PlanningContext, node: Node, a: int) -> tuple[object, float]:
-        view = node.view.simulate(ctx.sites(a, node.position))
+        view = node.view.simulate(ctx.sites(a, node.position, node.carry_m))
         r = self.formulation.reward(node.view, view)
         return view, float(self._value(r, a, node.budget_left_s))
 
@@ -188,10 +189,10 @@ class MCTSPlanner(Planner):
         if node.scores is None:
             if node.depth == int(self.params.depth) - 1:
                 r = one_step_rewards(ctx, self.formulation, node.valid, node.view,
-                                     node.position)
+                                     node.position, node.carry_m)
                 views = [None] * len(node.valid)
             else:
-                sites = [ctx.sites(int(a), node.position) for a in node.valid]
+                sites = [ctx.sites(int(a), node.position, node.carry_m) for a in node.valid]
                 views = node.view.simulate_many(sites)
                 r = self.formulation.rewards(node.view, views)
             value = self._value(r, node.valid, node.budget_left_s)
@@ -202,7 +203,8 @@ class MCTSPlanner(Planner):
 
     def _child(self, node: Node, a: int, view, reward: float) -> Node:
         child = self._node(view, self.spec.destination(node.position, a),
-                           node.budget_left_s - float(self.spec.action_costs_s[a]))
+                           node.budget_left_s - float(self.spec.action_costs_s[a]),
+                           float(self._ctx.carry_after(a, node.carry_m)))
         child.reward, child.depth = reward, node.depth + 1
         node.children[a] = child
         return child
@@ -236,14 +238,14 @@ class MCTSPlanner(Planner):
         replanning time, because a greedy rollout step costs a look-ahead of every valid
         action. At the default depth 2 a rollout is at most one move.
         """
-        view, pos, budget = node.view, node.position, node.budget_left_s
+        view, pos, budget, carry = node.view, node.position, node.budget_left_s, node.carry_m
         total, disc = 0.0, 1.0
         for k in range(steps):
             # the first step leaves from the tree node itself, so scores computed for it
             # here serve its expansions later
             probe = node if k == 0 else Node(view, pos, budget,
                                              np.flatnonzero(self.spec.valid_mask(pos, budget)),
-                                             depth=node.depth + k)
+                                             depth=node.depth + k, carry_m=carry)
             valid = probe.valid
             if len(valid) == 0:
                 break
@@ -264,6 +266,7 @@ class MCTSPlanner(Planner):
             disc *= self.params.gamma
             pos = self.spec.destination(pos, a)
             budget -= float(self.spec.action_costs_s[a])
+            carry = float(ctx.carry_after(a, carry))
         else:
             total += disc * self._terminal(budget)
         return total
@@ -292,7 +295,8 @@ class MCTSPlanner(Planner):
             nd.best = max(nd.best, ret)
 
     def plan(self, ctx: PlanningContext) -> int:
-        root = self._node(ctx.belief, np.asarray(ctx.position), ctx.budget_left_s)
+        self._ctx = ctx
+        root = self._node(ctx.belief, np.asarray(ctx.position), ctx.budget_left_s, ctx.carry_m)
         root.valid = np.flatnonzero(ctx.valid_mask)
         if len(root.valid) == 1:
             return int(root.valid[0])

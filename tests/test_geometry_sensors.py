@@ -18,7 +18,9 @@ from ippbench.sensors import (
     CameraSensor,
     PointSensor,
     Sites,
-    capture_fractions,
+    capture_count,
+    capture_distances,
+    carry_after,
     confusion_matrix,
     flip_probability,
 )
@@ -189,12 +191,16 @@ def test_point_sensor_samples_along_segment():
     np.testing.assert_allclose(xy_m, [[4, 2], [6, 2], [8, 2], [10, 2]])
     np.testing.assert_array_equal(sites.cells, g.cell_of(xy_m))
     np.testing.assert_allclose(sites.noise_var, 0.01)
-    # diagonal 4√2 = 5.657 m: round(2.83) = 3 samples, 1.886 m apart
+    # diagonal 4√2 = 5.657 m: samples every 2 m of path, at 2 and 4 m (1.657 m carried)
     sites = s.sites(np.array([2.0, 2.0]), np.array([6.0, 6.0]))
-    assert len(sites) == 3
+    assert len(sites) == 2
     gaps = np.hypot(*np.diff(np.vstack([[2.0, 2.0], sites.xy * 20.0]), axis=0).T)
-    np.testing.assert_allclose(gaps, 4 * np.sqrt(2) / 3)
-    np.testing.assert_allclose(sites.xy[-1] * 20.0, [6.0, 6.0])
+    np.testing.assert_allclose(gaps, 2.0)
+    assert s.carry_after(4 * np.sqrt(2)) == pytest.approx(4 * np.sqrt(2) - 4, abs=1e-12)
+    # the same diagonal flown 1.657 m after a sample: at 0.343, 2.343 and 4.343 m
+    sites = s.sites(np.array([2.0, 2.0]), np.array([6.0, 6.0]), 4 * np.sqrt(2) - 4)
+    assert len(sites) == 3
+    np.testing.assert_allclose(sites.xy[-1] * 20.0, 2.0 + (10 - 4 * np.sqrt(2)) / np.sqrt(2))
     # a distance that is an exact multiple of the spacing: 4 m / 2 m -> 2 samples, not 3
     assert len(s.sites(np.array([2.0, 2.0]), np.array([2.0, 6.0]))) == 2
     # 4.4 m / 2 m = 2.2 -> round -> 2 samples 2.2 m apart (the old ceil rule took 3)
@@ -206,17 +212,37 @@ def test_point_sensor_samples_along_segment():
     np.testing.assert_allclose(sites.xy * 20.0, [[2.5, 2.0]])
 
 
-@pytest.mark.parametrize(("d", "fracs"), [
-    (5.0, [1.0]),  # 5 m / 5 m = 1 -> one capture, on arrival
-    (10.0, [0.5, 1.0]),  # 2 -> half-way and arrival
-    (5 * np.sqrt(2), [1.0]),  # 7.07 m: 1.41 -> 1 (a diagonal lattice step)
-    (5 * np.sqrt(5), [0.5, 1.0]),  # 11.18 m (knight's move): 2.24 -> 2
-    (15.0, [1 / 3, 2 / 3, 1.0]),  # 3
-    (1.0, [1.0]),  # 0.2 -> at least one capture
-    (0.0, [1.0]),
+@pytest.mark.parametrize(("d", "carry", "where", "left"), [
+    (5.0, 0.0, [5.0], 0.0),  # one spacing from a capture: one capture, on arrival
+    (10.0, 0.0, [5.0, 10.0], 0.0),
+    (5 * np.sqrt(2), 0.0, [5.0], 5 * np.sqrt(2) - 5),  # 7.07 m diagonal: one, 2.07 m left
+    (5 * np.sqrt(2), 10 - 5 * np.sqrt(2), [5 * np.sqrt(2) - 5, 5 * np.sqrt(2)], 0.0),
+    (5 * np.sqrt(5), 0.0, [5.0, 10.0], 5 * np.sqrt(5) - 10),  # 11.18 m knight's move
+    (15.0, 0.0, [5.0, 10.0, 15.0], 0.0),
+    (1.0, 0.0, [], 1.0),  # too short to reach the next capture
+    (1.0, 4.5, [0.5], 0.5),
+    (0.0, 0.0, [], 0.0),
+    (10.0000000005, 0.0, [5.0, 10.0000000005], 0.0),  # within the tolerance of the end
 ])
-def test_capture_fractions_hand(d, fracs):
-    np.testing.assert_allclose(capture_fractions(d, 5.0), fracs, atol=1e-12)
+def test_capture_distances_hand(d, carry, where, left):
+    np.testing.assert_allclose(capture_distances(d, 5.0, carry), where, atol=1e-12)
+    assert capture_count(d, 5.0, carry) == len(where)
+    assert carry_after(d, 5.0, carry) == pytest.approx(left, abs=1e-9)
+
+
+@pytest.mark.parametrize("move", [(0, 1), (1, 1), (1, 2), (2, 2)], ids=str)
+def test_images_per_metre_do_not_depend_on_the_move_direction(move):
+    # fly 40 equal moves from the corner of a 5 m lattice: the camera (5 m spacing) takes
+    # floor(total length / 5 m) images whatever the direction, where a per-segment
+    # round(d / 5 m) gave a 7.07 m diagonal 1 image (1.41 due) and a 14.1 m one 3 (2.83)
+    sensor = _camera(spacing_m=5.0, grid=Grid(1000.0, 16), altitude_m=10.0)
+    step = np.array(move, float) * 5.0
+    carry, images = 0.0, 0
+    for k in range(40):
+        s = sensor.sites(k * step, (k + 1) * step, carry)
+        images += len(np.unique(s.frac))
+        carry = float(sensor.carry_after(np.hypot(*step), carry))
+    assert images == int(40 * np.hypot(*step) / 5.0 + 1e-9)
 
 
 def _point(spacing_m: float) -> PointSensor:
@@ -252,18 +278,20 @@ def test_segments_sites_equal_sites_of_each_segment(make):
     a = rng.uniform(0, 50, (40, 2))
     b = np.where(rng.random((40, 1)) < 0.2, a, rng.uniform(0, 50, (40, 2)))  # some d = 0
     b[:5] = a[:5] + np.array([[5.0, 0.0], [10.0, 0.0], [0.0, 6.25], [3.125, 0.0], [2.5, 2.5]])
-    sites, seg = sensor.segments_sites(a, b)
-    assert np.all(np.diff(seg) >= 0) and seg[-1] == 39
+    carry = rng.uniform(0, sensor.spacing_m, 40)
+    carry[:3] = 0.0
+    sites, seg = sensor.segments_sites(a, b, carry)
+    assert np.all(np.diff(seg) >= 0)
     for i in range(40):
-        one = sensor.sites(a[i], b[i])
+        one = sensor.sites(a[i], b[i], carry[i])
         got = sites.select(seg == i)
         np.testing.assert_array_equal(got.cells, one.cells)
         np.testing.assert_array_equal(got.xy, one.xy)
         np.testing.assert_array_equal(got.frac, one.frac)
         np.testing.assert_array_equal(got.noise_var, one.noise_var)
-        # and the count rule of capture_fractions
-        assert len(np.unique(got.frac)) == len(capture_fractions(np.hypot(*(b[i] - a[i])),
-                                                                  sensor.spacing_m))
+        # and the count rule of capture_count
+        assert len(np.unique(got.frac)) == capture_count(np.hypot(*(b[i] - a[i])),
+                                                         sensor.spacing_m, carry[i])
 
 
 @pytest.mark.parametrize("make", [
@@ -306,18 +334,21 @@ def test_camera_footprint_cells():
     assert cam.footprint_side_m == pytest.approx(8 * np.tan(np.pi / 6), abs=1e-12)
     np.testing.assert_array_equal(cam.footprint(np.array([2.0, 2.0])),
                                   [0, 1, 2, 12, 13, 14, 24, 25, 26])
-    # a 4 m move at 5 m spacing: round(0.8) -> 1 image, on arrival
-    sites = cam.sites(np.array([6.0, 2.0]), np.array([2.0, 2.0]))
+    # a 4 m move at 5 m spacing from a capture: no image; flown 1 m after one: one image,
+    # on arrival
+    assert len(cam.sites(np.array([6.0, 2.0]), np.array([2.0, 2.0]))) == 0
+    sites = cam.sites(np.array([6.0, 2.0]), np.array([2.0, 2.0]), 1.0)
     np.testing.assert_array_equal(np.sort(sites.cells), [0, 1, 2, 12, 13, 14, 24, 25, 26])
     np.testing.assert_allclose(sites.xy, Grid(20.0, 12).centres[sites.cells])
     np.testing.assert_array_equal(sites.noise_var, 0.0)
     np.testing.assert_array_equal(sites.frac, 1.0)
     # below (10, 10): centres 9.167, 10.833 (0.833 away) yes, 7.5/12.5 (2.5 away) no -> 2×2
     assert len(cam.footprint(np.array([10.0, 10.0]))) == 4
-    assert len(cam.sites(np.array([10.0, 6.0]), np.array([10.0, 10.0]))) == 4
+    assert len(cam.sites(np.array([10.0, 6.0]), np.array([10.0, 10.0]), 1.0)) == 4
     # continuous camera: noise variance σ² at every site
     cont = _camera("continuous", noise_std=0.2)
-    np.testing.assert_allclose(cont.sites(np.zeros(2), np.array([2.0, 2.0])).noise_var, 0.04)
+    np.testing.assert_allclose(cont.sites(np.zeros(2), np.array([2.0, 2.0]), 3.0).noise_var,
+                               0.04)
 
 
 @pytest.mark.parametrize("altitude_m", [0.5, 4.0, 9.0])
@@ -344,7 +375,7 @@ def test_camera_footprint_smaller_than_cell_uses_cell_below():
     # 0.5 m altitude: half side 0.289 m; nearest centre to (2, 2) is 0.5 m away per axis
     cam = _camera(altitude_m=0.5)
     np.testing.assert_array_equal(cam.footprint(np.array([2.0, 2.0])), [13])
-    sites = cam.sites(np.array([2.0, 0.0]), np.array([2.0, 2.0]))  # 2 m: one image
+    sites = cam.sites(np.array([2.0, 0.0]), np.array([2.0, 2.0]), 3.0)  # the 5 m mark
     np.testing.assert_array_equal(sites.cells, [13])  # floor(2/1.667) = 1 -> 1·12 + 1
 
 
