@@ -203,12 +203,13 @@ def test_point_sensor_samples_along_segment():
     np.testing.assert_allclose(sites.xy[-1] * 20.0, 2.0 + (10 - 4 * np.sqrt(2)) / np.sqrt(2))
     # a distance that is an exact multiple of the spacing: 4 m / 2 m -> 2 samples, not 3
     assert len(s.sites(np.array([2.0, 2.0]), np.array([2.0, 6.0]))) == 2
-    # 4.4 m / 2 m = 2.2 -> round -> 2 samples 2.2 m apart (the old ceil rule took 3)
+    # 4.4 m: samples at 2 and 4 m, 0.4 m carried to the next move
     sites = s.sites(np.array([2.0, 2.0]), np.array([6.4, 2.0]))
-    np.testing.assert_allclose(sites.xy * 20.0, [[4.2, 2.0], [6.4, 2.0]])
-    np.testing.assert_allclose(sites.frac, [0.5, 1.0])
-    # a segment shorter than half the spacing still gets its one sample at arrival
-    sites = s.sites(np.array([2.0, 2.0]), np.array([2.5, 2.0]))
+    np.testing.assert_allclose(sites.xy * 20.0, [[4.0, 2.0], [6.0, 2.0]])
+    np.testing.assert_allclose(sites.frac, [2 / 4.4, 4 / 4.4])
+    # a segment shorter than the spacing left to the next sample gets none
+    assert len(s.sites(np.array([2.0, 2.0]), np.array([2.5, 2.0]))) == 0
+    sites = s.sites(np.array([2.0, 2.0]), np.array([2.5, 2.0]), 1.5)
     np.testing.assert_allclose(sites.xy * 20.0, [[2.5, 2.0]])
 
 

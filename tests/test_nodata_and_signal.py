@@ -197,3 +197,24 @@ def test_run_episode_zero_reward_flag_matches_a_direct_look_ahead():
     res = run_episode(mission, registry.make("greedy"), form, 1, 2)
     assert all(r["zero_reward"] is False for r in res.steps)
     assert res.summary["zero_reward_steps"] == 0
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_look_ahead_sites_are_what_the_mission_measures_with_the_carry(feature):
+    # fly random valid moves: at every step the context's sites of the chosen move (at the
+    # pose's carry) are exactly the sites the mission measures, and the captures over the
+    # whole mission are one per spacing of path flown
+    mission = small_mission(feature, index=3)
+    ctx = mission.reset(seed=0)
+    rng = np.random.default_rng(1)
+    flown, captures = 0.0, 0
+    while not mission.done:
+        a = int(rng.choice(np.flatnonzero(ctx.valid_mask)))
+        want = ctx.sites(a)
+        out = mission.step(a)
+        np.testing.assert_array_equal(out.measurement.sites.cells, want.cells)
+        np.testing.assert_array_equal(out.measurement.sites.frac, want.frac)
+        flown += float(mission.spec.move_lengths_m[a])
+        captures += len(np.unique(want.frac))
+        ctx = mission.context()
+    assert captures == int(flown / mission.sensor.spacing_m + 1e-9)
