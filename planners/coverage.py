@@ -7,8 +7,11 @@ direction whose whole flight (approach from the start included) is cheapest. The
 spacing comes from the sensor, as a survey pilot would set it: the widest lattice multiple
 that leaves no gap between adjacent lanes' footprints, ``s = max(1, floor(w / spacing))``
 with ``w = 2 h tan(FoV/2)`` the camera footprint side (an 11.5 m footprint on a 5 m
-lattice gives 10 m lanes); a point sensor has no footprint width, so its lanes are one
-lattice step apart (the finest survey the action lattice can fly). The pattern is flown
+lattice gives 10 m lanes). A point sensor has no footprint width to set ``s`` by, so its
+lanes are the densest whose whole flight fits the budget: a survey pilot with a point
+sensor plans the pattern that covers the whole terrain once in the flight time available,
+as densely as that time allows (the finest lattice lanes would spend the budget on a strip
+of the terrain and leave the rest unseen). The pattern is flown
 until the budget is spent (restarted if it ends early), so a lawnmower that cannot cover
 the terrain in time covers what it can; lanes are flown in full-length moves
 (:func:`lane_waypoints`). ``lane_spacing_steps`` sets ``s`` explicitly;
@@ -89,13 +92,15 @@ class CoveragePlanner(Planner):
     """Lawnmower coverage with lanes from the sensor footprint, flown until the budget ends."""
 
     name = "coverage"
-    version = 2
+    version = 3
 
     @dataclass
     class Params:
         """Coverage hyperparameters."""
 
-        lane_spacing_steps: int | None = None  # None: from the sensor footprint
+        # None: from the sensor (camera: its footprint; point: the densest pattern whose
+        # whole flight fits the budget)
+        lane_spacing_steps: int | None = None
         fit_budget: bool = False  # densest pattern whose whole flight fits the budget
 
     def validate_params(self) -> None:
@@ -110,7 +115,9 @@ class CoveragePlanner(Planner):
     def reset(self, spec: MissionSpec, formulation, rng: np.random.Generator) -> None:
         super().reset(spec, formulation, rng)
         n = spec.lattice.n
-        if self.params.fit_budget:
+        fit = self.params.fit_budget or (self.params.lane_spacing_steps is None
+                                         and spec.sensor.kind == "point")
+        if fit:
             spacings = list(range(1, max(n, 2)))
         else:
             spacings = [self.params.lane_spacing_steps or footprint_lane_steps(spec)]
