@@ -130,7 +130,31 @@ def run_one(variant: Variant, mission_name: str, protocol_name: str, seed: int,
         v = mission.valid
         out["field_rmse"] = float(np.sqrt(np.mean((mean[v] - truth[v]) ** 2)))
         out["field_prior_rmse"] = float(np.sqrt(np.mean((spec.prior_mean - truth[v]) ** 2)))
+        zf = (truth[v] - mean[v]) / np.sqrt(var[v])
+        out["field_z2_sum"], out["field_z_n"] = float(np.sum(zf**2)), int(v.sum())
+    else:
+        # the ROI-only scores the harness reported before mIoU / F1 counted false positives
+        # outside the ROI (kept here to show the difference on the same flights)
+        truth, pred = mission.truth, np.argmax(mission.belief.probs, axis=1)
+        roi = metrics.roi_discrete(truth, np.array(spec.interesting_classes)) & mission.valid
+        labels = np.unique(truth[roi]).astype(np.int64)
+        out["miou_roi_only"] = metrics.miou(pred, truth, roi, spec.n_classes, labels)
+        out["f1_roi_only"] = metrics.f1(pred, truth, roi, spec.n_classes, labels)
     return out
+
+
+#: How to read the map tables (printed once, above them).
+MAP_NOTE = (
+    "Reading the map tables: *beats prior* is the share of missions whose final map has a "
+    "lower RMSE than the prior mean, on the true ROI and (*field*) over every valid cell; "
+    "*z RMS* is the RMS of the standardised errors (F − μ)/σ of the final map, on the ROI "
+    "and over the field (≈ 1: the map's confidence is right; > 1: over-confident). The ROI "
+    "is chosen by the truth (values ≥ f_th), so its cells sit in the upper tail of the "
+    "prior: where the ROI's values lie near the prior mean the prior is already close there "
+    "and a map that has not flown over them cannot beat it, while over the whole field the "
+    "sampled cells pull the RMSE well below the prior's. Continuous tables count point "
+    "samples, discrete tables camera images, per metre flown (one per sensor spacing of "
+    "path, whatever the direction of the moves).\n")
 
 
 def run_all(tasks: list[tuple], jobs: int) -> list[dict]:
@@ -148,9 +172,9 @@ def _mean(rows: list[dict], key: str) -> float:
 def map_table(rows: list[dict], mission: str, protocol: str) -> str:
     """Continuous: does the map learn the field, and what does each planner measure."""
     head = ("| planner | RMSE prior | RMSE final | final/prior | beats prior | MLL prior | "
-            "MLL final | z RMS | field final/prior | field beats prior | samples | steps | "
-            "II ×100 | empty ROI |")
-    lines = [head, "|" + "---|" * 14]
+            "MLL final | z RMS | field final/prior | field beats prior | field z RMS | "
+            "samples | samples/m | steps | II ×100 | empty ROI |")
+    lines = [head, "|" + "---|" * 16]
     for v in MAP_VARIANTS:
         every = _by(rows, label=v.label, mission=mission, protocol=protocol)
         r = [x for x in every if x["roi_cells"] > 0]  # an empty ROI scores nothing
@@ -160,27 +184,41 @@ def map_table(rows: list[dict], mission: str, protocol: str) -> str:
         fp = np.array([x["field_prior_rmse"] for x in every])
         ff = np.array([x["field_rmse"] for x in every])
         z = np.sqrt(sum(x["z2_sum"] for x in r) / sum(x["z_n"] for x in r))
+        zf = np.sqrt(sum(x["field_z2_sum"] for x in every) / sum(x["field_z_n"] for x in every))
         lines.append(f"| {v.label} | {prior.mean():.3f} | {final.mean():.3f} | "
                      f"{final.mean() / prior.mean():.2f} | {np.mean(final < prior):.0%} | "
                      f"{_mean(r, 'prior_mll'):.3f} | {_mean(r, 'mll'):.3f} | {z:.2f} | "
-                     f"{ff.mean() / fp.mean():.2f} | {np.mean(ff < fp):.0%} | "
-                     f"{_mean(every, 'n_measurements'):.1f} | {_mean(every, 'n_steps'):.1f} | "
+                     f"{ff.mean() / fp.mean():.2f} | {np.mean(ff < fp):.0%} | {zf:.2f} | "
+                     f"{_mean(every, 'n_measurements'):.1f} | {_per_metre(every)} | "
+                     f"{_mean(every, 'n_steps'):.1f} | "
                      f"{100 * _mean(r, 'ii'):.2f} | {len(every) - len(r)} |")
     return "\n".join(lines)
 
 
+def _per_metre(rows: list[dict]) -> str:
+    """Measurements per metre flown, pooled over ``rows``."""
+    flown = sum(x["flown_m"] for x in rows)
+    return f"{sum(x['n_measurements'] for x in rows) / flown:.3f}" if flown else "-"
+
+
 def class_table(rows: list[dict], mission: str, protocol: str) -> str:
-    """Discrete: what each planner images and how far mIoU / F1 move from the prior."""
-    lines = ["| planner | images | steps | mIoU prior | mIoU final | F1 prior | F1 final | "
-             "II ×100 |", "|" + "---|" * 8]  # discrete synthetic fields hold every class
+    """Discrete: what each planner images and how far mIoU / F1 move from the prior.
+
+    mIoU / F1 count every valid cell (false positives outside the ROI cost); the ROI-only
+    columns are the scores of the same final maps on the true ROI alone, for comparison.
+    """
+    lines = ["| planner | images | images/m | steps | mIoU prior | mIoU final | "
+             "mIoU final (ROI only) | F1 prior | F1 final | F1 final (ROI only) | II ×100 |",
+             "|" + "---|" * 11]  # discrete synthetic fields hold every class
     for v in MAP_VARIANTS:
         r = _by(rows, label=v.label, mission=mission, protocol=protocol)
         if not r:
             continue
-        lines.append(f"| {v.label} | {_mean(r, 'n_measurements'):.1f} | "
+        lines.append(f"| {v.label} | {_mean(r, 'n_measurements'):.1f} | {_per_metre(r)} | "
                      f"{_mean(r, 'n_steps'):.1f} | {100 * _mean(r, 'prior_miou'):.1f} | "
-                     f"{100 * _mean(r, 'miou'):.1f} | {100 * _mean(r, 'prior_f1'):.1f} | "
-                     f"{100 * _mean(r, 'f1'):.1f} | {100 * _mean(r, 'ii'):.2f} |")
+                     f"{100 * _mean(r, 'miou'):.1f} | {100 * _mean(r, 'miou_roi_only'):.1f} | "
+                     f"{100 * _mean(r, 'prior_f1'):.1f} | {100 * _mean(r, 'f1'):.1f} | "
+                     f"{100 * _mean(r, 'f1_roi_only'):.1f} | {100 * _mean(r, 'ii'):.2f} |")
     return "\n".join(lines)
 
 
@@ -250,6 +288,7 @@ def main(argv: list[str] | None = None) -> str:
              f"{' with ' + ', '.join(overrides) if overrides else ''}; "
              f"{len(tasks)} episodes in {wall:.0f} s. Command: `python benchmarks/"
              f"calibration.py {' '.join(argv if argv is not None else sys.argv[1:])}`.\n"]
+    parts.append(MAP_NOTE)
     for mission, protocol in CELLS:
         table = map_table if mission == "continuous" else class_table
         parts.append(f"## {mission} {protocol}\n\n{table(rows, mission, protocol)}\n")

@@ -131,7 +131,7 @@ def run_episode(mission: Mission, planner, formulation,
     def on_capture(budget_used_s: float) -> None:
         captures.append((budget_used_s, recorder.unc(mission.belief)))
 
-    n_measurements = 0
+    n_measurements, flown_m = 0, 0.0
     while not mission.done:
         no_signal = gives_no_signal(ctx, formulation)  # before plan(): not in its time
         t0 = time.perf_counter()
@@ -143,6 +143,7 @@ def run_episode(mission: Mission, planner, formulation,
             raise PlannerError(f"planner {planner.id} returned invalid action {action!r} at "
                                f"step {ctx.step} (valid: {np.flatnonzero(ctx.valid_mask)})")
         captures.clear()
+        flown_m += float(mission.spec.move_lengths_m[int(action)])
         outcome = mission.step(int(action), on_capture if hold else None)
         curve.extend(captures)
         n_measurements += len(outcome.capture_times_s) if hold \
@@ -168,6 +169,7 @@ def run_episode(mission: Mission, planner, formulation,
         "replan_time_mean_s": float(np.mean(times)) if len(times) else float("nan"),
         "n_steps": len(rows) - 1,
         "n_measurements": n_measurements,
+        "flown_m": flown_m,
         "zero_reward_steps": int(sum(r["zero_reward"] for r in rows[1:])),
         "roi_cells": int(recorder.roi.sum()),
         "budget_used_s": float(final["budget_used_s"]),

@@ -51,7 +51,7 @@ EPISODE_COLUMNS = (*RUN_KEYS, "mission_index", "f_th", "l_gp", "interesting_clas
                    "terrain", "start_row", "start_col", "ii", "unc", "rmse", "mll", "miou",
                    "f1", "prior_rmse", "prior_mll", "prior_miou", "prior_f1",
                    "replan_time_median_s", "replan_time_mean_s", "n_steps",
-                   "n_measurements", "zero_reward_steps", "roi_cells",
+                   "n_measurements", "flown_m", "zero_reward_steps", "roi_cells",
                    "budget_used_s", "budget_s")
 STEP_COLUMNS = (*RUN_KEYS, "mission_index", "step", "budget_used_s", "unc", "rmse", "mll",
                 "miou", "f1", "replan_time_s", "action", "row", "col", "zero_reward",
