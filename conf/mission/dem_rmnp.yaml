@@ -26,7 +26,7 @@ terrain:
   augment: false
 # Map prior from the field distribution: the mean and variance of the normalised elevation
 # pooled over the valid map cells of 300 random windows (root seed 1000, never an
-# evaluation seed): `python benchmarks/raster_priors.py dem_rmnp` prints 0.465 and 0.0320.
+# evaluation seed): `ippbench data prior dem_rmnp` prints 0.465 and 0.0320.
 # The same script fits a Matérn-3/2 l ~ 0.17 of the side to the windows' correlogram,
 # shorter than the Static l_GP = 0.35 the protocol fixes: the map is over-smooth here,
 # a real-terrain mismatch the benchmark keeps (as for dem_jacksboro, l ~ 0.13).

@@ -33,7 +33,7 @@ terrain:
   augment: false
 # Map prior from the field distribution: the mean and variance of the normalised NDVI
 # pooled over the valid map cells of 300 random windows (root seed 1000, never an
-# evaluation seed): `python benchmarks/raster_priors.py ndvi_raleigh` prints 0.520 and 0.0381.
+# evaluation seed): `ippbench data prior ndvi_raleigh` prints 0.520 and 0.0381.
 # The same script fits a Matérn-3/2 l ~ 0.07 of the side to the windows' correlogram,
 # shorter than the Static l_GP = 0.35 the protocol fixes: the map is over-smooth here,
 # a real-terrain mismatch the benchmark keeps (as for dem_jacksboro, l ~ 0.13).
