@@ -78,6 +78,16 @@ class MetricRecorder:
                 "miou": metrics.miou(pred, self.truth, self.scored, k, labels),
                 "f1": metrics.f1(pred, self.truth, self.scored, k, labels)}
 
+    def z_rms(self, belief) -> float:
+        """RMS of the standardised errors ``(F − μ)/σ`` of a continuous map on the true ROI:
+        ≈ 1 when the map's confidence is right, > 1 when it is over-confident (a map can
+        score a high II that way). NaN for discrete maps or an empty ROI."""
+        if self.spec.feature != "continuous" or not self.roi.any():
+            return float("nan")
+        mean, var = np.asarray(belief.mean), np.asarray(belief.variance)
+        z = (self.truth[self.roi] - mean[self.roi]) / np.sqrt(var[self.roi])
+        return float(np.sqrt(np.mean(z**2)))
+
     def unc(self, belief) -> float:
         """Unc. of ``belief`` alone (cheaper than :meth:`record`; for capture-time curves)."""
         if self.spec.feature == "continuous":
@@ -164,6 +174,7 @@ def run_episode(mission: Mission, planner, formulation,
         "ii": metrics.information_integral(b_curve, unc_curve, mission.spec.budget_s,
                                            hold=hold),
         **{k: final[k] for k in STEP_METRICS},
+        "z_rms": recorder.z_rms(mission.belief),
         **{f"prior_{k}": prior[k] for k in PRIOR_METRICS},
         "replan_time_median_s": float(np.median(times)) if len(times) else float("nan"),
         "replan_time_mean_s": float(np.mean(times)) if len(times) else float("nan"),

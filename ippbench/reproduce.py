@@ -259,6 +259,42 @@ def render(exp: Experiment, episodes: pd.DataFrame, runs: list[Path], out: Path,
     return paths + make_figures(runs, out / "figures", 0, panel_seed=panel_seed)
 
 
+def signal_lines(episodes: pd.DataFrame) -> list[str]:
+    """A warning per variant whose formulation gave no signal on some steps (every move's
+    reward ~0: the moves came from the planner's tie-break); empty when none did."""
+    if "zero_reward_steps" not in episodes or not episodes["zero_reward_steps"].fillna(0).any():
+        return []
+    lines = ["", "**Steps without signal** (every valid move's formulation reward <= 1e-12: "
+             "those moves came from the planner's tie-break, not from the map):", ""]
+    keys = ["mission", "protocol", "label", "formulation"]
+    for key, g in episodes.groupby(keys, sort=True):
+        zero = g["zero_reward_steps"].fillna(0)
+        if zero.sum():
+            lines.append(f"- {' / '.join(map(str, key))}: {int(zero.sum())} of "
+                         f"{int(g['n_steps'].sum())} steps, in {int((zero > 0).sum())} of "
+                         f"{len(g)} missions")
+    return lines
+
+
+def calibration_lines(episodes: pd.DataFrame) -> list[str]:
+    """Continuous missions: each variant's final/prior RMSE and the z-RMS of its final map
+    beside its II, so a miscalibrated map (over-confident: z-RMS well above 1, whose II
+    can still read high) is visible where its II is."""
+    cont = episodes[episodes["feature"] == "continuous"] if "feature" in episodes else []
+    if not len(cont) or "z_rms" not in cont:
+        return []
+    lines = ["", "Map calibration (continuous missions; means over episodes): a z-RMS well "
+             "above 1 is an over-confident map, whose II overstates what it knows.", "",
+             "| mission | protocol | label | formulation | II ×100 | RMSE final/prior | "
+             "z-RMS |", "|---|---|---|---|---|---|---|"]
+    keys = ["mission", "protocol", "label", "formulation"]
+    for key, g in cont.groupby(keys, sort=True):
+        ratio = g["rmse"].mean() / g["prior_rmse"].mean()
+        lines.append(f"| {' | '.join(map(str, key))} | {100 * g['ii'].mean():.2f} | "
+                     f"{ratio:.2f} | {g['z_rms'].mean():.2f} |")
+    return lines
+
+
 def write_readme(exp: Experiment, out: Path, argv: list[str], quick: bool, wall_s: float,
                  episodes: pd.DataFrame, files: list[Path]) -> Path:
     """``README.md`` of the output: the exact command, code version, profile and wall time."""
@@ -279,6 +315,7 @@ def write_readme(exp: Experiment, out: Path, argv: list[str], quick: bool, wall_
              "jobs shared cores; `benchmarks/bench_replanning.py` measures them alone", "",
              "Sweeps (each `ippbench run -m` with the seeds and missions above):", ""]
     lines += [f"- `{' '.join(f'{k}={v}' for k, v in run.items())}`" for run in exp.runs]
+    lines += signal_lines(episodes) + calibration_lines(episodes)
     lines += ["", "Files:", ""] + [f"- `{p.relative_to(out)}`" for p in files]
     path = out / "README.md"
     atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())

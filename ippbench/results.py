@@ -49,7 +49,7 @@ RUN_KEYS = ("label", "planner", "planner_id", "planner_params", "checkpoint_sha2
             "feature", "protocol", "seed", "config_hash")
 EPISODE_COLUMNS = (*RUN_KEYS, "mission_index", "f_th", "l_gp", "interesting_classes",
                    "terrain", "start_row", "start_col", "ii", "unc", "rmse", "mll", "miou",
-                   "f1", "prior_rmse", "prior_mll", "prior_miou", "prior_f1",
+                   "f1", "z_rms", "prior_rmse", "prior_mll", "prior_miou", "prior_f1",
                    "replan_time_median_s", "replan_time_mean_s", "n_steps",
                    "n_measurements", "flown_m", "zero_reward_steps", "roi_cells",
                    "budget_used_s", "budget_s")

@@ -218,3 +218,21 @@ def test_look_ahead_sites_are_what_the_mission_measures_with_the_carry(feature):
         captures += len(np.unique(want.frac))
         ctx = mission.context()
     assert captures == int(flown / mission.sensor.spacing_m + 1e-9)
+
+
+def test_table_readme_shows_map_calibration_and_steps_without_signal():
+    from ippbench.reproduce import calibration_lines, signal_lines
+
+    ep = pd.DataFrame({
+        "mission": ["r", "r", "r"], "protocol": ["static"] * 3, "label": ["a", "a", "b"],
+        "formulation": ["prev"] * 3, "feature": ["continuous"] * 3,
+        "ii": [0.6, 0.7, 0.3], "rmse": [0.3, 0.1, 0.1], "prior_rmse": [0.1, 0.1, 0.2],
+        "z_rms": [3.0, 4.0, 1.0], "zero_reward_steps": [5, 0, 0], "n_steps": [10, 10, 10]})
+    cal = "\n".join(calibration_lines(ep))
+    # a: II (60 + 70)/2 = 65.00, RMSE (0.3 + 0.1)/2 / 0.1 = 2.00, z-RMS 3.50
+    assert "| r | static | a | prev | 65.00 | 2.00 | 3.50 |" in cal
+    assert "| r | static | b | prev | 30.00 | 0.50 | 1.00 |" in cal
+    sig = "\n".join(signal_lines(ep))
+    assert "r / static / a / prev: 5 of 20 steps, in 1 of 2 missions" in sig
+    assert "/ b /" not in sig
+    assert signal_lines(ep.assign(zero_reward_steps=0)) == []
