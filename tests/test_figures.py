@@ -169,8 +169,13 @@ def test_panel_draws_the_path_where_it_flew(results, cell, variant):
         assert min(np.abs(c - a).max() for a in allowed) < 40, (k, xy, c)
     grid = np.array([(ORIGIN_M + SPACING_M * j, ORIGIN_M + SPACING_M * i)
                      for i in range(5) for j in range(5)])
+    def to_path(xy: np.ndarray) -> float:  # distance to the flown polyline
+        u = np.clip(np.einsum("sk,sk->s", xy - seg_a, seg_b - seg_a)
+                    / np.einsum("sk,sk->s", seg_b - seg_a, seg_b - seg_a), 0, 1)
+        return float(np.linalg.norm(xy - (seg_a + u[:, None] * (seg_b - seg_a)), axis=1).min())
+
     far = [xy for xy in grid if np.linalg.norm(meas - xy, axis=1).min() > SPACING_M / 2
-           and np.linalg.norm(expected - xy, axis=1).min() > SPACING_M / 2]
+           and to_path(xy) > SPACING_M / 2]
     assert far  # a path of a few moves leaves lattice points unvisited
     for xy in far:
         assert np.abs(colour_at(xy) - _rgb(PATH_COLOUR)).max() > 80, xy

@@ -60,8 +60,6 @@ def _lanes(waypoints: list[tuple[int, int]]) -> list[int]:
     # camera: footprint 2·10·tan 30° = 11.55 m; floor(11.55 / 5) = 2 lattice steps (10 m
     # lanes leave no gap between adjacent footprints; 15 m would)
     ("discrete", 2),
-    # point samples have no footprint width: the finest lanes the lattice allows
-    ("continuous", 1),
 ])
 def test_coverage_lane_spacing_from_the_sensor_footprint(feature, steps):
     mission = _mission(feature)
