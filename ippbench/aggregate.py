@@ -29,7 +29,7 @@ METRICS = {"ii": True, "unc": True, "rmse": True, "mll": True, "miou": True, "f1
            "replan_time_median_s": False}
 GROUP = ["mission", "protocol", "label", "formulation"]
 #: Columns whose values together identify one variant (beside the group's own keys).
-VARIANT_KEYS = ("planner", "planner_id", "planner_params", "checkpoint_sha256",
+VARIANT_KEYS = ("planner", "planner_id", "planner_params", "planner_code", "checkpoint_sha256",
                 "formulation", "formulation_id", "formulation_params", "mission_hash")
 #: Columns identifying one mission (terrain, start, noise) across variants.
 PAIR_KEYS = ["mission", "mission_hash", "protocol", "seed", "mission_index"]
@@ -140,12 +140,24 @@ def _variant_difference(a: pd.Series, b: pd.Series) -> list[str]:
                     for k in sorted(set(pa) | set(pb)) if pa.get(k) != pb.get(k)]
         elif key == "mission_hash":
             out.append(f"the mission/protocol config (mission_hash {a[key]} vs {b[key]})")
+        elif key == "planner_code":
+            out.append(f"the planner's code ({_code(a[key])} vs {_code(b[key])})")
         elif key == "checkpoint_sha256":
             out.append(f"the policy file (sha256 {str(a[key])[:12]}… vs "
                        f"{str(b[key])[:12]}…)")
         else:
             out.append(f"{key}: {a[key]} vs {b[key]}")
     return out
+
+
+def _code(planner_code: str) -> str:
+    """A ``planner_code`` cell as a message shows it: ``dist version sha256 abcdef123456…``."""
+    try:
+        c = json.loads(planner_code)
+        return (f"{c['distribution'] or '(no distribution)'} {c['distribution_version']} "
+                f"sha256 {str(c['code_sha256'])[:12]}…")
+    except (TypeError, ValueError, KeyError):
+        return repr(planner_code)
 
 
 def check_variants(episodes: pd.DataFrame, group: list[str] | None = None) -> None:
@@ -161,8 +173,7 @@ def check_variants(episodes: pd.DataFrame, group: list[str] | None = None) -> No
     if missing:
         raise IppbenchError(f"episode rows lack the columns {', '.join(missing)} that say "
                             "which variant produced them; read result files with "
-                            "ippbench.results.load_episodes, which fills them in for runs "
-                            "of older ippbench versions from their config.yaml")
+                            "ippbench.results.load_episodes")
     cols = list(dict.fromkeys((*group, *VARIANT_KEYS)))
     variants = episodes[cols].drop_duplicates()
     clash = variants[variants.duplicated(group, keep=False)]

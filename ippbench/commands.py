@@ -29,20 +29,18 @@ from ippbench.shell import (
 )
 
 
-def config_hash(root) -> str:
-    """8-hex digest naming the run directory (:func:`ippbench.identity.config_hash`):
-    everything in the config that changes results, and a learned planner's policy file."""
+def _run_hash(root) -> str:
+    """The ``${ippbench_hash:}`` resolver: the composed config ``root`` as plain data, hashed
+    by :func:`ippbench.runner.run_hash` (everything that changes results, and the code and
+    data it names)."""
     from omegaconf import OmegaConf
 
-    from ippbench import identity
+    from ippbench.identity import NON_IDENTITY_KEYS
+    from ippbench.runner import run_hash
 
-    data = {k: OmegaConf.to_container(root[k], resolve=True) if OmegaConf.is_config(root[k])
-            else root[k] for k in root if k not in identity.NON_IDENTITY_KEYS}
-    try:
-        sha = identity.planner_checkpoint_sha256(data["planner"])
-    except IppbenchError:
-        sha = ""  # the run's validation reports it before the directory is used
-    return identity.config_hash(data, sha)
+    return run_hash({k: OmegaConf.to_container(root[k], resolve=True)
+                     if OmegaConf.is_config(root[k]) else root[k]
+                     for k in root if k not in NON_IDENTITY_KEYS})
 
 
 def register_configs() -> None:
@@ -55,7 +53,7 @@ def register_configs() -> None:
     from ippbench.registry import registry
 
     if not OmegaConf.has_resolver("ippbench_hash"):
-        OmegaConf.register_new_resolver("ippbench_hash", lambda *, _root_: config_hash(_root_))
+        OmegaConf.register_new_resolver("ippbench_hash", lambda *, _root_: _run_hash(_root_))
     cs = ConfigStore.instance()
     cs.store(name="run_schema", node=RunConfig)
     register_job_logging()

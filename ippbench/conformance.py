@@ -282,6 +282,16 @@ CHECKS: tuple[tuple[str, Callable[..., None], bool], ...] = (
 )
 
 
+#: Checks with nothing to check for some planners: name -> ``reason(cls)``, the reason to
+#: skip the check for ``cls`` (``None``: run it). :func:`check_planner` runs them anyway
+#: (they pass trivially); the pytest mixin reports them as skipped.
+NOT_APPLICABLE: dict[str, Callable[[type], str | None]] = {
+    "refuses_unsupported_missions": lambda cls: (
+        f"{cls.name} supports every feature type"
+        if set(supported_features(cls)) >= set(FEATURES) else None),
+}
+
+
 def check_planner(cls: type, params: Mapping[str, Any] | None = None) -> list[str]:
     """Run every conformance check on the planner class ``cls``; no pytest needed.
 

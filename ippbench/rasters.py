@@ -50,6 +50,7 @@ import numpy as np
 from scipy import ndimage
 
 from ippbench import datasets
+from ippbench.digest import cached_sha256_file
 from ippbench.errors import IppbenchError, check_positive
 
 SUFFIXES = (".npy", ".npz", ".png", ".tif", ".tiff")
@@ -82,6 +83,24 @@ def resolve_path(path: str | Path) -> Path:
 
         return Path(matplotlib.get_data_path()) / text[len(MPL_DATA):]
     return Path(text).expanduser()
+
+
+def terrain_sha256(terrain: dict | None) -> str:
+    """SHA-256 of the raster file the terrain config ``terrain`` (``source``, ``path``, as
+    plain data) reads: part of the run's and the missions' identity, so a raster replaced
+    at the same path is other missions. ``""`` for a synthetic terrain, and for a raster
+    that cannot be found or read (the run's validation then reports it).
+
+    A ``data:NAME`` raster is verified against the catalogue's checksum on the way
+    (:func:`ippbench.datasets.dataset_path`). Cached per file version (path, modification
+    time, size), as missions resolve the raster again and again.
+    """
+    if not terrain or terrain.get("source") != "raster" or not terrain.get("path"):
+        return ""
+    try:
+        return cached_sha256_file(resolve_path(terrain["path"]))
+    except (IppbenchError, OSError):
+        return ""
 
 
 def read_array(path: str | Path, npz_key: str | None = None) -> np.ndarray:

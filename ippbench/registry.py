@@ -5,26 +5,36 @@ nothing heavy (``import ippbench`` never imports torch). Built-in planners and t
 planners are registered the same way: through the entry-point group ``ippbench.planners``
 (see ``pyproject.toml``); code may also call :func:`register` directly. Registering a name
 twice raises; an unknown name raises with the known names and the closest match.
+
+:meth:`PlannerRegistry.identity` answers what a planner's results follow (distribution,
+version, code digest) as plain values for :mod:`ippbench.identity`, which imports no
+planner code.
 """
 
 from __future__ import annotations
 
 import importlib
 from dataclasses import dataclass
-from importlib.metadata import entry_points
+from functools import lru_cache
+from importlib.metadata import PackageNotFoundError, entry_points, packages_distributions
+from importlib.metadata import version as distribution_version
 
+from ippbench.codedigest import planner_code_sha256
 from ippbench.errors import IppbenchError, unknown_name_error
+from ippbench.identity import PlannerIdentity
 
 ENTRY_POINT_GROUP = "ippbench.planners"
 
 
 @dataclass(frozen=True)
 class PlannerEntry:
-    """A registered planner: its name, lazy ``module:Class`` target and where it came from."""
+    """A registered planner: its name, lazy ``module:Class`` target, where it came from and
+    (for an entry point) the ``(name, version)`` of the distribution that declared it."""
 
     name: str
     target: str | type
     source: str
+    distribution: tuple[str, str] | None = None
 
     def load(self) -> type:
         if not isinstance(self.target, str):
@@ -61,7 +71,9 @@ class PlannerRegistry:
         conflicts: list[str] = []
         for ep in entry_points(group=self._group):
             dist = ep.dist.name if ep.dist is not None else "unknown distribution"
-            new = PlannerEntry(ep.name, ep.value, f"entry point of {dist}")
+            new = PlannerEntry(ep.name, ep.value, f"entry point of {dist}",
+                               None if ep.dist is None
+                               else (ep.dist.name, getattr(ep.dist, "version", "")))
             old = found.get(ep.name) or self._entries.get(ep.name)
             if old is not None:
                 conflicts.append(f"{ep.name!r}: {old.target} ({old.source}) and {new.target} "
@@ -107,6 +119,41 @@ class PlannerRegistry:
     def make(self, name: str, **params):
         """Instantiate planner ``name`` with hyperparameters ``params``."""
         return self.get(name)(**params)
+
+    def identity(self, name: str) -> PlannerIdentity:
+        """The code identity of planner ``name``: its id, the distribution (and version)
+        that provides it and the digest of its source
+        (:func:`ippbench.codedigest.planner_code_sha256`).
+
+        The distribution is the one whose entry point registered the planner; for a class
+        passed to :func:`register`, the installed distribution providing its top-level
+        package, if any (``""`` for code on ``sys.path`` only).
+
+        Raises:
+            IppbenchError: Unknown or unloadable planner.
+        """
+        cls = self.get(name)
+        dist = self.entry(name).distribution or _distribution_of(cls.__module__)
+        return PlannerIdentity(id=f"{cls.name}-v{cls.version}", distribution=dist[0],
+                               distribution_version=dist[1],
+                               code_sha256=planner_code_sha256(cls.__module__))
+
+
+@lru_cache(maxsize=1)
+def _top_level_distributions() -> dict[str, list[str]]:
+    return packages_distributions()  # scans every installed distribution: once per process
+
+
+def _distribution_of(module: str) -> tuple[str, str]:
+    """``(name, version)`` of the installed distribution providing ``module``'s top-level
+    package; ``("", "")`` for none."""
+    names = _top_level_distributions().get(module.split(".")[0]) or []
+    for name in names:
+        try:
+            return name, distribution_version(name)
+        except PackageNotFoundError:
+            continue
+    return "", ""
 
 
 #: The process-wide registry used by the CLI.

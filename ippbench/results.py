@@ -4,8 +4,10 @@ Layout (the column schema is in the README's "Results schema")::
 
     <run_dir>/
         config.yaml        the resolved run config (minus n_missions / progress)
-        provenance.json    package version, git commit + dirty flag, library versions, host,
-                           root seed, and one entry per invocation (start/resume)
+        provenance.json    the results format (:data:`RESULTS_FORMAT`), package version, git
+                           commit + dirty flag, library versions, host, root seed, the
+                           planner's distribution, version and code digest, and one entry
+                           per invocation (start/resume)
         episodes.parquet   one row per finished mission
         steps.parquet      one row per executed step (step 0 = the prior, at budget 0)
         .ippbench.lock     the lock held by the process writing the run
@@ -14,9 +16,11 @@ Every file is written atomically and durably (temporary file in the same folder,
 ``os.replace``, fsync of the folder), and both tables are rewritten after every finished
 mission, so an interrupted run loses at most the mission in flight. Re-running the same
 config in the same directory resumes: it skips the missions already in
-``episodes.parquet``. A directory is adopted only if its files agree with each other and
-with the config; one that holds a *different* config, or whose files are missing, damaged
-or inconsistent, is refused with a message saying what is wrong, rather than mixed.
+``episodes.parquet``. A directory written in another results format (an older ippbench) is
+refused with the fix, never read through shims. A directory is adopted only if its files
+agree with each other and with the config; one that holds a *different* config, or whose
+files are missing, damaged or inconsistent, is refused with a message saying what is
+wrong, rather than mixed.
 
 Over 400 lines on purpose: everything here is the on-disk contract of a run directory (the
 schema, the store that writes it, the checks that refuse what it cannot vouch for, and the
@@ -38,15 +42,27 @@ import yaml
 
 from ippbench.atomic import atomic_write_bytes
 from ippbench.errors import IppbenchError, io_error
-from ippbench.identity import IDENTITY_COLUMNS, drop_later_keys, identity_columns
+from ippbench.identity import IDENTITY_COLUMNS
 from ippbench.provenance import provenance
+
+#: The version of the on-disk contract (files, columns, what the identity digests), recorded
+#: in ``provenance.json``. A directory or table of another format is refused with the fix
+#: (:data:`OLD_FORMAT_FIX`); directories written before the format was recorded are
+#: format 1 (their rows do not record the planner's code or the raster's bytes).
+RESULTS_FORMAT = 2
+#: What to do with results of another format.
+OLD_FORMAT_FIX = ("re-run the config with this ippbench (without hydra.run.dir it runs into "
+                  "a new directory), or read the old results with the ippbench version that "
+                  "wrote them")
 
 #: Columns identifying a run, repeated on every row of both tables: names and versions,
 #: and the identity of :func:`ippbench.identity.identity_columns` (row label, config hash,
-#: resolved planner and formulation parameters, checkpoint checksum, mission hash).
-RUN_KEYS = ("label", "planner", "planner_id", "planner_params", "checkpoint_sha256",
-            "formulation", "formulation_id", "formulation_params", "mission", "mission_hash",
-            "feature", "protocol", "seed", "config_hash")
+#: resolved planner and formulation parameters, the planner's code, checkpoint and raster
+#: checksums, mission hash).
+RUN_KEYS = ("label", "planner", "planner_id", "planner_params", "planner_code",
+            "checkpoint_sha256", "formulation", "formulation_id", "formulation_params",
+            "mission", "terrain_sha256", "mission_hash", "feature", "protocol", "seed",
+            "config_hash")
 EPISODE_COLUMNS = (*RUN_KEYS, "mission_index", "f_th", "l_gp", "interesting_classes",
                    "terrain", "start_row", "start_col", "ii", "unc", "rmse", "mll", "miou",
                    "f1", "prior_rmse", "prior_mll", "prior_miou", "prior_f1",
@@ -74,15 +90,10 @@ def atomic_write_parquet(path: Path, df: pd.DataFrame) -> None:
 
 def _comparable(config: dict[str, Any]) -> dict[str, Any]:
     """``config`` without what may change between invocations of one run: the
-    :data:`RESUMABLE_KEYS`, ``planner.label`` (a relabel rewrites the rows' label) and
-    mission keys added later at their defaults (:data:`~ippbench.identity.LATER_MISSION_KEYS`:
-    a run directory written before they existed is the same run)."""
+    :data:`RESUMABLE_KEYS` and ``planner.label`` (a relabel rewrites the rows' label)."""
     out = {k: v for k, v in config.items() if k not in RESUMABLE_KEYS}
     if isinstance(out.get("planner"), dict):
         out["planner"] = {k: v for k, v in out["planner"].items() if k != "label"}
-    if isinstance(out.get("mission"), dict):
-        out["mission"] = dict(out["mission"])
-        drop_later_keys(out)
     return out
 
 
@@ -100,6 +111,15 @@ def _diff(a: Any, b: Any, prefix: str = "") -> list[str]:
     return [] if a == b else [f"{prefix[:-1]}: {a!r} -> {b!r}"]
 
 
+#: Why rows with other values of these keys must not join this run (what changed).
+CHANGED = {
+    "checkpoint_sha256": "the policy file has changed since they were written, and the two "
+                         "policies must not be mixed",
+    "planner_code": "the planner's code (its distribution, version or source) has changed "
+                    "since they were written, and results of two codes must not be mixed",
+    "terrain_sha256": "the raster file's bytes have changed since they were written, and "
+                      "missions of two terrains must not be mixed",
+}
 #: Name of the lock file inside a run directory (held by the one process writing it).
 LOCK_NAME = ".ippbench.lock"
 #: The files a run directory is made of.
@@ -237,17 +257,16 @@ class RunStore:
         if not isinstance(prov, dict) or not isinstance(prov.get("invocations"), list):
             raise self._refuse("has a provenance.json without the list of 'invocations' an "
                                "ippbench run writes")
+        found = prov.get("results_format", 1)
+        if found != RESULTS_FORMAT:
+            raise IppbenchError(
+                f"run directory {str(self.dir)!r} holds results format {found!r} (an older "
+                f"ippbench, whose rows do not record the planner's code and the raster's "
+                f"bytes); this version writes format {RESULTS_FORMAT}: {OLD_FORMAT_FIX}")
         return prov
 
-    def _read_table(self, path: Path, columns: tuple[str, ...],
-                    run_keys: dict[str, Any]) -> pd.DataFrame | None:
-        """The table at ``path`` (``None`` if absent) with exactly ``columns``.
-
-        A table written before rows carried their identity (:data:`IDENTITY_COLUMNS`) gets
-        them from ``run_keys``: :meth:`check_config` has shown that its config is this
-        one. A learned planner's rows are refused instead, since nothing recorded which
-        policy file made them.
-        """
+    def _read_table(self, path: Path, columns: tuple[str, ...]) -> pd.DataFrame | None:
+        """The table at ``path`` (``None`` if absent) with exactly ``columns``."""
         if not path.exists():
             return None
         try:
@@ -256,13 +275,6 @@ class RunStore:
             raise self._refuse(f"has an unreadable {path.name} ({exc})") from None
         missing = [c for c in columns if c not in df]
         extra = [c for c in df if c not in columns]
-        if missing and not extra and run_keys and set(missing) <= set(IDENTITY_COLUMNS):
-            if run_keys.get("checkpoint_sha256"):
-                raise self._refuse(f"has {path.name} written before rows recorded the "
-                                   "checkpoint's checksum, so it cannot show which policy "
-                                   "made its results")
-            df = df.assign(**{c: run_keys[c] for c in missing})
-            missing = []
         if missing or extra:
             raise self._refuse(
                 f"has {path.name} with other columns than this ippbench version writes "
@@ -278,9 +290,7 @@ class RunStore:
             bad = df[key] != value
             if bad.any():
                 found = df.loc[bad, key].iloc[0]
-                why = ("the policy file has changed since they were written, and the two "
-                       "policies must not be mixed" if key == "checkpoint_sha256" else
-                       "so they belong to another run")
+                why = CHANGED.get(key, "so they belong to another run")
                 raise self._refuse(f"has {int(bad.sum())} rows in {name} with {key}={found!r} "
                                    f"where this run has {key}={value!r}: {why}")
 
@@ -344,7 +354,8 @@ class RunStore:
 
     # --- open / append ------------------------------------------------------------------
     def open(self, config: dict[str, Any], root_seed: int, argv: list[str],
-             run_keys: dict[str, Any] | None = None) -> set[int]:
+             run_keys: dict[str, Any] | None = None,
+             record: dict[str, Any] | None = None) -> set[int]:
         """Lock the directory, create or resume the run, return the finished missions.
 
         Args:
@@ -355,6 +366,9 @@ class RunStore:
                 that differ are refused, except in ``label``: rows under another label
                 are relabelled (``relabelled_from`` then names the old label). ``None``:
                 not checked.
+            record: Plain data a new ``provenance.json`` records besides
+                :func:`~ippbench.provenance.provenance` (the planner's distribution,
+                version and code digest, the checkpoint and raster checksums).
 
         Returns:
             Indices of the missions already in ``episodes.parquet``.
@@ -365,14 +379,14 @@ class RunStore:
                 written.
         """
         self.lock()
+        # the format first: an older directory is refused for what it is, not for its config
+        prov = self._read_provenance(self.episodes_path.exists() or self.steps_path.exists())
         resumed = self.check_config(config)
         run_keys = dict(run_keys or {})
         label = run_keys.pop("label", None)  # may change: a relabel, checked below
-        prov = self._read_provenance(self.episodes_path.exists() or self.steps_path.exists())
-        fill = {**run_keys, "label": label} if run_keys else {}
         episodes, steps = self.check_tables(
-            self._read_table(self.episodes_path, EPISODE_COLUMNS, fill),
-            self._read_table(self.steps_path, STEP_COLUMNS, fill), run_keys)
+            self._read_table(self.episodes_path, EPISODE_COLUMNS),
+            self._read_table(self.steps_path, STEP_COLUMNS), run_keys)
         self._remove_stale_temporaries()
         old_labels = sorted(set(episodes["label"].dropna()) - {label}) if label else []
         self.relabelled_from = old_labels[0] if old_labels else None
@@ -380,7 +394,8 @@ class RunStore:
             self._write(self.config_path, yaml.safe_dump(
                 {k: v for k, v in config.items() if k not in RESUMABLE_KEYS},
                 sort_keys=False).encode())
-        prov = prov or {**provenance(root_seed), "invocations": []}
+        prov = prov or {"results_format": RESULTS_FORMAT, **provenance(root_seed),
+                        **(record or {}), "invocations": []}
         prov["invocations"].append({"time_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                                     "argv": argv, "resumed": resumed,
                                     "n_missions": config.get("n_missions"),
@@ -435,13 +450,10 @@ def load_episodes(paths: list[Path]) -> pd.DataFrame:
     (:func:`ippbench.aggregate.merge_by_identity`): a mission found in two places (one
     sweep split over machines, the same run copied or re-run elsewhere) counts once.
 
-    Rows written before episodes carried their identity get the identity columns from
-    their run directory's ``config.yaml`` (:func:`backfill_identity`).
-
     Raises:
-        IppbenchError: A path that does not exist, no file found, an unreadable file, an
-            old file without a readable ``config.yaml`` beside it, or one mission with
-            different values in two places.
+        IppbenchError: A path that does not exist, no file found, an unreadable file, a
+            file of an older results format (rows without the identity columns), or one
+            mission with different values in two places.
     """
     from ippbench.aggregate import merge_by_identity
 
@@ -464,32 +476,10 @@ def load_episodes(paths: list[Path]) -> pd.DataFrame:
         except Exception as exc:  # pyarrow raises several types for a damaged file
             raise IppbenchError(f"cannot read {str(f)!r}: {exc}") from None
         missing = [c for c in IDENTITY_COLUMNS if c not in df]
-        tables.append((str(f), backfill_identity(df, f, missing) if missing else df))
+        if missing:
+            raise IppbenchError(
+                f"{str(f)!r} was written by an older ippbench (results format before "
+                f"{RESULTS_FORMAT}: its rows lack {', '.join(missing)}, which say which "
+                f"code and data made them); {OLD_FORMAT_FIX}")
+        tables.append((str(f), df))
     return merge_by_identity(tables)
-
-
-def backfill_identity(df: pd.DataFrame, path: Path, missing: list[str]) -> pd.DataFrame:
-    """``df`` (read from ``path``) with its ``missing`` identity columns computed from the
-    run's ``config.yaml``; a learned planner's ``checkpoint_sha256`` is ``"unknown"``, since
-    no one recorded which policy file made the rows.
-
-    Raises:
-        IppbenchError: If ``config.yaml`` is missing or not a run config.
-    """
-    from ippbench.registry import registry
-
-    cfg_path = Path(path).parent / "config.yaml"
-    try:
-        config = yaml.safe_load(cfg_path.read_text())
-        params = config["planner"]["params"]
-        needs_checkpoint = registry.get(config["planner"]["name"]).needs_checkpoint
-        ids = identity_columns(config, params, "unknown" if needs_checkpoint else "")
-    except (OSError, yaml.YAMLError, KeyError, TypeError, IppbenchError) as exc:
-        raise IppbenchError(
-            f"{str(path)!r} was written before episodes recorded their variant "
-            f"({', '.join(missing)}), and its run's config.yaml, which would supply them, "
-            f"cannot be read ({type(exc).__name__}: {exc}); re-run it or leave it out"
-        ) from None
-    if needs_checkpoint:
-        ids["config_hash"] = identity_columns(config, params, "")["config_hash"]
-    return df.assign(**{c: ids[c] for c in missing})

@@ -13,7 +13,10 @@ own stream.
 The checkpoint (default: the shipped ``planners/checkpoints/<name>.pt``) is
 loaded lazily at the first ``reset``, cached per process, and checked against every mission
 it serves (observation/action signature, feature type); a missing file is reported when
-the planner is built. ``reset`` pins torch to one intra-op thread for the process (batch-1
+the planner is built. A planner instance follows one policy: the SHA-256 of the file it
+first loads is pinned, and a later ``reset`` that finds other bytes at the path is refused
+(a policy replaced during a run must not fly the rest of its missions under the first
+one's checksum). ``reset`` pins torch to one intra-op thread for the process (batch-1
 inference gains nothing from more). Importing this module does not import torch.
 """
 
@@ -111,6 +114,8 @@ class RLPlanner(Planner):
     _policy: Any = None
     _meta: dict[str, Any] | None = None
     _teacher: Any = None
+    #: SHA-256 of the policy file this instance first loaded (kept in pickles).
+    _pinned_sha256: str | None = None
 
     @property
     def checkpoint_path(self) -> Path:
@@ -147,6 +152,14 @@ class RLPlanner(Planner):
         from ippbench.planners.ppo.checkpoint import check_signature
 
         path = self.checkpoint_path
+        sha = self.checkpoint_sha256()
+        if self._pinned_sha256 is None:
+            self._pinned_sha256 = sha
+        elif sha != self._pinned_sha256:
+            raise IppbenchError(
+                f"policy checkpoint {str(path)!r} changed since planner {self.name!r} first "
+                f"loaded it: SHA-256 {sha}, but it loaded {self._pinned_sha256}; restore the "
+                "file, or start a new run with the new policy")
         meta, net = load_policy(path)
         sig = meta["observation_signature"]
         expected = observation_signature(spec, formulation.name, sig["obs_size"],

@@ -12,7 +12,7 @@ import pytest
 
 from ippbench.aggregate import aggregate, paired_difference
 from ippbench.errors import IppbenchError
-from ippbench.identity import config_hash, planner_checkpoint_sha256
+from ippbench.runner import run_hash, run_inputs
 from ippbench.results import load_episodes
 from ippbench.tables import render_table1, render_table3, tex_escape
 
@@ -58,7 +58,9 @@ def test_two_greedy_variants_are_two_rows(capsys, tmp_path):
     code, _, err = cli(capsys, "summarize", str(tmp_path))
     assert_user_error(code, err, "label='greedy'")
     assert "stands for 2 different variants" in err
-    assert "planner.params.per_cost: true vs false" in err
+    # the order follows the run directories' names (their hashes)
+    assert ("planner.params.per_cost: true vs false" in err
+            or "planner.params.per_cost: false vs true" in err)
     assert "planner.label=NAME" in err
 
     err = run_ok(capsys, tmp_path, "planner.params.per_cost=false", "planner.label=greedy-raw")
@@ -89,33 +91,28 @@ def test_swapped_checkpoint_is_a_different_run_identity(tmp_path):
     a.write_bytes(b"policy one")
     config = {"planner": {"name": "rl_base_c", "params": {"checkpoint": str(a)}},
               "seed": 0, "n_missions": 3}
-    sha1 = planner_checkpoint_sha256(config["planner"])
-    h1 = config_hash(config, sha1)
+    sha1 = run_inputs(config).checkpoint_sha256
+    h1 = run_hash(config)
     a.write_bytes(b"policy two")
-    sha2 = planner_checkpoint_sha256(config["planner"])
-    assert sha1 != sha2 and config_hash(config, sha2) != h1
-    assert planner_checkpoint_sha256({"name": "greedy", "params": {}}) == ""
+    sha2 = run_inputs(config).checkpoint_sha256
+    assert sha1 != sha2 and run_hash(config) != h1
+    assert run_inputs({"planner": {"name": "greedy", "params": {}}}).checkpoint_sha256 == ""
     # the label and n_missions are no part of it
     relabelled = {**config, "n_missions": 9,
                   "planner": {**config["planner"], "label": "x"}}
-    assert config_hash(relabelled, sha2) == config_hash(config, sha2)
+    assert run_hash(relabelled) == run_hash(config)
 
 
 def test_a_changed_planner_version_is_a_different_run_identity(monkeypatch):
-    """A planner whose version moved on from the one directories were named at runs into
-    a new directory; a planner still at that version keeps its old name (the digest of the
-    config alone, as before versions were hashed)."""
-    from ippbench import identity
+    """A planner whose version moved on runs into a new directory: its id is part of the
+    hash, like its code."""
     from ippbench.registry import registry
 
     config = {"planner": {"name": "greedy", "params": {}}, "seed": 0}
-    assert registry.get("greedy").version == identity.VERSIONS_BEFORE_HASHING.get("greedy", 1)
-    unchanged = config_hash(config)
-    assert unchanged == identity._digest(identity.identity_config(config))
+    unchanged = run_hash(config)
     monkeypatch.setattr(registry.get("greedy"), "version", 7)
-    assert identity.hashed_planner_version(config["planner"]) == 7
-    assert config_hash(config) != unchanged
-    assert identity.hashed_planner_version({"name": "no-such-planner"}) is None
+    assert run_inputs(config).planner.id == "greedy-v7"
+    assert run_hash(config) != unchanged
 
 
 def test_swapped_checkpoint_in_an_explicit_directory_is_refused(capsys, tmp_path):
@@ -161,12 +158,15 @@ def test_swapped_checkpoint_in_an_explicit_directory_is_refused(capsys, tmp_path
 
 
 # --- aggregation and tables key on the identity ----------------------------------------------
+CODE = '{"code_sha256":"' + "c" * 64 + '","distribution":"ippbench","distribution_version":"0.1.0"}'
+
+
 def episodes(**variant) -> pd.DataFrame:
     """Two seeds x two missions of one variant (values by formula)."""
     rows = [{"mission": "continuous", "mission_hash": "m1", "feature": "continuous",
              "protocol": "static", "planner": "greedy", "label": "greedy",
              "planner_id": "greedy-v1", "planner_params": '{"per_cost":true}',
-             "checkpoint_sha256": "", "formulation": "ours", "formulation_id": "ours-v1",
+             "planner_code": CODE, "checkpoint_sha256": "", "terrain_sha256": "", "formulation": "ours", "formulation_id": "ours-v1",
              "formulation_params": '{"normalise":"step"}', "seed": s, "mission_index": i,
              "ii": 0.2 + 0.01 * s + 0.001 * i, "unc": 0.7, "rmse": 0.1, "mll": -0.2,
              "miou": np.nan, "f1": np.nan, "replan_time_median_s": 0.01, "roi_cells": 10,
@@ -227,25 +227,32 @@ def test_table3_is_not_tied_to_planner_names():
 
 
 # --- results of older versions -----------------------------------------------------------------
-def test_old_results_get_identity_from_config_yaml(capsys, tmp_path):
-    """Rows written before the identity columns existed are read with the identity of their
-    run's config.yaml (and resumed into the same directory, whose hash is unchanged)."""
-    run_ok(capsys, tmp_path)
-    (d,) = run_dirs(tmp_path)
-    new = pd.read_parquet(d / "episodes.parquet")
-    identity = ["label", "config_hash", "planner_params", "checkpoint_sha256",
-                "formulation_params", "mission_hash"]
-    for name in ("episodes.parquet", "steps.parquet"):
+def test_results_of_an_older_format_are_refused_with_the_fix(capsys, tmp_path):
+    """Rows written before the identity followed the code (no planner_code column, no
+    results_format in provenance.json) are not read through shims: summarize and a resume
+    into the pinned directory each refuse in one line saying what to do; nothing is written."""
+    from cli_helpers import files_of
+
+    d = tmp_path / "run"
+    run_ok(capsys, tmp_path, f"hydra.run.dir={d}")
+    prov = json.loads((d / "provenance.json").read_text())
+    assert prov["results_format"] == 2
+    assert prov["planner"]["distribution"] == "ippbench"
+    assert len(prov["planner"]["code_sha256"]) == 64
+    for name in ("episodes.parquet", "steps.parquet"):  # as an older ippbench wrote them
         df = pd.read_parquet(d / name)
-        df.drop(columns=identity).to_parquet(d / name, index=False)
-    old = load_episodes([tmp_path])
-    pd.testing.assert_frame_equal(old[new.columns], new)
-    err = run_ok(capsys, tmp_path, "n_missions=3")
-    assert "2 missions done, 1 to run" in err
-    ep = pd.read_parquet(d / "episodes.parquet")
-    assert ep["config_hash"].nunique() == 1 and len(ep) == 3
-    (d / "config.yaml").unlink()
-    for name in ("episodes.parquet",):
-        ep.drop(columns=identity).to_parquet(d / name, index=False)
-    with pytest.raises(IppbenchError, match="was written before episodes recorded"):
-        load_episodes([tmp_path])
+        df.drop(columns=["planner_code", "terrain_sha256"]).to_parquet(d / name, index=False)
+    del prov["results_format"]
+    (d / "provenance.json").write_text(json.dumps(prov))
+    before = files_of(d)
+    code, _, err = cli(capsys, "summarize", str(tmp_path))
+    assert_user_error(code, err, "was written by an older ippbench")
+    assert "lack planner_code, terrain_sha256" in err and "re-run the config" in err
+    code, _, err = run(capsys, tmp_path, f"hydra.run.dir={d}", "n_missions=3")
+    assert_user_error(code, err, "holds results format 1")
+    assert "this version writes format 2" in err and "without hydra.run.dir" in err
+    assert files_of(d) == before
+    # without the pinned directory the config runs afresh, into a directory of its own
+    run_ok(capsys, tmp_path / "new")
+    (new,) = run_dirs(tmp_path / "new")
+    assert len(pd.read_parquet(new / "episodes.parquet")) == 2

@@ -10,7 +10,7 @@ import pytest
 from ippbench.config import ProtocolConfig
 from ippbench.conformance import small_mission_config
 from ippbench.errors import IppbenchError
-from ippbench.identity import config_hash, mission_hash
+from ippbench.identity import PlannerIdentity, config_hash, mission_hash
 from ippbench.missions.builders import build_mission
 
 VARYING = ProtocolConfig(name="varying", f_th=None, l_gp=None, f_th_range=[0.0, 0.8],
@@ -46,13 +46,14 @@ def test_continuous_missions_refuse_classes():
         build_mission(cfg, ProtocolConfig(), 0, 0)
 
 
-def test_unset_classes_keep_the_hashes_of_configs_written_before_the_option():
-    """A config without the key (older run directories) and one with its default ``null``
-    name the same run and the same missions; a set value changes both."""
-    old = {"planner": {"name": "greedy", "params": {}}, "seed": 0,
-           "mission": {"name": "discrete", "n_classes": 3}, "protocol": {"name": "static"}}
-    new = {**old, "mission": {**old["mission"], "interesting_classes": None}}
-    fixed = {**old, "mission": {**old["mission"], "interesting_classes": [1]}}
-    assert config_hash(new) == config_hash(old) and mission_hash(new) == mission_hash(old)
-    assert config_hash(fixed) != config_hash(old) and mission_hash(fixed) != mission_hash(old)
+def test_set_classes_are_other_missions():
+    """Fixed classes change the missions' hash and the run's; the caller's config is
+    left as it was."""
+    code = PlannerIdentity("greedy-v1", "ippbench", "0.1.0", "0" * 64)
+    new = {"planner": {"name": "greedy", "params": {}}, "seed": 0,
+           "mission": {"name": "discrete", "n_classes": 3, "interesting_classes": None},
+           "protocol": {"name": "static"}}
+    fixed = {**new, "mission": {**new["mission"], "interesting_classes": [1]}}
+    assert config_hash(fixed, code) != config_hash(new, code)
+    assert mission_hash(fixed) != mission_hash(new)
     assert "interesting_classes" in new["mission"]  # the caller's config is not changed
