@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import importlib
 import sys
 from functools import lru_cache
 from pathlib import Path
@@ -112,8 +113,15 @@ def _absolute(level: int, name: str, module: str, is_package: bool) -> str:
 
 def module_files(module: str, scope: str | None = None) -> dict[str, str]:
     """Module name -> source file of ``module`` and the modules of ``scope`` (default:
-    :func:`scope_of`) it imports, transitively."""
+    :func:`scope_of`) it imports, transitively (``from pkg import mod`` counts ``pkg``'s
+    ``__init__.py`` too: it runs first). Imports ``module`` if it is not loaded yet.
+
+    Raises:
+        ImportError: If ``module`` cannot be imported.
+    """
     scope = scope_of(module) if scope is None else scope
+    if module not in sys.modules:  # the planner's own module (which defines its class)
+        importlib.import_module(module)
     found: dict[str, str] = {}
     todo = [module]
     while todo:

@@ -13,7 +13,6 @@ import pytest
 from ippbench.aggregate import aggregate, paired_difference
 from ippbench.errors import IppbenchError
 from ippbench.runner import run_hash, run_inputs
-from ippbench.results import load_episodes
 from ippbench.tables import render_table1, render_table3, tex_escape
 
 from cli_helpers import SMALL, assert_user_error, cli, run_dirs
@@ -166,7 +165,8 @@ def episodes(**variant) -> pd.DataFrame:
     rows = [{"mission": "continuous", "mission_hash": "m1", "feature": "continuous",
              "protocol": "static", "planner": "greedy", "label": "greedy",
              "planner_id": "greedy-v1", "planner_params": '{"per_cost":true}',
-             "planner_code": CODE, "checkpoint_sha256": "", "terrain_sha256": "", "formulation": "ours", "formulation_id": "ours-v1",
+             "planner_code": CODE, "checkpoint_sha256": "", "terrain_sha256": "",
+             "formulation": "ours", "formulation_id": "ours-v1",
              "formulation_params": '{"normalise":"step"}', "seed": s, "mission_index": i,
              "ii": 0.2 + 0.01 * s + 0.001 * i, "unc": 0.7, "rmse": 0.1, "mll": -0.2,
              "miou": np.nan, "f1": np.nan, "replan_time_median_s": 0.01, "roi_cells": 10,
