@@ -212,7 +212,8 @@ def table2_episodes() -> pd.DataFrame:
                              "mission_index": i, "ii": ii, "unc": 1 - ii, "rmse": np.nan,
                              "mll": np.nan, "miou": np.nan, "f1": np.nan, "label": planner,
                              "planner_id": planner + "-v1", "planner_params": "{}",
-                             "checkpoint_sha256": "", "formulation_id": form + "-v1",
+                             "planner_code": "{}", "checkpoint_sha256": "",
+                             "formulation_id": form + "-v1",
                              "formulation_params": "{}", "mission_hash": "m-" + mission,
                              "replan_time_median_s": 0.01})
     return pd.DataFrame(rows)

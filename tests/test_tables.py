@@ -43,7 +43,7 @@ def with_identity(df: pd.DataFrame, **values) -> pd.DataFrame:
     """``df`` with the identity columns of one default variant per planner/formulation
     (overridden by ``values``)."""
     base = {"label": df["planner"], "planner_id": df["planner"] + "-v1",
-            "planner_params": "{}", "checkpoint_sha256": "",
+            "planner_params": "{}", "planner_code": "{}", "checkpoint_sha256": "",
             "formulation_id": df["formulation"] + "-v1", "formulation_params": "{}",
             "mission_hash": "m-" + df["mission"]}
     return df.assign(**{**base, **values})
