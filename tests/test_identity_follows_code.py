@@ -372,3 +372,28 @@ def test_the_identity_core_importing_the_registry_breaks_a_contract(tmp_path):
     out = " ".join(res.stdout.split())
     assert "they import no planner code BROKEN" in out
     assert "ippbench.identity -> ippbench.registry" in out
+
+
+# --- each run object is built once -----------------------------------------------------------
+def test_a_run_builds_its_planner_once(capsys, tmp_path, monkeypatch):
+    """validate_run builds the planner and mission 0's formulation; execute_run flies every
+    mission with that planner (a formulation is bound per mission: 1 + n_missions)."""
+    from ippbench import runner
+    from ippbench.planner import Planner
+
+    built = {"planner": 0, "formulation": 0}
+    init, make = Planner.__init__, runner.make_formulation
+
+    def counting_init(self, **params):
+        built["planner"] += 1
+        init(self, **params)
+
+    def counting_make(*args, **kw):
+        built["formulation"] += 1
+        return make(*args, **kw)
+
+    monkeypatch.setattr(Planner, "__init__", counting_init)
+    monkeypatch.setattr(runner, "make_formulation", counting_make)
+    code, _, err = run(capsys, tmp_path, "n_missions=3")
+    assert code == 0, err
+    assert built == {"planner": 1, "formulation": 1 + 3}

@@ -63,6 +63,7 @@ import yaml
 from ippbench.atomic import atomic_write_bytes
 from ippbench.errors import IppbenchError, unknown_name_error
 from ippbench.gym_env import IPPEnv
+from ippbench.identity import formulation_params
 from ippbench.missions.sampler import MissionSampler
 from ippbench.planners.ppo.records import (
     RECORD_NAME,
@@ -215,11 +216,11 @@ def config_dict(cfg: TrainConfig) -> dict[str, Any]:
     return json.loads(json.dumps(dataclasses.asdict(cfg)))
 
 
-def formulation_params(cfg: TrainConfig) -> dict[str, Any]:
-    form = TRAINING_DISTRIBUTIONS[cfg.planner][0]
-    if form == "ours":
-        return {"normalise": cfg.normalise}
-    return {"beta": cfg.beta, "undecided_margin": cfg.undecided_margin}
+def training_formulation(cfg: TrainConfig) -> dict[str, Any]:
+    """The parameters of the formulation ``cfg`` trains with
+    (:func:`ippbench.identity.formulation_params` of its settings)."""
+    return formulation_params({"name": TRAINING_DISTRIBUTIONS[cfg.planner][0],
+                               **dataclasses.asdict(cfg)})
 
 
 #: Default discrete reward weight of mixed-feature training (see TrainConfig).
@@ -247,7 +248,7 @@ def make_env(cfg: TrainConfig, sampler: MissionSampler | None = None) -> IPPEnv:
                   obs_size=cfg.obs_size, pose_channel=cfg.pose_channel,
                   teacher_scores=cfg.teacher_scores, reward_scale=cfg.reward_scale,
                   feature_weights={"discrete": discrete_reward_weight(cfg)},
-                  formulation_params=formulation_params(cfg))
+                  formulation_params=training_formulation(cfg))
 
 
 def make_vec_env(cfg: TrainConfig, n_envs: int | None = None):
@@ -316,7 +317,7 @@ def evaluate(checkpoint: Path, cfg: TrainConfig) -> dict[str, float]:
         spec = mission.spec
         key = (root, spec.protocol, spec.feature, spec.mission_index)
         res = run_episode(mission, planner, make_formulation(form, spec,
-                                                             **formulation_params(cfg)),
+                                                             **training_formulation(cfg)),
                           mission_seed(*key, "sensor"), mission_seed(*key, "planner"))
         per.setdefault(spec.feature, []).append(float(res.summary["ii"]))
     def mean(values: list[float]) -> float:
