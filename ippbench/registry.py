@@ -120,6 +120,14 @@ class PlannerRegistry:
         """Instantiate planner ``name`` with hyperparameters ``params``."""
         return self.get(name)(**params)
 
+    def distributions(self) -> dict[str, str]:
+        """Name -> version of every distribution that registered planners through the entry
+        points (the built-in ``ippbench`` and each installed plugin), as provenance records
+        them."""
+        self._ensure_entry_points()
+        return dict(sorted({e.distribution for e in self._entries.values()
+                            if e.distribution is not None}))
+
     def identity(self, name: str) -> PlannerIdentity:
         """The code identity of planner ``name``: its id, the distribution (and version)
         that provides it and the digest of its source

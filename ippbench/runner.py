@@ -49,10 +49,12 @@ class RunInputs:
     terrain_sha256: str
 
     def provenance(self) -> dict[str, Any]:
-        """What ``provenance.json`` records of them (plain data)."""
+        """What ``provenance.json`` records of them (plain data), with the version of every
+        installed distribution that provides planners."""
         return {"planner": dataclasses.asdict(self.planner),
                 "checkpoint_sha256": self.checkpoint_sha256,
-                "terrain_sha256": self.terrain_sha256}
+                "terrain_sha256": self.terrain_sha256,
+                "planner_distributions": registry.distributions()}
 
 
 def run_inputs(config: dict[str, Any], planner: Planner | None = None) -> RunInputs:

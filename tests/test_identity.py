@@ -239,6 +239,7 @@ def test_results_of_an_older_format_are_refused_with_the_fix(capsys, tmp_path):
     assert prov["results_format"] == 2
     assert prov["planner"]["distribution"] == "ippbench"
     assert len(prov["planner"]["code_sha256"]) == 64
+    assert prov["planner_distributions"]["ippbench"] == prov["ippbench"]
     for name in ("episodes.parquet", "steps.parquet"):  # as an older ippbench wrote them
         df = pd.read_parquet(d / name)
         df.drop(columns=["planner_code", "terrain_sha256"]).to_parquet(d / name, index=False)
