@@ -37,7 +37,7 @@ class PlannerIdentity:
     """The code a planner's results follow, as plain values.
 
     Attributes:
-        id: Versioned planner id, e.g. ``greedy-v1`` (``Planner.id``).
+        id: Versioned planner id, ``NAME-vVERSION`` (``Planner.id``).
         distribution: The installed distribution that provides the planner's module
             (``ippbench`` for the built-in planners); ``""`` for code on ``sys.path``
             that no distribution installed.

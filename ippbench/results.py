@@ -396,6 +396,8 @@ class RunStore:
                 sort_keys=False).encode())
         prov = prov or {"results_format": RESULTS_FORMAT, **provenance(root_seed),
                         **(record or {}), "invocations": []}
+        if record and not (len(episodes) or len(steps)):
+            prov.update(record)  # no rows yet: what this invocation runs is the record
         prov["invocations"].append({"time_utc": datetime.now(UTC).isoformat(timespec="seconds"),
                                     "argv": argv, "resumed": resumed,
                                     "n_missions": config.get("n_missions"),
