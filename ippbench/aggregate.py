@@ -212,7 +212,9 @@ def aggregate(episodes: pd.DataFrame, group: list[str] | None = None,
                                                       .add_suffix("_std"))
         out["n_seeds"] = g["seed"].nunique()
         out["n_missions"] = g.size()
-        return _count_empty_roi(episodes, group, out).reset_index()
+        out = _count_empty_roi(episodes, group, out).reset_index()
+        out.attrs["std_over"] = std_over
+        return out
     per_seed = per_seed_means(episodes, group)
     cols = [m for m in METRICS if m in per_seed]
     g = per_seed.groupby(group, dropna=False)
@@ -221,8 +223,9 @@ def aggregate(episodes: pd.DataFrame, group: list[str] | None = None,
     out["n_seeds"] = g.size()
     counts = episodes.groupby([*group, "seed"], dropna=False).size().groupby(group).min()
     out["n_missions"] = counts
-    out = _count_empty_roi(episodes, group, out)
-    return out.reset_index()
+    out = _count_empty_roi(episodes, group, out).reset_index()
+    out.attrs["std_over"] = std_over  # whether a single seed leaves the std undefined
+    return out
 
 
 def _count_empty_roi(episodes: pd.DataFrame, group: list[str], out: pd.DataFrame
@@ -237,10 +240,16 @@ def _count_empty_roi(episodes: pd.DataFrame, group: list[str], out: pd.DataFrame
 
 
 def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
-                      n_boot: int = 2000, seed: int = 0) -> dict[str, float]:
+                      n_boot: int = 2000, seed: int = 0, *, scale: float = 1.0
+                      ) -> dict[str, float]:
     """Paired comparison of two configurations on the same (seed, mission) pairs.
 
-    ``a`` and ``b`` select rows by column values (e.g. ``{"planner": "greedy"}``). Returns
+    ``a`` and ``b`` select rows by column values (e.g. ``{"planner": "greedy"}``). Every
+    value in the metric's units (differences, intervals, IQMs, ``seed_std``) is multiplied
+    by ``scale`` and the result records it as ``scale``: the default ``1.0`` gives the
+    metric's own units (fractions for the accuracy metrics, seconds for times), ``100`` the
+    ×100 of the tables (``ippbench.comparisons.METRIC_UNITS`` holds each metric's report
+    factor); ``poi`` is a probability and never scaled. Returns
     the mean difference ``a − b``, a 95 % bootstrap confidence interval over missions
     (``lo``, ``hi``), the number of pairs ``n`` (pairs whose metric is NaN on either side,
     e.g. an empty ROI, are left out and counted as ``n_unscored``), the number of root seeds
@@ -274,6 +283,7 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
         return rows[[*keys, metric]]
 
     m = select(a).merge(select(b), on=keys, suffixes=("_a", "_b"))
+    m[[f"{metric}_a", f"{metric}_b"]] = m[[f"{metric}_a", f"{metric}_b"]] * float(scale)
     # a mission whose metric is NaN on either side (an empty ROI scores nothing) has no
     # difference to average; it is left out and counted, never averaged in as NaN
     scored = m[f"{metric}_a"].notna() & m[f"{metric}_b"].notna()
@@ -283,7 +293,8 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
     if len(d) == 0:
         nan = float("nan")
         return {"mean": nan, "lo": nan, "hi": nan, "n": 0, "n_seeds": 0, "seed_std": nan,
-                "n_unscored": n_unscored, **dict.fromkeys(ROBUST_KEYS, nan)}
+                "n_unscored": n_unscored, "scale": float(scale),
+                **dict.fromkeys(ROBUST_KEYS, nan)}
     seeds = m["seed"].to_numpy()
     lo, hi = bootstrap_mean_ci(d, n_boot, seed, strata=seeds)
     per_seed = pd.Series(d).groupby(seeds).mean()
@@ -292,7 +303,7 @@ def paired_difference(episodes: pd.DataFrame, metric: str, a: dict, b: dict,
                                seeds, n_boot=n_boot, seed=seed)
     return {"mean": float(d.mean()), "lo": float(lo), "hi": float(hi), "n": len(d),
             "n_seeds": len(per_seed), "seed_std": seed_std, "n_unscored": n_unscored,
-            **robust}
+            "scale": float(scale), **robust}
 
 
 #: The robust statistics :func:`paired_difference` reports beside the mean difference.
@@ -309,17 +320,69 @@ def bootstrap_mean_ci(d: np.ndarray, n_boot: int = 2000, seed: int = 0,
     return float(lo), float(hi)
 
 
-def format_summary(agg: pd.DataFrame) -> str:
-    """A plain-text table of :func:`aggregate` output (accuracy ×100, times in s)."""
+#: The note under a summary whose std over seeds is undefined for some row.
+ONE_SEED_NOTE = "–: one root seed, so no std over seeds (run more seeds: seeds=[3,4,5])"
+
+
+def summary_table(agg: pd.DataFrame) -> pd.DataFrame:
+    """:func:`aggregate` output in report units, one row per group.
+
+    Columns: the group keys; ``<metric>_mean`` and ``<metric>_std`` ×100 for every
+    accuracy metric with a value; ``replan_time_median_ms`` (mean over seeds, ms);
+    ``seeds``, ``missions``, ``empty_roi`` (missions left out of the accuracy means) and
+    ``flags`` (``"one seed"`` where the std is over seeds and only one seed ran: its std is
+    NaN, not 0).
+    """
+    over_seeds = agg.attrs.get("std_over", "seeds") == "seeds"
     rows = []
     for _, r in agg.iterrows():
         row = {k: r[k] for k in GROUP if k in r}
+        one_seed = over_seeds and int(r["n_seeds"]) < 2
+        for m, scaled in METRICS.items():
+            if not scaled or f"{m}_mean" not in r or pd.isna(r[f"{m}_mean"]):
+                continue
+            row[f"{m}_mean"] = float(r[f"{m}_mean"]) * 100
+            row[f"{m}_std"] = float("nan") if one_seed else float(r[f"{m}_std"]) * 100
+        if "replan_time_median_s_mean" in r:
+            row["replan_time_median_ms"] = float(r["replan_time_median_s_mean"]) * 1000
+        row["seeds"] = int(r["n_seeds"])
+        row["missions"] = int(r["n_missions"])
+        row["empty_roi"] = int(r.get("n_empty_roi", 0))
+        row["flags"] = "one seed" if one_seed else ""
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def markdown_table(df: pd.DataFrame, floats: str = ".2f") -> str:
+    """``df`` as a GitHub markdown table; NaN as ``–``, floats by ``floats``."""
+    def shown(v) -> str:
+        if isinstance(v, float | np.floating):
+            return "–" if not np.isfinite(v) else format(float(v), floats)
+        return str(v)
+
+    lines = ["| " + " | ".join(map(str, df.columns)) + " |",
+             "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(shown(v) for v in row) + " |"
+              for row in df.itertuples(index=False, name=None)]
+    return "\n".join(lines) + "\n"
+
+
+def format_summary(agg: pd.DataFrame) -> str:
+    """A plain-text table of :func:`aggregate` output (accuracy ×100, times in s); a std
+    over seeds that one seed cannot give shows as ``–`` (:data:`ONE_SEED_NOTE` says why;
+    the caller prints it above the table, whose lines stay one row each)."""
+    over_seeds = agg.attrs.get("std_over", "seeds") == "seeds"
+    rows = []
+    for _, r in agg.iterrows():
+        row = {k: r[k] for k in GROUP if k in r}
+        one_seed = over_seeds and int(r["n_seeds"]) < 2
         for m, scaled in METRICS.items():
             if f"{m}_mean" not in r or pd.isna(r[f"{m}_mean"]):
                 continue
             f = 100.0 if scaled else 1.0
             mean, std = r[f"{m}_mean"] * f, r[f"{m}_std"] * f
-            row[m if scaled else "replan_s"] = (f"{mean:.2f} ({std:.2f})" if scaled
+            spread = "–" if one_seed else f"{std:.2f}"
+            row[m if scaled else "replan_s"] = (f"{mean:.2f} ({spread})" if scaled
                                                 else f"{mean:.4f}")
         row["seeds"] = int(r["n_seeds"])
         row["missions"] = int(r["n_missions"])

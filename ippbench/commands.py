@@ -230,38 +230,168 @@ def planners(args: list[str]) -> None:
     print(list_planners())
 
 
-def summarize(args: list[str]) -> None:
-    """``ippbench summarize PATH...``: mean (std) over seeds of the runs under the paths."""
-    from ippbench.runner import summarize as summarize_runs
+#: The comparison options shared by summarize, tables and plot.
+COMPARISON_HELP = ("sides are LABEL or 'LABEL (FORMULATION)' as rows show them, e.g. greedy, "
+                   "'greedy (prev)', 'mcts (unified)'; see docs/tables.md")
 
-    if not args:
-        raise IppbenchError("summarize needs at least one results directory or file "
-                            "(usage: ippbench summarize PATH...)")
-    print(summarize_runs([Path(p) for p in args]))
+
+def _comparison_args(ap: argparse.ArgumentParser) -> None:
+    """Add ``--baseline``, ``--compare`` and ``--metric`` to ``ap``."""
+    ap.add_argument("--baseline", metavar="LABEL", default=None,
+                    help="compare every other row with this one (paired differences)")
+    ap.add_argument("--compare", nargs=2, metavar=("A", "B"), action="append", default=[],
+                    help="the paired difference A − B; may be given several times")
+    ap.add_argument("--metric", default="ii",
+                    help="the metric of the paired differences (default ii)")
+
+
+def _parser(prog: str, description: str, usage: str) -> argparse.ArgumentParser:
+    """An argument parser whose mistakes raise one-line :class:`IppbenchError`s (``-h``
+    prints its own usage)."""
+    ap = argparse.ArgumentParser(prog=prog, description=description)
+
+    def error(message: str) -> NoReturn:
+        raise IppbenchError(f"{prog.split()[-1]}: {message} (usage: {usage})")
+
+    ap.error = error  # type: ignore[method-assign]
+    return ap
+
+
+def chosen_comparisons(ns: argparse.Namespace, episodes) -> list | None:
+    """The comparisons ``--baseline`` and ``--compare`` name, checked against the labels in
+    ``episodes`` (:mod:`ippbench.comparisons`); ``None`` when neither is given."""
+    from ippbench.aggregate import METRICS
+    from ippbench.comparisons import Comparison, baseline_comparisons, parse_side
+
+    if ns.metric not in METRICS:
+        raise unknown_name_error("metric", ns.metric, METRICS)
+    if ns.baseline is None and not ns.compare:
+        return None
+    out = []
+    if ns.baseline is not None:
+        out += baseline_comparisons(episodes, parse_side(ns.baseline, episodes))
+    out += [Comparison(parse_side(a, episodes), parse_side(b, episodes)) for a, b in ns.compare]
+    return out
+
+
+def summarize(args: list[str]) -> None:
+    """``ippbench summarize PATH... [--format text|md|csv|json] [--baseline LABEL]
+    [--compare A B]... [--metric M]``: mean (std) over seeds of the runs under the paths,
+    and the chosen paired differences."""
+    import json
+
+    from ippbench.aggregate import (
+        ONE_SEED_NOTE,
+        aggregate,
+        format_summary,
+        markdown_table,
+        summary_table,
+    )
+    from ippbench.comparisons import compare
+    from ippbench.results import load_episodes
+
+    usage = ("ippbench summarize PATH... [--format text|md|csv|json] [--baseline LABEL] "
+             "[--compare A B]... [--metric M]")
+    ap = _parser("ippbench summarize", "mean (std over seeds) of the runs under PATH, and "
+                 "paired differences of the rows you choose (" + COMPARISON_HELP + ")", usage)
+    ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
+    ap.add_argument("--format", choices=("text", "md", "csv", "json"), default="text",
+                    help="text (default), md (markdown tables), csv (one table: the summary, "
+                         "or with comparisons the comparisons) or json (both)")
+    _comparison_args(ap)
+    ns = ap.parse_args(args)
+    episodes = load_episodes(ns.paths)
+    comparisons = chosen_comparisons(ns, episodes)
+    agg = aggregate(episodes)
+    results, missing = compare(episodes, comparisons, ns.metric) if comparisons else ([], [])
+    table = summary_table(agg)
+    paired = _paired_frame(results)
+    if ns.format == "json":
+        print(json.dumps({"summary": _records(table), "comparisons": _records(paired),
+                          "not_compared": missing}, indent=1))
+        return
+    if ns.format == "csv":
+        print((paired if comparisons else table).to_csv(index=False), end="")
+        for line in missing:
+            print(f"not compared: {line}", file=sys.stderr)
+        return
+    if ns.format == "md":
+        text = ("Mean (std over seeds); accuracy metrics ×100, replanning time in ms.\n\n"
+                + markdown_table(table))
+        if "one seed" in set(table["flags"]):
+            text += f"\n{ONE_SEED_NOTE}\n"
+    else:
+        note = f"; {ONE_SEED_NOTE}" if "one seed" in set(table["flags"]) else ""
+        text = ("mean over missions per seed, then mean (std) over seeds; accuracy metrics "
+                f"x100, replanning time in s{note}\n" + format_summary(agg) + "\n")
+    if comparisons:
+        unit = results[0]["unit"] if results else ""
+        text += (f"\nPaired differences A − B of {ns.metric} ({unit}), 95 % intervals "
+                 "resampling missions within seeds:\n\n")
+        text += markdown_table(paired) if len(paired) else "(none ran on the same missions)\n"
+        text += "".join(f"not compared: {line}\n" for line in missing)
+    print(text, end="")
+
+
+#: The columns of a paired result that summarize reports, in order.
+PAIRED_COLUMNS = ("a", "b", "mission", "protocol", "metric", "unit", "n", "n_seeds", "mean",
+                  "lo", "hi", "seed_std", "iqm_a", "iqm_b", "iqm_diff", "iqm_lo", "iqm_hi",
+                  "poi", "poi_lo", "poi_hi", "n_unscored", "flags")
+
+
+def _paired_frame(results: list[dict]):
+    import pandas as pd
+
+    return pd.DataFrame([{k: r[k] for k in PAIRED_COLUMNS} for r in results],
+                        columns=list(PAIRED_COLUMNS))
+
+
+def _records(df) -> list[dict]:
+    """Rows of ``df`` as JSON-ready dicts; NaN (undefined, e.g. one seed's std) as null."""
+    import json
+
+    return json.loads(df.to_json(orient="records"))
 
 
 def tables(args: list[str]) -> None:
-    """``ippbench tables PATH... [--out DIR]``: Table I / III fragments and a comparison."""
+    """``ippbench tables PATH... [--out DIR] [--baseline LABEL] [--compare A B]...
+    [--metric M] [--latex-float [--caption TEXT] [--label PREFIX]]``: Table I / III,
+    a comparison with the paper, and the paired differences (``paired.md``)."""
     from ippbench.results import load_episodes
     from ippbench.tables import write_tables
 
-    ap = argparse.ArgumentParser(prog="ippbench tables",
-                                 description="render paper-style tables from results")
+    usage = ("ippbench tables PATH... [--out DIR] [--baseline LABEL] [--compare A B]... "
+             "[--metric M] [--latex-float [--caption TEXT] [--label PREFIX]]")
+    ap = _parser("ippbench tables", "render paper-style tables from results; paired.md holds "
+                 "the paired differences of the paper's claims, or of the comparisons you "
+                 "choose (" + COMPARISON_HELP + ")", usage)
     ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
     ap.add_argument("--out", type=Path, default=None,
                     help="output folder (default: <first path>/tables)")
-
-    def error(message: str) -> NoReturn:
-        raise IppbenchError(f"tables: {message} (usage: ippbench tables PATH... [--out DIR])")
-
-    ap.error = error  # type: ignore[method-assign]
+    _comparison_args(ap)
+    ap.add_argument("--latex-float", action="store_true",
+                    help="write each table as a complete table float with caption and label "
+                         "(needs \\usepackage{booktabs})")
+    ap.add_argument("--caption", default=None,
+                    help="the floats' caption (LaTeX; default: one per table, with units)")
+    ap.add_argument("--label", default=None, metavar="PREFIX",
+                    help="the floats' \\label prefix: PREFIX-table1, PREFIX-table3 "
+                         "(default tab:ippbench)")
     ns = ap.parse_args(args)
+    if (ns.caption is not None or ns.label is not None) and not ns.latex_float:
+        raise IppbenchError("tables: --caption and --label shape a float; add --latex-float "
+                            f"(usage: {usage})")
     episodes = load_episodes(ns.paths)
+    comparisons = chosen_comparisons(ns, episodes)
     out = ns.out or (ns.paths[0] if ns.paths[0].is_dir() else ns.paths[0].parent) / "tables"
-    for path in write_tables(episodes, out):
+    float_args = {"latex_float_caption": ns.caption or "",
+                  "label_prefix": ns.label or "tab:ippbench"} if ns.latex_float else {}
+    if ns.latex_float:
+        from ippbench.tables import latex_float
+
+        latex_float("", "", float_args["label_prefix"] + "-table1")  # refuses a bad label
+    for path in write_tables(episodes, out, comparisons, ns.metric, **float_args):
         print(path)
-
-
 
 
 def list_datasets() -> str:
@@ -311,23 +441,23 @@ def data(args: list[str]) -> None:
 
 
 def plot(args: list[str]) -> None:
-    """``ippbench plot PATH... [--out DIR] [--mission-index N]``: the figures of the results
-    under the paths (:func:`ippbench.figures.make_figures`); prints every file written."""
+    """``ippbench plot PATH... [--out DIR] [--mission-index N] [--baseline LABEL]
+    [--compare A B]... [--metric M]``: the figures of the results under the paths
+    (:func:`ippbench.figures.make_figures`); prints every file written."""
     from ippbench.figures import make_figures
+    from ippbench.results import load_episodes
 
-    usage = "usage: ippbench plot PATH... [--out DIR] [--mission-index N]"
-    ap = argparse.ArgumentParser(prog="ippbench plot",
-                                 description="draw figures from results")
+    usage = ("ippbench plot PATH... [--out DIR] [--mission-index N] [--baseline LABEL] "
+             "[--compare A B]... [--metric M]")
+    ap = _parser("ippbench plot", "draw figures from results; the forest plot shows the "
+                 "paired differences of the paper's claims, or of the comparisons you choose "
+                 "(" + COMPARISON_HELP + ")", usage)
     ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
     ap.add_argument("--out", type=Path, default=None,
                     help="output folder (default: <first path>/figures)")
     ap.add_argument("--mission-index", type=str, default="0",
                     help="the mission of every run drawn as a map panel (default 0)")
-
-    def error(message: str) -> NoReturn:
-        raise IppbenchError(f"plot: {message} ({usage})")
-
-    ap.error = error  # type: ignore[method-assign]
+    _comparison_args(ap)
     ns = ap.parse_args(args)
     try:
         index = int(ns.mission_index)
@@ -336,6 +466,9 @@ def plot(args: list[str]) -> None:
     if index < 0:
         raise IppbenchError(f"--mission-index must be an integer >= 0, got "
                             f"{ns.mission_index!r}")
+    comparisons = None
+    if ns.baseline is not None or ns.compare or ns.metric != "ii":
+        comparisons = chosen_comparisons(ns, load_episodes(ns.paths))
     out = ns.out or (ns.paths[0] if ns.paths[0].is_dir() else ns.paths[0].parent) / "figures"
-    for path in make_figures(ns.paths, out, index):
+    for path in make_figures(ns.paths, out, index, comparisons=comparisons, metric=ns.metric):
         print(path)

@@ -262,7 +262,8 @@ def test_forest_rows_are_the_paired_differences(results):
     g = ep[ep["label"] == "greedy"].set_index("mission_index")["ii"]
     c = ep[ep["label"] == "coverage"].set_index("mission_index")["ii"]
     rows = forest_rows(load_episodes([results]))
-    assert [r["name"] for r in rows] == ["Greedy (ours) − Coverage (ours) · continuous/static"]
+    assert [r["name"] for r in rows] == [
+        "Greedy (unified) − Coverage (unified) · continuous/static"]
     (row,) = rows
     assert row["n"] == 2
     assert row["mean"] == pytest.approx(100 * (g - c).mean())
@@ -320,5 +321,5 @@ def test_file_names_and_display_names_of_user_labels():
     assert file_stem("panel", "my mission/2", "greedy raw-ours", "seed0") == \
         "panel_my-mission-2_greedy-raw-ours_seed0"
     assert file_stem("../..", "") == "..-.._x"  # never a path, never empty
-    assert display_name("rl_ours", "rl_ours", "ours") == "RL-Ours (ours)"
+    assert display_name("rl_ours", "rl_ours", "ours") == "RL-Ours (unified)"
     assert display_name("greedy-raw", "greedy") == "greedy-raw"  # a variant keeps its label

@@ -213,8 +213,8 @@ def test_labels_are_latex_escaped():
     assert tex_escape("random_walk 50% & #1 {x}") == r"random\_walk 50\% \& \#1 \{x\}"
     walk = episodes(planner="random_walk", label="random_walk", planner_id="random_walk-v1")
     tex = render_table1(pd.concat([episodes(), walk]))
-    assert r"random\_walk (ours)" in tex and "random_walk" not in tex
-    assert "Greedy (ours)" in tex  # a built-in planner under its default label
+    assert r"random\_walk$^\dagger$ (unified)" in tex and "random_walk" not in tex
+    assert "Greedy (unified)" in tex  # a built-in planner under its default label
 
 
 def test_table3_is_not_tied_to_planner_names():
@@ -223,7 +223,7 @@ def test_table3_is_not_tied_to_planner_names():
                      protocol="varying", formulation=f, formulation_id=f"{f}-v1",
                      ii=ii) for f, ii in (("ours", 0.3), ("prev", 0.2))]
     tex = render_table3(pd.concat(rows))
-    assert " & mine & prev-C & 20.0 " in tex and r"\textbf{30.0}" in tex
+    assert r" & mine$^\dagger$ & prev-C & 20.0 " in tex and r"\textbf{30.0}" in tex
 
 
 # --- results of older versions -----------------------------------------------------------------

@@ -88,14 +88,14 @@ def test_formulation_blind_planner_gets_one_row():
     cov = eps[eps["planner"] == "coverage"].assign(formulation="prev")
     both = pd.concat([eps, cov], ignore_index=True)
     tex = render_table1(both)
-    assert tex.count("Coverage (any)") == 1 and "Coverage (ours)" not in tex
+    assert tex.count("Coverage (any)") == 1 and "Coverage (unified)" not in tex
     assert "Coverage (prev)" not in tex
     changed = cov.assign(ii=cov["ii"] + np.where(cov["mission_index"] == 1, 1e-9, 0.0))
     tex = render_table1(pd.concat([eps, changed], ignore_index=True))
-    assert "Coverage (ours)" in tex and "Coverage (prev)" in tex and "(any)" not in tex
+    assert "Coverage (unified)" in tex and "Coverage (prev)" in tex and "(any)" not in tex
     # a missing mission under one formulation is not "the same result" either
     tex = render_table1(pd.concat([eps, cov.iloc[1:]], ignore_index=True))
-    assert "Coverage (ours)" in tex and "Coverage (prev)" in tex
+    assert "Coverage (unified)" in tex and "Coverage (prev)" in tex
 
 
 def test_paired_markdown_by_hand():
@@ -106,7 +106,7 @@ def test_paired_markdown_by_hand():
 
     eps = synthetic_episodes()
     md = paired_markdown(eps)
-    assert ("| mcts (ours) − greedy (ours) | continuous | static | 4 | 2 | 23.60 (0.71) | "
+    assert ("| mcts (unified) − greedy (unified) | continuous | static | 4 | 2 | 23.60 (0.71) | "
             "21.60 (0.71) | +2.00 [+2.00, +2.00] | 0.00 |") in md
     assert "rl_ours" not in md  # no such runs: no row
     bumped = eps.copy()
@@ -148,13 +148,14 @@ def test_paired_markdown_robust_columns_by_hand():
 
     eps = synthetic_episodes()
     row = next(line for line in paired_markdown(eps).splitlines()
-               if line.startswith("| mcts (ours) − greedy (ours) | continuous | static"))
-    assert row.endswith("| 23.60, 21.60 | +2.00 [+2.00, +2.00] | 1.00 [1.00, 1.00] |")
+               if line.startswith("| mcts (unified) − greedy (unified) | continuous | static"))
+    assert row.endswith("| 23.60, 21.60 | +2.00 [+2.00, +2.00] | 1.00 [1.00, 1.00] | "
+                        "few pairs (n<10) |")
     unc = next(line for line in paired_markdown(eps, "unc").splitlines()
-               if line.startswith("| mcts (ours) − greedy (ours) | continuous | static"))
-    assert unc.endswith("| -3.00 [-3.00, -3.00] | 1.00 [1.00, 1.00] |")  # −1.5 · 2.00
+               if line.startswith("| mcts (unified) − greedy (unified) | continuous | static"))
+    assert unc.endswith("| -3.00 [-3.00, -3.00] | 1.00 [1.00, 1.00] | few pairs (n<10) |")
     # a tie on every mission: P = ½ exactly
     tied = eps.assign(ii=0.25)
     row = next(line for line in paired_markdown(tied).splitlines()
-               if line.startswith("| mcts (ours) − greedy (ours) | continuous | static"))
-    assert row.endswith("| 0.50 [0.50, 0.50] |")
+               if line.startswith("| mcts (unified) − greedy (unified) | continuous | static"))
+    assert row.endswith("| 0.50 [0.50, 0.50] | few pairs (n<10) |")

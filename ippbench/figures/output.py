@@ -10,6 +10,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ippbench.atomic import atomic_write_bytes
+from ippbench.comparisons import formulation_name, is_reference
 from ippbench.tables import PLANNER_TEX
 
 #: Formats every figure is written in.
@@ -53,9 +54,10 @@ def save_figure(fig: Figure, out_dir: Path, stem: str) -> list[Path]:
 
 def display_name(label: str, planner: str, formulation: str | None = None) -> str:
     """A variant's name in a figure: the paper's name for a built-in planner under its
-    default label (``RL-Ours``), else the label, with the formulation in brackets."""
-    name = PLANNER_TEX[label] if label == planner and label in PLANNER_TEX else str(label)
-    return name if formulation is None else f"{name} ({formulation})"
+    default label (``RL-Ours``), else the label, with the formulation's displayed name in
+    brackets (``ours`` as ``unified``: ``RL-Ours (unified)``)."""
+    name = PLANNER_TEX[label] if is_reference(label, planner) else str(label)
+    return name if formulation is None else f"{name} ({formulation_name(formulation)})"
 
 
 def file_stem(*parts: object) -> str:

@@ -8,6 +8,7 @@ from pathlib import Path
 import pandas as pd
 
 from ippbench.aggregate import check_variants
+from ippbench.comparisons import Comparison
 from ippbench.errors import IppbenchError, io_error
 from ippbench.figures.curves import STEP_COLUMNS, cell_curves, plot_unc_curves
 from ippbench.figures.forest import forest_rows, plot_forest
@@ -83,11 +84,13 @@ def load_runs(paths: list[Path]) -> tuple[pd.DataFrame, pd.DataFrame,
 
 
 def make_figures(paths: list[Path], out_dir: Path, mission_index: int = 0,
-                 panel_seed: int | None = None) -> list[Path]:
+                 panel_seed: int | None = None, comparisons: list[Comparison] | None = None,
+                 metric: str = FOREST_METRIC) -> list[Path]:
     """Write every figure of the results under ``paths`` into ``out_dir``.
 
     * ``unc_curves_<mission>_<protocol>``: Unc. over budget per variant, per mission cell;
-    * ``forest_ii``: the paired comparisons behind the paper's claims (where any ran);
+    * ``forest_<metric>``: the paired ``comparisons`` of ``metric`` (default: those behind
+      the paper's claims, of II) where any ran;
     * ``panel_<mission>-<protocol>_<label>-<formulation>_seed<s>_m<N>``: mission
       ``mission_index`` of every run directory that finished it (with ``panel_seed``: of
       that root seed only), replayed.
@@ -132,13 +135,12 @@ def make_figures(paths: list[Path], out_dir: Path, mission_index: int = 0,
             cell = steps[(steps["mission"] == mission) & (steps["protocol"] == protocol)]
             fig = plot_unc_curves(cell_curves(cell), f"{mission} / {protocol}")
             written += save_figure(fig, out_dir, file_stem("unc_curves", mission, protocol))
-    rows = forest_rows(episodes, FOREST_METRIC)
+    rows = forest_rows(episodes, metric, comparisons)
     if rows:
-        written += save_figure(plot_forest(rows, FOREST_METRIC), out_dir,
-                               file_stem("forest", FOREST_METRIC))
+        written += save_figure(plot_forest(rows, metric), out_dir,
+                               file_stem("forest", metric))
     else:
-        log.info("no paired comparison of the paper's claims ran on the same missions: "
-                 "no forest plot")
+        log.info("no paired comparison ran on the same missions: no forest plot")
     for run_dir, replay in replays.items():
         ep = runs[run_dir].iloc[0]
         name = display_name(ep["label"], ep["planner"], ep["formulation"])
