@@ -194,8 +194,12 @@ def compare(episodes: pd.DataFrame, comparisons: list[Comparison], metric: str =
                 continue
             if sa is None or sb is None:
                 if missing_when == "either" or sa is not None:
-                    absent = comp.a if sa is None else comp.b
-                    missing.append(f"{comp} on {where}: no rows of {absent} there "
+                    # the side that ran is named as it ran (its formulation), the other
+                    # as it was asked for
+                    a = comp.a if sa is None else Side(sa["label"], sa["formulation"])
+                    b = comp.b if sb is None else Side(sb["label"], sb["formulation"])
+                    missing.append(f"{a} − {b} on {where}: no rows of "
+                                   f"{comp.a if sa is None else comp.b} there "
                                    "(missing partner; not compared)")
                 continue
             base = {"mission": mission, "protocol": protocol}
