@@ -72,6 +72,9 @@ COMMANDS: dict[str, Command] = {
     "data": Command("ippbench.commands:data", "data list|fetch NAME",
                     "the catalogue of real rasters; fetch downloads one into the\n"
                     "cache ($IPPBENCH_DATA, default ~/.cache/ippbench/data)"),
+    "new-planner": Command("ippbench.scaffold:new_planner", "new-planner NAME DIR",
+                           "write a planner plugin package to start from (guide:\n"
+                           "docs/planners.md)"),
     "plot": Command("ippbench.commands:plot", "plot PATH... [--out DIR] [--mission-index N]",
                     "figures as PNG and PDF: Unc. over budget per planner with bootstrap\n"
                     "bands, a replayed mission's maps and path, a forest plot of the\n"
