@@ -83,12 +83,15 @@ def run_identity(env: dict, overrides: str = "") -> tuple[set[str], str]:
 
 
 def edit_plugin(env: dict) -> None:
-    """Change the installed plugin's code as its author would (a different default of
-    ``epsilon``, a different policy) and reinstall it with the guide's install command."""
+    """Change the installed plugin's code as its author would, and reinstall it with the
+    guide's install command: the policy scores rewards per move instead of per second of
+    flight. Its name, ``version`` and ``Params`` stay as they were, so only a digest of the
+    code can tell the new results from the old."""
     planner = env["cwd"] / FOLDER / NAME / "planner.py"
     text = planner.read_text()
-    assert "epsilon: float = 0.0" in text
-    planner.write_text(text.replace("epsilon: float = 0.0", "epsilon: float = 0.3"))
+    old = "scores = one_step_scores(ctx, self.formulation, actions)"
+    assert old in text
+    planner.write_text(text.replace(old, old[:-1] + ", per_cost=False)"))
     (install,) = [code for lang, code in guide_blocks() if "pip install" in code]
     res = sh(env, install)
     assert res.returncode == 0, res.stderr
@@ -132,8 +135,11 @@ def test_the_guide_verbatim_scaffold_install_list_test_run(env):
     assert len(rows) == 2 and set(rows["planner_id"]) == {f"{NAME}-v1"}
     assert rows["budget_used_s"].max() <= rows["budget_s"].max() + 1e-9
 
-    # the same code again resumes the same run; after `edit_plugin(env)` the run identity is
-    # to differ (the plugin's code digest in it), so a second run recomputes
+    # the same code again resumes the same run. Once the run identity holds the plugin's
+    # code digest, an edit recomputes under a new identity:
+    #     edit_plugin(env)
+    #     assert run_identity(env)[0] - first  # a new run folder beside the old one
+    # (today the edited plugin resumes the old folder: "2 missions done, 0 to run")
     first, err = run_identity(env)
     assert first == {episodes.parent.name} and "0 to run" in err
 
