@@ -336,7 +336,7 @@ def summarize(args: list[str]) -> None:
 #: The columns of a paired result that summarize reports, in order.
 PAIRED_COLUMNS = ("a", "b", "mission", "protocol", "metric", "unit", "n", "n_seeds", "mean",
                   "lo", "hi", "seed_std", "iqm_a", "iqm_b", "iqm_diff", "iqm_lo", "iqm_hi",
-                  "poi", "poi_lo", "poi_hi", "n_unscored", "flags")
+                  "p_better", "p_better_lo", "p_better_hi", "n_unscored", "flags")
 
 
 def _paired_frame(results: list[dict]):

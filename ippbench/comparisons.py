@@ -36,6 +36,9 @@ PLANNER_NAMES = {"rl_ours": "RL-Ours", "rl_base_c": "RL-Base-C", "rl_base_d": "R
 #: How tables and figures display a formulation (config value -> shown name); ``ours`` is
 #: the paper's unified formulation (eq. 6), ``prev`` the map-specific baseline.
 FORMULATION_NAMES = {"ours": "unified", "ours-H0": "unified-H0"}
+#: +1: higher is better, −1: lower is better.
+DIRECTION = {"ii": 1, "unc": -1, "rmse": -1, "mll": -1, "miou": 1, "f1": 1,
+             "replan_time_median_s": -1}
 #: Below this many paired missions a comparison is flagged (its interval is unreliable).
 MIN_PAIRS = 10
 #: Each metric's factor and unit in reports: accuracy metrics ×100, times in ms.
@@ -174,7 +177,10 @@ def compare(episodes: pd.DataFrame, comparisons: list[Comparison], metric: str =
         qualified by the formulation it ran under; ``a_label``, ``a_formulation``,
         ``b_label``, ``b_formulation`` apart), ``mission``, ``protocol``, ``metric``,
         ``unit`` and every key of :func:`~ippbench.aggregate.paired_difference` scaled by
-        :data:`METRIC_UNITS` (``poi`` unscaled), plus ``flags`` (:func:`flags`); and one
+        :data:`METRIC_UNITS` (``poi`` = ``P(A > B)`` unscaled), ``p_better`` (with
+        ``p_better_lo``, ``p_better_hi``): ``P(A better)``, which is ``poi`` for a
+        higher-is-better metric (:data:`DIRECTION`) and ``1 − poi`` (interval mirrored)
+        for a lower-is-better one, plus ``flags`` (:func:`flags`); and one
         line per cell where a side's partner is missing or no mission was flown by both.
 
     Raises:
@@ -215,8 +221,17 @@ def compare(episodes: pd.DataFrame, comparisons: list[Comparison], metric: str =
                             "mission": mission, "protocol": protocol, "metric": metric,
                             "unit": unit, "a_label": a.label, "a_formulation": a.formulation,
                             "b_label": b.label, "b_formulation": b.formulation, **res,
-                            "flags": flags(res)})
+                            **_p_better(res, DIRECTION[metric]), "flags": flags(res)})
     return results, missing
+
+
+def _p_better(res: dict, direction: int) -> dict[str, float]:
+    """``P(A better)`` and its interval from ``P(A > B)`` (ties ½ either way)."""
+    if direction > 0:
+        return {"p_better": res["poi"], "p_better_lo": res["poi_lo"],
+                "p_better_hi": res["poi_hi"]}
+    return {"p_better": 1 - res["poi"], "p_better_lo": 1 - res["poi_hi"],
+            "p_better_hi": 1 - res["poi_lo"]}
 
 
 def flags(res: dict) -> str:

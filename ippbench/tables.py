@@ -25,6 +25,7 @@ import pandas as pd
 
 from ippbench.aggregate import aggregate
 from ippbench.comparisons import (
+    DIRECTION,
     MISSION_ORDER,
     PLANNER_NAMES,
     Comparison,
@@ -37,9 +38,6 @@ from ippbench.comparisons import (
 )
 from ippbench.resources import paper_reference_csv
 
-#: +1: higher is better, −1: lower is better.
-DIRECTION = {"ii": 1, "unc": -1, "rmse": -1, "mll": -1, "miou": 1, "f1": 1,
-             "replan_time_median_s": -1}
 FEATURE_METRICS = {"continuous": ("ii", "unc", "mll", "rmse"),
                    "discrete": ("ii", "unc", "miou", "f1")}
 METRIC_TEX = {"ii": r"II$\uparrow$", "unc": r"Unc.$\downarrow$", "mll": r"MLL$\downarrow$",

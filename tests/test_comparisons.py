@@ -168,12 +168,13 @@ def runs(tmp_path_factory):
     return root
 
 
-def _by_hand(root) -> np.ndarray:
-    """greedy − coverage II on each mission, read straight from the parquet files."""
+def _by_hand(root, metric: str = "ii") -> np.ndarray:
+    """greedy − coverage ``metric`` on each mission, read straight from the parquet
+    files."""
     ii = {}
     for planner in ("greedy", "coverage"):
         (f,) = root.rglob(f"{planner}-ours/*/episodes.parquet")
-        ii[planner] = pd.read_parquet(f).set_index("mission_index")["ii"].sort_index()
+        ii[planner] = pd.read_parquet(f).set_index("mission_index")[metric].sort_index()
     return (ii["greedy"] - ii["coverage"]).to_numpy()
 
 
@@ -187,9 +188,16 @@ def test_summarize_compare_in_every_format(runs, capsys):
     assert (c["a"], c["b"], c["n"], c["n_seeds"]) == ("greedy (unified)",
                                                       "coverage (unified)", 3, 1)
     assert c["mean"] == pytest.approx(100 * d.mean())
-    assert c["poi"] == pytest.approx(np.mean((d > 0) + 0.5 * (d == 0)))
+    assert c["p_better"] == pytest.approx(np.mean((d > 0) + 0.5 * (d == 0)))
     assert c["seed_std"] is None and c["flags"] == "few pairs (n<10); one seed"
     assert {r["label"] for r in data["summary"]} == {"greedy", "coverage"}
+    # Unc. is lower-is-better: A is better on a mission where its Unc. is lower
+    du = _by_hand(runs, "unc")
+    _, out, _ = cli(capsys, "summarize", str(runs), "--compare", "greedy", "coverage",
+                    "--format", "json", "--metric", "unc")
+    (c,) = json.loads(out)["comparisons"]
+    assert c["mean"] == pytest.approx(100 * du.mean())
+    assert c["p_better"] == pytest.approx(np.mean((du < 0) + 0.5 * (du == 0)))
     assert all(r["ii_std"] is None and r["flags"] == "one seed" for r in data["summary"])
 
     code, out, _ = cli(capsys, "summarize", str(runs), "--baseline", "coverage",
