@@ -254,3 +254,28 @@ def test_help_is_the_commands_own(capsys, command):
     code, out, _ = cli(capsys, command, "--help")
     assert code == 0 and out.startswith(f"usage: ippbench {command}")
     assert "--compare A B" in out and "--baseline LABEL" in out
+
+
+def test_table2_puts_a_user_row_last_behind_a_rule():
+    from test_reproduce import table2_episodes
+
+    from ippbench.tables import render_table2
+
+    eps = table2_episodes()
+    mine = eps[eps["planner"] == "greedy"].assign(planner="my_planner", label="mine",
+                                                  planner_id="my_planner-v1")
+    lines = render_table2(pd.concat([mine, eps], ignore_index=True)).splitlines()
+    i = next(k for k, line in enumerate(lines) if line.startswith(r"mine$^\dagger$ & "))
+    assert lines[i - 1] == r"\midrule" and lines[i - 2].startswith("Greedy & ")
+    assert lines[i + 1] == r"\bottomrule" and r"not a reference planner" in lines[i + 2]
+
+
+def test_forest_rows_of_chosen_comparisons_carry_their_flags():
+    from ippbench.figures.forest import forest_rows
+
+    eps = synthetic_episodes()
+    rows = forest_rows(eps, "ii", [Comparison(Side("mcts"), Side("greedy", "prev"))])
+    assert [r["name"] for r in rows] == [f"MCTS (unified) − Greedy (prev) · continuous/{p}"
+                                         for p in ("static", "varying")]
+    assert rows[0]["mean"] == pytest.approx(3.0) and rows[0]["unit"] == "×100"
+    assert rows[0]["flags"] == "few pairs (n<10)"
