@@ -135,13 +135,18 @@ def test_the_guide_verbatim_scaffold_install_list_test_run(env):
     assert len(rows) == 2 and set(rows["planner_id"]) == {f"{NAME}-v1"}
     assert rows["budget_used_s"].max() <= rows["budget_s"].max() + 1e-9
 
-    # the same code again resumes the same run. Once the run identity holds the plugin's
-    # code digest, an edit recomputes under a new identity:
-    #     edit_plugin(env)
-    #     assert run_identity(env)[0] - first  # a new run folder beside the old one
-    # (today the edited plugin resumes the old folder: "2 missions done, 0 to run")
+    # the same code again resumes the same run; an edit of the plugin's code (name,
+    # version and Params unchanged) recomputes under a new identity, beside the old run
     first, err = run_identity(env)
     assert first == {episodes.parent.name} and "0 to run" in err
+    edit_plugin(env)
+    after, err = run_identity(env)
+    new = after - first
+    assert len(new) == 1 and "resuming" not in err, err
+    (new_rows,) = env["cwd"].rglob(f"results/continuous-static/{NAME}-ours/{new.pop()}/"
+                                   "episodes.parquet")
+    code = set(pd.read_parquet(new_rows)["planner_code"]) | set(rows["planner_code"])
+    assert len(code) == 2  # each run's rows carry its own code digest
 
 
 def test_a_name_or_folder_it_cannot_use_is_one_line(tmp_path, capsys):
