@@ -156,15 +156,22 @@ def test_latex_float_is_complete():
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     """Greedy and coverage on the same 3 small continuous missions (one seed)."""
+    from hydra.core.config_store import ConfigStore
     from hydra.core.global_hydra import GlobalHydra
 
     from ippbench.cli import main
 
     root = tmp_path_factory.mktemp("cmp") / "results"
+    repo = ConfigStore.instance().repo
+    before = set(repo)
     for planner in ("greedy", "coverage"):
         GlobalHydra.instance().clear()
         main(["run", f"results_dir={root}", f"planner={planner}", "n_missions=3", *SMALL])
     GlobalHydra.instance().clear()
+    # a module-scoped fixture runs outside conftest's per-test cleanup: drop the run CLI's
+    # config groups here, or the train CLI's plain planner=... would parse as a group
+    for key in set(repo) - before - {"hydra"}:
+        del repo[key]
     return root
 
 
