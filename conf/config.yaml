@@ -6,6 +6,8 @@ defaults:
   - formulation: ours
   - mission: continuous
   - protocol: static
+  - override hydra/help: ippbench_run  # ippbench run --help (ippbench.shell)
+  - override hydra/hydra_logging: ippbench  # Hydra's own lines, on stderr too
   - override hydra/job_logging: ippbench  # library messages on stderr (ippbench.shell)
   - _self_
 

@@ -11,6 +11,10 @@
     ippbench plot PATH... [--out DIR] [--mission-index N]   figures (PNG + PDF)
     ippbench --version
 
+Every subcommand answers ``-h``/``--help`` with its own usage, and takes ``-v``/``-q``
+anywhere in its arguments: the dispatcher applies them once, as the root logger's level
+(:func:`ippbench.shell.split_verbosity`), and passes the command the rest.
+
 Subcommands are *registered* in :data:`COMMANDS` as lazy ``"module:function"`` targets and
 imported only when chosen, so this module imports no command and no command imports it
 (``import-linter`` enforces it: ``pyproject.toml``). User mistakes
@@ -32,7 +36,7 @@ from ippbench.errors import (
     os_error_message,
     unknown_name_error,
 )
-from ippbench.shell import configure_logging, is_config_error
+from ippbench.shell import configure_logging, is_config_error, split_verbosity
 
 
 @dataclass(frozen=True)
@@ -91,10 +95,14 @@ def usage() -> str:
             lines.append(f"  {cmd.synopsis}")
         lines += [f"{'':<23}{line}" for line in help_lines]
     lines.append(f"  {'--version':<20} print the version")
+    lines += ["", "Every command takes -h/--help (its own usage) and -v/--verbose or "
+              "-q/--quiet", "(more or fewer messages on stderr; results go to stdout)."]
     return "\n".join(lines) + "\n"
 
 
 def _dispatch(argv: list[str]) -> None:
+    level, argv = split_verbosity(argv)
+    configure_logging(level)  # library messages (resuming …, training progress) on stderr
     if not argv or argv[0] in ("-h", "--help", "help"):
         print(usage())
         return
@@ -107,6 +115,18 @@ def _dispatch(argv: list[str]) -> None:
     if cmd not in COMMANDS:
         raise unknown_name_error("command", cmd, COMMANDS)
     COMMANDS[cmd].load()(rest)
+
+
+def _raised_ippbench_error(exc: BaseException) -> IppbenchError | None:
+    """The :class:`IppbenchError` that a Hydra or OmegaConf error wraps (raised by one of
+    ippbench's resolvers, e.g. the run directory's name check), or ``None``."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, IppbenchError):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 def fail(message: str, status: int = 2) -> NoReturn:
@@ -125,7 +145,6 @@ def main(argv: list[str] | None = None) -> None:
     command resumes. Anything else is a bug and keeps its traceback.
     """
     argv = sys.argv[1:] if argv is None else list(argv)
-    configure_logging()  # library messages (resuming …, training progress) on stderr
     resumable = bool(argv) and argv[0] in ("run", "train")
     try:
         _dispatch(argv)
@@ -141,7 +160,8 @@ def main(argv: list[str] | None = None) -> None:
         sys.exit(141)
     except Exception as exc:
         if is_config_error(exc):  # before OSError: Hydra's MissingConfigException is one
-            fail(f"error: {hydra_error_message(exc)}")
+            mistake = _raised_ippbench_error(exc)  # our resolver's, wrapped by OmegaConf
+            fail(f"error: {mistake or hydra_error_message(exc)}")
         if isinstance(exc, OSError):
             fail(f"error: {os_error_message(exc)}")
         raise

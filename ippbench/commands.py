@@ -11,22 +11,36 @@ are reached through :mod:`ippbench.registry` only). ``run`` is a thin Hydra shel
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import io
 import re
 import sys
 from pathlib import Path
 from typing import NoReturn
 
-from ippbench.errors import IppbenchError, unknown_name_error
+from ippbench.errors import (
+    IppbenchError,
+    check_path_name,
+    require_extras,
+    unknown_name_error,
+)
 from ippbench.resources import conf_dir
 from ippbench.shell import (
     check_hydra_args,
     check_known_keys,
+    check_launcher,
+    command_parser,
     hydra_errors_raised,
     is_empty_dir,
+    register_help,
     register_job_logging,
     remove_empty_dirs,
+    verbosity_parent,
 )
+
+#: The config groups whose ``name`` is a folder of the run directory.
+PATH_GROUPS = ("mission", "protocol", "planner", "formulation")
 
 
 def config_hash(root) -> str:
@@ -36,6 +50,8 @@ def config_hash(root) -> str:
 
     from ippbench import identity
 
+    for group in PATH_GROUPS:  # before Hydra makes a folder of them
+        check_path_name(f"{group}.name", root[group]["name"])
     data = {k: OmegaConf.to_container(root[k], resolve=True) if OmegaConf.is_config(root[k])
             else root[k] for k in root if k not in identity.NON_IDENTITY_KEYS}
     try:
@@ -59,6 +75,11 @@ def register_configs() -> None:
     cs = ConfigStore.instance()
     cs.store(name="run_schema", node=RunConfig)
     register_job_logging()
+    register_help("run", "Run a benchmark: a planner on n_missions seeded missions, results "
+                  "in a run directory\nderived from the config (resumable). Sweeps: -m "
+                  "seed=0,1,2 planner=greedy,mcts.",
+                  {"planner": planner_options(),
+                   **{g: _group_options(g) for g in ("formulation", "mission", "protocol")}})
     for name in registry.names():
         try:
             cls = registry.get(name)
@@ -104,7 +125,8 @@ def precheck_overrides(args: list[str]) -> None:
             if choice and choice not in known:
                 raise unknown_name_error(group, choice, known)
             if group == "planner" and choice in registry.names():
-                registry.get(choice)  # surfaces "cannot be loaded" errors of plugins
+                cls = registry.get(choice)  # surfaces "cannot be loaded" errors of plugins
+                require_extras(cls.extras, f"planner {choice!r}")
 
 
 def _run_task(cfg) -> None:
@@ -139,10 +161,17 @@ def _run_task(cfg) -> None:
         data = {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()
                 if k != "hydra"}
         check_known_keys(data, dataclasses.asdict(obj))
+        from ippbench.registry import registry
+
+        require_extras(registry.get(obj.planner.name).extras, f"planner {obj.planner.name!r}")
         # a sweep job records its own overrides: they reproduce it as a single run, and a
         # launcher's worker (joblib, submitit) has an argv of its own, not the command's
         argv = list(hc.overrides.task) if hc.mode == RunMode.MULTIRUN else sys.argv[1:]
-        execute_run(obj, run_dir, data, argv)
+        if in_sweep:  # the sweep prints one table over all its jobs at its end
+            with contextlib.redirect_stdout(io.StringIO()):
+                execute_run(obj, run_dir, data, argv)
+        else:
+            execute_run(obj, run_dir, data, argv)
     except IppbenchError as exc:
         clean()
         if not in_sweep:
@@ -176,6 +205,7 @@ def run(args: list[str]) -> None:
                             "ippbench (pip install ippbench, or pip install -e . in its "
                             "source tree)")
     ns = check_hydra_args(args, "run")
+    check_launcher(list(ns.overrides))
     precheck_overrides(args)
     register_configs()
     sys.argv = ["ippbench run", *args]
@@ -200,15 +230,26 @@ def run(args: list[str]) -> None:
             sweep.finish(folder, n_jobs, results_dir)
 
 
+def extras_status(extras: tuple[str, ...]) -> str:
+    """``-``, or each extra a planner needs (``[rl]``), marked ``missing`` where its
+    modules are not installed here."""
+    from ippbench.errors import EXTRAS, missing_module
+
+    if not extras:
+        return "-"
+    return " ".join(f"[{e}]" + (" missing" if missing_module(EXTRAS.get(e, ())) else "")
+                    for e in extras)
+
+
 def list_planners() -> str:
     """The registry as a table: one line per planner with its versioned id, feature types,
-    whether it is stochastic or needs a checkpoint, and where it was registered from (a
-    planner that cannot be loaded gets a line saying why, so one broken plugin shows up
-    without hiding the others)."""
+    whether it is stochastic or needs a checkpoint, the extras it needs (``pip install
+    'ippbench[rl]'``) and where it was registered from (a planner that cannot be loaded
+    gets a line saying why, so one broken plugin shows up without hiding the others)."""
     from ippbench.registry import registry
 
     lines = [f"{'name':<12} {'id':<14} {'features':<22} {'stochastic':<10} {'checkpoint':<10} "
-             "source"]
+             f"{'extras':<12} source"]
     for name in registry.names():
         entry = registry.entry(name)
         try:
@@ -218,15 +259,18 @@ def list_planners() -> str:
             continue
         lines.append(f"{name:<12} {name + '-v' + str(cls.version):<14} "
                      f"{'/'.join(sorted(cls.feature_types)):<22} {cls.stochastic!s:<10} "
-                     f"{cls.needs_checkpoint!s:<10} {entry.source}")
+                     f"{cls.needs_checkpoint!s:<10} "
+                     f"{extras_status(tuple(getattr(cls, 'extras', ()))):<12} {entry.source}")
+    if any("missing" in line for line in lines[1:]):
+        lines.append("a planner whose extras are missing needs them installed first, e.g. "
+                     "pip install 'ippbench[rl]'")
     return "\n".join(lines)
 
 
 def planners(args: list[str]) -> None:
     """``ippbench planners``: print :func:`list_planners`."""
-    if args:
-        raise IppbenchError(f"planners takes no arguments, got {' '.join(args)!r} "
-                            "(usage: ippbench planners)")
+    command_parser("planners", "list the registered planners, their capabilities and "
+                   "the extras they need").parse_args(args)
     print(list_planners())
 
 
@@ -289,20 +333,26 @@ def data(args: list[str]) -> None:
     (:mod:`ippbench.datasets`)."""
     from ippbench import datasets
 
-    usage = "usage: ippbench data list | ippbench data fetch NAME..."
-    if not args or args[0] not in ("list", "fetch"):
-        got = f"got {args[0]!r}" if args else "got nothing"
-        raise IppbenchError(f"data needs 'list' or 'fetch NAME...', {got} ({usage})")
-    action, names = args[0], args[1:]
-    if action == "list":
-        if names:
-            raise IppbenchError(f"data list takes no arguments, got {' '.join(names)!r} "
-                                f"({usage})")
+    ap = command_parser("data", "the catalogue of real rasters, and their download cache "
+                        f"(${datasets.CACHE_ENV}, default ~/.cache/ippbench/data)")
+    sub = ap.add_subparsers(dest="action", required=True, metavar="{list,fetch}")
+    sub.add_parser("list", help="the catalogue, and what is cached here",
+                   parents=[verbosity_parent()])
+    fetch = sub.add_parser("fetch", help="download, extract and verify rasters",
+                           parents=[verbosity_parent()])
+    fetch.add_argument("names", nargs="*", metavar="NAME",
+                       help=f"datasets: {', '.join(datasets.catalogue())}")
+    for p in sub.choices.values():
+        p.error = ap.error  # type: ignore[method-assign]
+    ns = ap.parse_args(args)
+    if ns.action == "list":
         print(list_datasets())
         return
+    names = ns.names
     if not names:
         raise IppbenchError(f"data fetch needs a dataset name; known: "
-                            f"{', '.join(datasets.catalogue())} ({usage})")
+                            f"{', '.join(datasets.catalogue())} (usage: ippbench data fetch "
+                            "NAME...)")
     for name in names:
         datasets.get(name)  # every name checked before anything is downloaded
     for name in names:

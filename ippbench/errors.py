@@ -60,6 +60,62 @@ def check_positive(name: str, value: float, *, allow_zero: bool = False) -> floa
     return v
 
 
+#: A name that becomes a path component (a run directory's ``<mission>-<protocol>`` and
+#: ``<planner>-<formulation>``): letters, digits, ``_``, ``-`` and ``.``, starting with a letter
+#: or digit, so it can neither climb out of the results folder (``..``) nor nest folders.
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,99}")
+
+
+def check_path_name(key: str, value: object) -> str:
+    """Refuse ``value`` unless it is a :data:`SAFE_NAME` (no separator, no ``..``).
+
+    Raises:
+        IppbenchError: Naming the key, the value and the allowed characters.
+    """
+    text = str(value)
+    if not SAFE_NAME.fullmatch(text) or ".." in text:
+        raise IppbenchError(f"{key}={text!r} is not a safe name: it names a folder of the run "
+                            "directory, so it may hold only letters, digits, '_', '-' and '.' "
+                            "(starting with a letter or digit, no '..', at most 100 characters)")
+    return text
+
+
+#: The optional dependencies of ippbench: extra name -> the modules it installs.
+EXTRAS: dict[str, tuple[str, ...]] = {"rl": ("torch", "stable_baselines3", "sb3_contrib")}
+
+
+def missing_module(modules: Iterable[str]) -> str | None:
+    """The first of ``modules`` that cannot be imported here (without importing it), or
+    ``None``. A module set to ``None`` in ``sys.modules`` counts as missing, as import does."""
+    import importlib.util
+    import sys
+
+    for name in modules:
+        if name in sys.modules:
+            if sys.modules[name] is None:
+                return name
+            continue
+        try:
+            if importlib.util.find_spec(name) is None:
+                return name
+        except (ImportError, ValueError):
+            return name
+    return None
+
+
+def require_extras(extras: Iterable[str], what: str) -> None:
+    """Refuse ``what`` unless the modules of every extra in ``extras`` are installed.
+
+    Raises:
+        IppbenchError: ``<what> needs <module>, which is not installed; pip install
+            'ippbench[<extra>]'``.
+    """
+    for extra in extras:
+        if (name := missing_module(EXTRAS.get(extra, ()))) is not None:
+            raise IppbenchError(f"{what} needs {name}, which is not installed; "
+                                f"pip install 'ippbench[{extra}]'")
+
+
 def io_error(what: str, path: str | Path | None, exc: OSError) -> IppbenchError:
     """One-line user error for a failed file operation: ``what 'path': reason``.
 

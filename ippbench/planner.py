@@ -90,6 +90,10 @@ class Planner:
     stochastic: ClassVar[bool] = False
     #: Whether the planner needs a trained checkpoint.
     needs_checkpoint: ClassVar[bool] = False
+    #: The optional dependencies (extras of ``pip install 'ippbench[...]'``, see
+    #: :data:`ippbench.errors.EXTRAS`) the planner needs to run; ``ippbench run`` refuses it
+    #: in one line, naming the extra, where they are missing.
+    extras: ClassVar[tuple[str, ...]] = ()
     #: Formulations the planner accepts (``None``: any).
     formulations: ClassVar[frozenset[str] | None] = None
 

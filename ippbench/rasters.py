@@ -196,6 +196,9 @@ def load_raster(raw: np.ndarray, *, feature: str, name: str = "raster",
         raise IppbenchError(f"raster {name!r} must be at least 2x2 cells, got shape {a.shape}")
     if not np.issubdtype(a.dtype, np.number) and a.dtype != bool:
         raise IppbenchError(f"raster {name!r} must hold numbers, got dtype {a.dtype}")
+    if np.issubdtype(a.dtype, np.complexfloating):  # float() would drop the imaginary part
+        raise IppbenchError(f"raster {name!r} holds complex numbers (dtype {a.dtype}); a "
+                            "terrain needs real values: save its real part or magnitude")
     a = a.astype(float)
     valid = np.isfinite(a)
     if nodata is not None:

@@ -288,9 +288,11 @@ def write_readme(exp: Experiment, out: Path, argv: list[str], quick: bool, wall_
 def reproduce(args: list[str]) -> None:
     """``ippbench reproduce NAME [--quick] [--out DIR] [--render-only] [overrides…]``."""
     from ippbench.results import load_episodes
+    from ippbench.shell import verbosity_parent
 
     ap = argparse.ArgumentParser(prog="ippbench reproduce",
-                                 description="reproduce one table of the paper")
+                                 description="reproduce one table of the paper",
+                                 parents=[verbosity_parent()])
     ap.add_argument("name", help=f"experiment: {', '.join(experiment_names())}")
     ap.add_argument("--quick", action="store_true", help="smoke profile (minutes)")
     ap.add_argument("--out", type=Path, default=Path("reproduce"),

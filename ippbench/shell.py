@@ -54,18 +54,138 @@ LOGGING: dict = {
 }
 
 
-def configure_logging() -> None:
-    """Apply :data:`LOGGING` (replacing the root logger's handlers: idempotent)."""
+#: The verbosity flags every subcommand takes, and the root logger's level each sets
+#: (default: INFO). The dispatcher reads them wherever they stand in the arguments.
+VERBOSITY_FLAGS = {"-q": "WARNING", "--quiet": "WARNING", "-v": "DEBUG", "--verbose": "DEBUG"}
+
+
+def split_verbosity(args: list[str]) -> tuple[str, list[str]]:
+    """The logging level chosen by ``-v``/``-q`` in ``args`` (the last one wins; INFO if
+    none), and ``args`` without them. Hydra overrides never start with ``-``, so the flags
+    cannot be mistaken for one."""
+    level, rest = "INFO", []
+    for arg in args:
+        if arg in VERBOSITY_FLAGS:
+            level = VERBOSITY_FLAGS[arg]
+        else:
+            rest.append(arg)
+    return level, rest
+
+
+def verbosity_parent() -> argparse.ArgumentParser:
+    """An argparse parent (``parents=[verbosity_parent()]``) that documents ``-v``/``-q``
+    in a subcommand's ``--help``; the dispatcher has already applied and removed them."""
+    parent = argparse.ArgumentParser(add_help=False)
+    group = parent.add_mutually_exclusive_group()
+    group.add_argument("-v", "--verbose", action="store_true",
+                       help="also show debug messages on stderr")
+    group.add_argument("-q", "--quiet", action="store_true",
+                       help="show only warnings and errors on stderr")
+    return parent
+
+
+VERBOSITY_HELP = ("  -v, --verbose         also show debug messages on stderr\n"
+                  "  -q, --quiet           show only warnings and errors on stderr")
+
+
+def command_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    """The argument parser of a plain (non-Hydra) subcommand ``ippbench <prog>``: its
+    ``-h/--help`` lists ``-v``/``-q`` too (:func:`verbosity_parent`), and a usage mistake
+    raises :class:`IppbenchError` (one line, status 2) instead of printing argparse's usage
+    text and exiting with 2 itself."""
+    parser = argparse.ArgumentParser(prog=f"ippbench {prog}", description=description,
+                                     parents=[verbosity_parent()])
+
+    def error(message: str) -> NoReturn:
+        raise IppbenchError(f"{prog}: {message} (usage: {parser.format_usage().strip()[7:]}; "
+                            f"ippbench {prog} --help explains it)")
+
+    parser.error = error  # type: ignore[method-assign]
+    return parser
+
+
+def configure_logging(level: str = "INFO") -> None:
+    """Apply :data:`LOGGING` at ``level`` (replacing the root logger's handlers:
+    idempotent). The level is kept in :data:`LOGGING`, so the Hydra jobs that configure
+    logging afresh from it (:func:`register_job_logging`) use it too."""
+    LOGGING["root"]["level"] = level
     logging.config.dictConfig(LOGGING)
 
 
 def register_job_logging() -> None:
-    """Store :data:`LOGGING` as the Hydra option ``hydra/job_logging=ippbench`` (which
-    ``conf/config.yaml`` and ``conf/train/train.yaml`` choose)."""
+    """Store :data:`LOGGING` as the Hydra options ``hydra/job_logging=ippbench`` and
+    ``hydra/hydra_logging=ippbench`` (which ``conf/config.yaml`` and
+    ``conf/train/train.yaml`` choose), so the jobs' and Hydra's own messages (the
+    launcher's "Launching 4 jobs locally") are bare lines on stderr, at the level of
+    ``-v``/``-q``."""
     from hydra.core.config_store import ConfigStore
 
-    ConfigStore.instance().store(group="hydra/job_logging", name="ippbench", node=LOGGING,
+    for group in ("hydra/job_logging", "hydra/hydra_logging"):
+        ConfigStore.instance().store(group=group, name="ippbench", node=LOGGING,
+                                     provider="ippbench")
+
+
+def register_help(app: str, description: str, groups: dict[str, list[str]]) -> None:
+    """Store the ``--help`` text of the Hydra app ``ippbench <app>`` as the Hydra option
+    ``hydra/help=ippbench_<app>`` (which the app's config chooses): its usage, its own
+    config groups and their options, its flags, and the composed config (``$CONFIG``,
+    filled in by Hydra), instead of Hydra's generic page.
+
+    Args:
+        app: ``"run"`` or ``"train"``.
+        description: One paragraph on what the app does.
+        groups: The app's config groups and their options, in the order shown.
+    """
+    from hydra.core.config_store import ConfigStore
+
+    lines = [f"usage: ippbench {app} [-m] [--cfg job] [-v | -q] [KEY=VALUE ...]", "",
+             description, "", "config groups (GROUP=OPTION):"]
+    lines += [f"  {group}: {', '.join(options)}" for group, options in groups.items()]
+    lines += ["", "options:",
+              "  -h, --help            show this help (with the composed config) and exit",
+              "  -m, --multirun        run a sweep: KEY=a,b / choice(...) / range(...)",
+              "  -c job, --cfg job     print the composed config and exit",
+              "  --hydra-help          Hydra's own flags and groups (hydra/launcher=...)",
+              VERBOSITY_HELP, "",
+              f"the config ({', '.join(groups)} and every key below can be overridden):", "",
+              "$CONFIG"]
+    node = {"app_name": f"ippbench {app}", "header": "", "footer": "",
+            "template": "\n".join(lines)}
+    ConfigStore.instance().store(group="hydra/help", name=f"ippbench_{app}", node=node,
                                  provider="ippbench")
+
+
+def check_launcher(overrides: list[str]) -> None:
+    """Refuse a ``hydra/launcher=`` choice whose requirements are missing here, before
+    anything is composed or written: the submitit launchers need the
+    ``hydra-submitit-launcher`` package, ``submitit_slurm`` also SLURM's ``srun`` (a
+    cluster's login node); joblib needs ``hydra-joblib-launcher``.
+
+    Raises:
+        IppbenchError: Naming the launcher, what is missing and how to get it.
+    """
+    import shutil
+
+    from ippbench.errors import missing_module
+
+    for o in overrides:
+        if not o.lstrip("+").startswith("hydra/launcher="):
+            continue
+        launcher = o.split("=", 1)[1]
+        plugin = {"submitit_slurm": ("hydra_plugins.hydra_submitit_launcher",
+                                     "hydra-submitit-launcher"),
+                  "submitit_local": ("hydra_plugins.hydra_submitit_launcher",
+                                     "hydra-submitit-launcher"),
+                  "joblib": ("hydra_plugins.hydra_joblib_launcher",
+                             "hydra-joblib-launcher")}.get(launcher)
+        if plugin and missing_module([plugin[0]]):
+            raise IppbenchError(f"{o} needs the package {plugin[1]}, which is not installed; "
+                                f"pip install {plugin[1]} (a dependency of ippbench: "
+                                "reinstalling ippbench installs it)")
+        if launcher == "submitit_slurm" and shutil.which("srun") is None:
+            raise IppbenchError(f"{o} needs SLURM's srun, which is not on PATH here; submit "
+                                "from a SLURM cluster's login node, or run the sweep here "
+                                "with hydra/launcher=joblib (or submitit_local)")
 
 
 def is_empty_dir(path: Path) -> bool:
@@ -126,6 +246,9 @@ def check_hydra_args(args: list[str], app: str) -> argparse.Namespace:
 
     parser.error = error  # type: ignore[method-assign]
     ns = parser.parse_args(args)
+    if ns.shell_completion:
+        raise IppbenchError(f"shell completion is not offered for ippbench {app}; "
+                            f"ippbench {app} --help lists the config groups and keys")
     modes = [f for f, on in (("--run", ns.run), ("--multirun", ns.multirun),
                              ("--cfg", ns.cfg), ("--info", ns.info),
                              ("--shell-completion", ns.shell_completion)) if on]

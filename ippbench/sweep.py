@@ -20,7 +20,9 @@ submitting process and the jobs share. Its path travels in every job's own confi
 while the job runs, whatever the launcher: in this process (basic), in worker processes
 (joblib, submitit_local), or on a cluster node, where the submitting shell's environment may
 not be exported. A job that fails at run time, with a user error or a bug, is recorded and
-the sweep goes on. :func:`finish` then prints one summary, keeps the records as
+the sweep goes on. :func:`finish` then prints one status line and one combined results
+table over every finished job (:func:`combined_summary`; the jobs print none of their own),
+keeps the records as
 ``<results_dir>/sweeps/<time>-<pid>.json`` and raises if any job did not finish, so the
 sweep's exit status is non-zero; a job the launcher lost (killed by the cluster's time
 limit, a node failure) has no record and is listed as not run, with the launcher's error.
@@ -84,6 +86,10 @@ def compose_job(job: list[str], conf_dir: Path) -> tuple[Any, dict[str, Any]]:
 
     with initialize_config_dir(str(conf_dir), version_base="1.3"):
         cfg = compose("config", overrides=[o for o in job if not _is_hydra_override(o)])
+    from ippbench.errors import check_path_name
+
+    for group in ("mission", "protocol", "planner", "formulation"):  # they name folders
+        check_path_name(f"{group}.name", cfg[group]["name"])
     obj = OmegaConf.to_object(cfg)
     data = OmegaConf.to_container(cfg, resolve=True)
     check_known_keys(data, dataclasses.asdict(obj))
@@ -148,6 +154,11 @@ def prevalidate(overrides: list[str], conf_dir: Path) -> tuple[int, dict[str, An
                                 f"no job was started: {msg}") from None
         results_dir = Path(str(data.get("results_dir", results_dir)))
         try:
+            from ippbench.errors import require_extras
+            from ippbench.registry import registry
+
+            require_extras(registry.get(obj.planner.name).extras,
+                           f"planner {obj.planner.name!r}")
             validate_run(obj)
         except IppbenchError as exc:
             invalid[num] = str(exc)
@@ -166,21 +177,58 @@ def records(meta: dict[str, Any], results_dir: Path) -> Iterator[Path]:
     Raises:
         IppbenchError: If the folder cannot be created (nothing has been launched then).
     """
+    from filelock import FileLock
+
     from ippbench.errors import io_error
 
     parent = Path(results_dir).resolve() / "sweeps"
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     try:
         parent.mkdir(parents=True, exist_ok=True)
+        remove_stale_records(parent)
         folder = Path(tempfile.mkdtemp(prefix=f".{stamp}-{os.getpid()}-", suffix=".records",
                                        dir=parent))
+        owner = FileLock(folder / OWNER_LOCK)
+        owner.acquire()
         (folder / "meta.json").write_text(json.dumps(meta))
     except OSError as exc:
         raise io_error("cannot create the sweep's records folder in", parent, exc) from None
     try:
         yield folder
     finally:
+        owner.release()
         shutil.rmtree(folder, ignore_errors=True)
+
+
+#: The lock a sweep holds on its records folder while it runs (an OS lock: the kernel
+#: releases it when the process dies, however it dies).
+OWNER_LOCK = "owner.lock"
+
+
+def remove_stale_records(parent: Path) -> list[Path]:
+    """Remove the records folders under ``parent`` that no running sweep holds: those of a
+    sweep killed before it could remove its own (SIGKILL, a lost login node).
+
+    Returns:
+        The folders removed.
+    """
+    from filelock import FileLock, Timeout
+
+    removed = []
+    for folder in sorted(parent.glob(".*.records")):
+        lock = FileLock(folder / OWNER_LOCK)
+        try:
+            lock.acquire(timeout=0)
+        except Timeout:
+            continue  # a sweep still running (here or on another machine of the cluster)
+        except OSError:
+            continue  # not ours to judge (unreadable); leave it
+        lock.release()
+        shutil.rmtree(folder, ignore_errors=True)
+        removed.append(folder)
+    if removed:
+        log.info("removed %d records folder(s) of sweeps that had been killed", len(removed))
+    return removed
 
 
 def records_override(folder: Path) -> str:
@@ -229,6 +277,25 @@ def record(num: int, job: list[str], status: str, run_dir: Path | None = None,
     tmp.replace(folder / f"job{num}.json")
 
 
+def combined_summary(run_dirs: list[Path]) -> str:
+    """One table over the finished jobs' runs (one row per mission, protocol, label and
+    formulation: mean over missions per seed, then mean (std) over seeds), and their
+    folders: what a sweep prints once at its end instead of one table per job."""
+    from ippbench.aggregate import aggregate, format_summary
+    from ippbench.results import load_episodes
+
+    dirs = sorted({d for d in run_dirs if (Path(d) / "episodes.parquet").is_file()})
+    if not dirs:
+        return ""
+    try:
+        table = format_summary(aggregate(load_episodes(dirs)))
+    except IppbenchError as exc:  # e.g. two variants under one label: say so, keep going
+        return f"sweep summary: not made ({exc}); results: " + " ".join(map(str, dirs))
+    return ("sweep summary: mean over missions per seed, then mean (std) over seeds; "
+            "accuracy metrics x100, replanning time in s\n" + table + "\nresults: "
+            + " ".join(map(str, dirs)))
+
+
 def finish(folder: Path, n_jobs: int, results_dir: Path,
            launcher_error: str | None = None) -> None:
     """Print the sweep's summary, keep its record under ``results_dir/sweeps/``.
@@ -263,6 +330,10 @@ def finish(folder: Path, n_jobs: int, results_dir: Path,
     for r in bad:
         print(f"  job {r['job']} {r['status']} ({r['overrides']}): {r['error']}",
               file=sys.stderr)
+    summary = combined_summary([Path(r["run_dir"]) for r in recs
+                                if r["status"] == "finished" and r["run_dir"]])
+    if summary:
+        print(summary)
     if bad:
         raise IppbenchError(f"{len(bad)} of {n_jobs} sweep jobs did not finish (listed "
                             f"above; record: {path})")

@@ -142,6 +142,14 @@ def terrain_field(cfg: MissionConfig, rng: np.random.Generator, l_gp: float
 #: The most steps one mission may take: about 250 times a default mission's ~40. A budget
 #: that allows more would run for days and write millions of step rows per mission.
 MAX_STEPS = 10_000
+#: The most classes of a discrete mission: its maps and sensor hold ``K × K`` matrices.
+MAX_CLASSES = 1000
+#: The most captures (point samples or camera images) one mission may take: 2500 times a
+#: default continuous mission's 400 (100 s at 5 m/s, one sample per 1.25 m), above the
+#: ~103,000 of the longest budget :data:`MAX_STEPS` allows at the default spacing.
+MAX_CAPTURES = 1_000_000
+#: The most waypoints per side of the lattice: 1000 times a default mission's 10.
+MAX_LATTICE_SIDE = 10_000
 #: Bytes per float64 copy of a dense ``n×n`` matrix, and how many such copies a Gaussian map
 #: holds at its peak (covariance, the update's ``W Wᵀ`` and the symmetrised result; the
 #: prior's distance matrix while it is built).
@@ -182,6 +190,31 @@ def max_steps(cfg: MissionConfig) -> tuple[int, float]:
     return int(check_positive("mission.budget_s", cfg.budget_s) // t_min), t_min
 
 
+def max_captures(cfg: MissionConfig) -> float:
+    """The most captures a mission of ``cfg`` can take: its longest flight
+    (``v_max · budget_s`` metres) over the capture spacing, plus one per step."""
+    spacing = check_positive("mission.sensor.spacing_m", sensor_spacing_m(cfg))
+    return float(cfg.v_max) * float(cfg.budget_s) / spacing
+
+
+def check_prior_mean(cfg: MissionConfig) -> None:
+    """Refuse a continuous prior mean outside the field's range ``[0, 1]`` (synthetic fields
+    and min-max normalised rasters both lie in it) or not a number.
+
+    Raises:
+        IppbenchError: Naming the value and the allowed range.
+    """
+    if cfg.feature != "continuous":
+        return
+    try:
+        value = float(cfg.prior_mean)
+    except (TypeError, ValueError):
+        value = float("nan")
+    if not 0.0 <= value <= 1.0:  # False for NaN too
+        raise IppbenchError(f"mission.prior_mean must be a number in [0, 1] (the range of a "
+                            f"continuous field), got {cfg.prior_mean!r}")
+
+
 def memory_estimate_bytes(cfg: MissionConfig, steps: int) -> int:
     """Peak bytes of one mission's map and ground truth, to the leading order.
 
@@ -203,7 +236,9 @@ def memory_estimate_bytes(cfg: MissionConfig, steps: int) -> int:
         n_meas = float(cfg.v_max) * float(cfg.budget_s) / max(float(spacing), 1e-9) + steps
         need = max(need, _DENSE_COPIES * _F8 * int(n_meas) * (n + int(n_meas)))
     else:
-        need = max(need, 16 * _F8 * n * max(int(cfg.n_classes), 1))
+        k = max(int(cfg.n_classes), 1)
+        # the probabilities and their look-ahead copies, and the K×K confusion matrix
+        need = max(need, 16 * _F8 * n * k + _DENSE_COPIES * _F8 * k * k)
     return need
 
 
@@ -215,12 +250,43 @@ def check_mission_size(cfg: MissionConfig) -> None:
     Raises:
         IppbenchError: Naming the value, the estimate and the largest value that fits.
     """
+    check_prior_mean(cfg)
+    side = check_positive("mission.side_m", cfg.side_m)
+    spacing = check_positive("mission.lattice_spacing_m", cfg.lattice_spacing_m)
+    n_side = side / spacing
+    if n_side > MAX_LATTICE_SIDE:
+        raise IppbenchError(
+            f"mission.side_m={cfg.side_m:g} with mission.lattice_spacing_m="
+            f"{cfg.lattice_spacing_m:g} makes a lattice of {n_side:.4g} waypoints per side, "
+            f"more than the "
+            f"{MAX_LATTICE_SIDE:,} a mission may have; use mission.side_m <= "
+            f"{MAX_LATTICE_SIDE * spacing:.4g}")
+    # a move longer than the lattice never fits on it, and the action set grows as r²
+    radius = check_positive("mission.move_radius_steps", cfg.move_radius_steps)
+    most = max(int(n_side + 1e-9) - 1, 1)
+    if radius > most:
+        raise IppbenchError(
+            f"mission.move_radius_steps={cfg.move_radius_steps:g} exceeds the lattice: "
+            f"{int(n_side + 1e-9)} waypoints per side allow moves of at most {most} steps; "
+            f"use mission.move_radius_steps <= {most}")
     steps, t_min = max_steps(cfg)
     if steps > MAX_STEPS:
         raise IppbenchError(
             f"mission.budget_s={cfg.budget_s:g} allows up to {steps:,} steps per mission (the "
             f"shortest move flies {t_min:.3g} s), more than the {MAX_STEPS:,} a mission may "
-            f"take; use mission.budget_s <= {MAX_STEPS * t_min:.0f}")
+            f"take; use mission.budget_s <= {MAX_STEPS * t_min:.4g}")
+    if cfg.feature == "discrete" and isinstance(cfg.n_classes, int) \
+            and cfg.n_classes > MAX_CLASSES:
+        raise IppbenchError(f"mission.n_classes={cfg.n_classes} is more than the "
+                            f"{MAX_CLASSES} classes a discrete mission may have")
+    captures = max_captures(cfg)
+    if captures > MAX_CAPTURES:
+        least = float(cfg.v_max) * float(cfg.budget_s) / MAX_CAPTURES
+        raise IppbenchError(
+            f"mission.sensor.spacing_m={sensor_spacing_m(cfg):g} allows up to {captures:.4g} "
+            f"captures per mission ({float(cfg.v_max) * float(cfg.budget_s):g} m flown at "
+            f"most), more than the {MAX_CAPTURES:,} a mission may take; use "
+            f"mission.sensor.spacing_m >= {least:.4g}")
     avail = available_memory_bytes()
     need = memory_estimate_bytes(cfg, steps)
     if avail is not None and need > avail:

@@ -94,6 +94,11 @@ class Node:
         return self.best if backup == "max" and self.n else self.q
 
 
+#: The deepest search horizon accepted: far beyond any mission's steps (a default mission
+#: takes at most 38), where a rollout ends at the budget anyway.
+MAX_DEPTH = 1000
+
+
 class MCTSPlanner(Planner):
     """Rollout MCTS over the action set (see the module docstring)."""
 
@@ -129,8 +134,9 @@ class MCTSPlanner(Planner):
         if int(p.n_simulations) != p.n_simulations or p.n_simulations < 1:
             raise IppbenchError(f"planner.params.n_simulations must be an integer >= 1, "
                                 f"got {p.n_simulations!r}")
-        if int(p.depth) != p.depth or p.depth < 1:
-            raise IppbenchError(f"planner.params.depth must be an integer >= 1, got {p.depth!r}")
+        if int(p.depth) != p.depth or not 1 <= p.depth <= MAX_DEPTH:
+            raise IppbenchError(f"planner.params.depth must be an integer in 1..{MAX_DEPTH}, "
+                                f"got {p.depth!r}")
         check_positive("planner.params.c", p.c, allow_zero=True)
         check_range("planner.params.gamma", p.gamma, 0.0, 1.0)
         check_positive("planner.params.pw_k", p.pw_k)

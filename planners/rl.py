@@ -98,6 +98,7 @@ class RLPlanner(Planner):
     version = 1
     stochastic = False
     needs_checkpoint = True
+    extras = ("rl",)  # torch for the policy network
 
     @dataclass
     class Params:

@@ -8,6 +8,8 @@ defaults:
   - train_schema
   - _self_
   - recipe: null
+  - override hydra/help: ippbench_train  # ippbench train --help (ippbench.shell)
+  - override hydra/hydra_logging: ippbench  # Hydra's own lines, on stderr too
   - override hydra/job_logging: ippbench  # library messages on stderr (ippbench.shell)
 
 planner: rl_ours

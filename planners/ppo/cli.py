@@ -21,12 +21,13 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from ippbench.errors import IppbenchError
+from ippbench.errors import IppbenchError, require_extras
 from ippbench.resources import conf_dir
 from ippbench.shell import (
     check_hydra_args,
     hydra_errors_raised,
     is_empty_dir,
+    register_help,
     register_job_logging,
     remove_empty_dirs,
 )
@@ -66,6 +67,11 @@ def register_configs() -> None:
 
     ConfigStore.instance().store(name="train_schema", node=TrainConfig)
     register_job_logging()
+    register_help("train", "Train a PPO policy of a learned planner (rl_ours, rl_base_c, "
+                  "rl_base_d) and export it;\nresumable (resume=true). "
+                  "recipe=NAME reproduces a shipped policy.",
+                  {"recipe": sorted(p.stem for p in (conf_dir() / "train" / "recipe")
+                                    .glob("*.yaml"))})
 
 
 def train_app(args: list[str]) -> None:
@@ -78,6 +84,7 @@ def train_app(args: list[str]) -> None:
                             "ippbench (pip install ippbench, or pip install -e . in its "
                             "source tree)")
     check_hydra_args(args, "train")
+    require_extras(["rl"], "ippbench train")
     register_configs()
     argv = sys.argv
     sys.argv = ["ippbench train", *args]
