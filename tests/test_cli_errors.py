@@ -1,6 +1,6 @@
 """One error path: every user mistake is one ``ippbench: error: …`` line and exit status 2
 (Ctrl-C: one line and 130), with no traceback, and is found before the run directory is
-touched (issue #13, item 4)."""
+touched."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import errno
 import pathlib
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -46,6 +47,49 @@ def test_mistakes_are_one_line_exit_2(capsys, tmp_path, overrides, pattern):
                        *overrides)
     assert_user_error(code, err, pattern)
     assert nothing_written(results)
+
+
+@pytest.mark.parametrize(("overrides", "pattern"), [
+    (["mission.name=../../../x"], "mission.name='../../../x' is not a safe name"),
+    (["mission.name=a/b"], "mission.name='a/b' is not a safe name"),
+    (["protocol.name=.."], "protocol.name='..' is not a safe name"),
+    (["mission=discrete", "mission.n_classes=100000"],
+     "mission.n_classes=100000 is more than the 1000 classes"),
+    (["mission.sensor.spacing_m=1e-9"],
+     "mission.sensor.spacing_m=1e-09 allows up to 1.5e+11 captures per mission (150 m flown"),
+    (["mission.map=gp", "mission.sensor.spacing_m=1e-9"], "captures per mission"),
+    (["mission.prior_mean=nan"], "mission.prior_mean must be a number in [0, 1]"),
+    (["mission.prior_mean=5"], "mission.prior_mean must be a number in [0, 1]"),
+    (["mission.move_radius_steps=1000"],
+     "mission.move_radius_steps=1000 exceeds the lattice: 5 waypoints per side allow moves "
+     "of at most 4 steps"),
+    (["planner=mcts", "planner.params.depth=1000000"],
+     "planner.params.depth must be an integer in 1..1000, got 1000000"),
+    (["mission.side_m=1e308"], "makes a lattice of 2.5e+307 waypoints per side"),
+    (["mission.budget_s=1e308", "mission.v_max=1e-300"],
+     "use mission.budget_s <= 4e+304"),
+    (["mission.terrain.source=raster", "mission.terrain.path={tmp}/complex.npy",
+      "mission.name=cplx"], "holds complex numbers (dtype complex128)"),
+], ids=["name-dotdot", "name-slash", "protocol-dotdot", "n_classes-huge", "spacing-tiny",
+        "spacing-tiny-gp", "prior-nan", "prior-out-of-range", "move-radius", "mcts-depth",
+        "side-overflow", "budget-overflow", "complex-raster"])
+def test_unbounded_inputs_are_refused_before_anything_is_written(capsys, tmp_path, overrides,
+                                                                 pattern):
+    """Each value would have crashed after the run directory existed, hung, written outside
+    the results folder or been silently truncated. Numbers of the messages, by hand, for the
+    SMALL mission (20 m side, 4 m lattice, 30 s, 5 m/s): the longest flight is 5 · 30 =
+    150 m, so 1e-9 m spacing allows 150 / 1e-9 = 1.5e11 captures; the lattice has
+    floor(20 / 4) = 5 waypoints per side, so a move spans at most 4 steps; 1e308 m / 4 m =
+    2.5e307 waypoints per side; at v_max = 1e-300 m/s the 4 m move takes 4e300 s, and
+    10,000 steps of it 4e304 s."""
+    np.save(tmp_path / "complex.npy", np.ones((8, 8)) * (1 + 2j))
+    results = tmp_path / "results"
+    overrides = [o.format(tmp=tmp_path) for o in overrides]
+    code, _, err = cli(capsys, "run", f"results_dir={results}", *SMALL, "n_missions=1",
+                       *overrides)
+    assert_user_error(code, err, pattern)
+    assert nothing_written(results)
+    assert not (tmp_path.parents[1] / "x-static").exists()  # ../../../x from results/..
 
 
 def test_key_typo_suggests_the_key(capsys, tmp_path):
