@@ -9,7 +9,8 @@ repository's ``planners/`` folder) and in third-party packages, and are found th
 Importing ``ippbench`` registers the Gymnasium env id :data:`ENV_ID` (``ippbench/IPP-v0``,
 :class:`ippbench.gym_env.IPPEnv`) under a lazy ``"module:Class"`` entry point, so
 ``import ippbench; gymnasium.make("ippbench/IPP-v0")`` works. It imports ``gymnasium``
-(and so numpy: about 0.1 s per process) but not :mod:`ippbench.gym_env`, and never torch.
+(and so numpy: about 0.1 s per process) but not :mod:`ippbench.gym_env`, and never torch;
+its ``max_episode_steps`` is the default mission's bound on the steps of an episode.
 """
 
 from __future__ import annotations
@@ -25,6 +26,11 @@ except PackageNotFoundError:  # running from a source tree that was never instal
 
 #: Gymnasium id of :class:`ippbench.gym_env.IPPEnv`.
 ENV_ID = "ippbench/IPP-v0"
+#: ``max_episode_steps`` of :data:`ENV_ID`: the default mission's
+#: :func:`ippbench.geometry.episode_step_bound`, ``ceil(100 s / 2.58 s) = 39`` (a constant
+#: here, because importing the geometry would put this package above its own modules; a
+#: test checks it against the env's computed bound, ``IPPEnv.max_episode_steps``).
+MAX_EPISODE_STEPS = 39
 
 __all__ = ["ENV_ID", "IppbenchError", "__version__"]
 
@@ -42,7 +48,8 @@ def _register_gym_env() -> None:
         return
     if ENV_ID not in gymnasium.registry:
         gymnasium.register(id=ENV_ID, entry_point="ippbench.gym_env:IPPEnv",
-                           disable_env_checker=True)
+                           disable_env_checker=True,
+                           max_episode_steps=MAX_EPISODE_STEPS)
 
 
 _register_gym_env()

@@ -191,3 +191,11 @@ class ActionSet:
 def move_costs(lattice: Lattice, actions: ActionSet, kin: Kinematics) -> np.ndarray:
     """Flight time of every action in seconds, shape ``(n_actions,)`` (pose-independent)."""
     return np.asarray(kin.flight_time(np.hypot(*actions.moves.T) * lattice.spacing_m))
+
+
+def episode_step_bound(budget_s: float, action_costs_s: np.ndarray) -> int:
+    """``ceil(budget_s / min(action_costs_s))``: no episode of a mission takes more steps,
+    since every step costs at least the cheapest move's flight time (100 s over
+    2·√(5/3) ≈ 2.58 s: 38.7, so 39 for the default mission). Gymnasium's
+    ``max_episode_steps`` of the env (:mod:`ippbench.gym_env`)."""
+    return int(np.ceil(float(budget_s) / float(np.min(action_costs_s)) - 1e-9))

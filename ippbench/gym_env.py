@@ -44,8 +44,16 @@ the move leaves the waypoint lattice or does not fit the remaining budget):
     instead of training on penalties. Actions outside the action space and steps after the episode
     has ended raise in both modes.
 
+Rendering: ``IPPEnv(render_mode="rgb_array")`` (or ``gymnasium.make(…, render_mode=
+"rgb_array")``) makes :meth:`IPPEnv.render` return the mission panel of
+:func:`ippbench.figures.panel.plot_mission_panel` (ground truth, map, unified belief ``p_I``,
+the path flown so far with its measurement points) as an RGB image, a ``uint8`` array of
+shape ``(H, W, 3)`` (:data:`RENDER_SHAPE`).
+
 Registered as the Gymnasium id ``ippbench/IPP-v0`` by ``import ippbench``
-(``gymnasium.make("ippbench/IPP-v0", sampler=…)``). Nothing here imports torch.
+(``gymnasium.make("ippbench/IPP-v0", sampler=…)``), with ``max_episode_steps`` the default
+mission's :func:`episode_step_bound`. Nothing here imports torch. The observation layout is
+documented in ``docs/gym.md``.
 """
 
 from __future__ import annotations
@@ -61,6 +69,7 @@ from gymnasium import spaces
 from ippbench import ENV_ID
 from ippbench.errors import IppbenchError
 from ippbench.formulations import Formulation, make_formulation
+from ippbench.geometry import episode_step_bound
 from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission
 from ippbench.missions.sampler import MissionSampler
@@ -82,8 +91,14 @@ INVALID_ACTION_RULES = ("refuse", "raise")
 #: (1.7) and well below it elsewhere (4.6 to 29), so it does not swamp the return.
 INVALID_ACTION_PENALTY = 2.0
 
-__all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES", "IPPEnv",
-           "default_reward_scale"]
+#: Shape ``(H, W, 3)`` of a frame of ``render_mode="rgb_array"``: the panel's 15 × 4 in
+#: at :data:`ippbench.figures.output.DPI` (100) dots per inch.
+RENDER_SHAPE = (400, 1500, 3)
+
+__all__ = ["ENV_ID", "INVALID_ACTION_PENALTY", "INVALID_ACTION_RULES", "RENDER_SHAPE",
+           "IPPEnv", "default_reward_scale"]
+
+
 
 
 def default_reward_scale(n_cells: int) -> float:
@@ -129,6 +144,8 @@ class IPPEnv(gym.Env):
             (default :data:`INVALID_ACTION_PENALTY`).
         teacher_scores: Add the ``scores`` observation (every action's one-step look-ahead
             score, :func:`~ippbench.observations.teacher_scores`) for residual policies.
+        render_mode: ``None`` or ``"rgb_array"`` (:meth:`render` returns the mission panel
+            as an ``(H, W, 3)`` ``uint8`` image).
 
     Raises:
         IppbenchError: For an unknown formulation or invalid-action rule, a negative
@@ -137,7 +154,7 @@ class IPPEnv(gym.Env):
             differ).
     """
 
-    metadata: dict[str, Any] = {"render_modes": []}  # noqa: RUF012 - gymnasium convention
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": 2}  # noqa: RUF012
 
     def __init__(self, sampler: Callable[[np.random.Generator | int], Mission] | None = None,
                  formulation: str = "ours", obs_size: int = 16, pose_channel: bool = True,
@@ -146,7 +163,11 @@ class IPPEnv(gym.Env):
                  formulation_params: dict[str, Any] | None = None,
                  probe_seed: int = 0, invalid_action: str = "refuse",
                  invalid_action_penalty: float = INVALID_ACTION_PENALTY,
-                 teacher_scores: bool = False) -> None:
+                 teacher_scores: bool = False, render_mode: str | None = None) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise IppbenchError(f"render_mode must be None or one of "
+                                f"{self.metadata['render_modes']}, got {render_mode!r}")
+        self.render_mode = render_mode
         if formulation not in ("ours", "prev"):
             raise IppbenchError(f"formulation must be 'ours' or 'prev', got {formulation!r}")
         if int(obs_size) != obs_size or obs_size < 2:
@@ -178,7 +199,13 @@ class IPPEnv(gym.Env):
                                     f"finite weight > 0, got {k!r}: {v!r}")
         self.observation_space = observation_space(self.signature, probe.spec)
         self.action_space = spaces.Discrete(probe.spec.n_actions)
+        #: The probe mission's :func:`episode_step_bound` (missions of another budget may
+        #: differ: pass ``max_episode_steps=`` to ``gymnasium.make`` for such a sampler).
+        self.max_episode_steps = episode_step_bound(probe.spec.budget_s,
+                                                    probe.spec.action_costs_s)
         self.mission: Mission | None = None
+        self._path: list[tuple[int, int]] = []
+        self._measurements: list[np.ndarray] = []
         self.formulation: Formulation | None = None
         self._before: BeliefArrays | None = None
 
@@ -212,6 +239,7 @@ class IPPEnv(gym.Env):
             mission.reset(seed=sensor_seed)
             spec = mission.spec
             self.mission = mission
+            self._path, self._measurements = [tuple(int(v) for v in mission.position)], []
             self.formulation = make_formulation(self.formulation_name, spec,
                                                 **self.formulation_params)
             obs = self._observe()
@@ -254,7 +282,9 @@ class IPPEnv(gym.Env):
             return self._refuse()
         with one_blas_thread():
             before = self._before
-            m.step(a)
+            start_m = m.spec.lattice.position_m(m.position)
+            outcome = m.step(a)
+            self._record_flight(start_m, outcome)
             raw = float(self.formulation.reward(before, m.belief))
             obs = self._observe()
         terminated = m.done
@@ -267,7 +297,40 @@ class IPPEnv(gym.Env):
             raise IppbenchError("call reset() before action_masks()")
         return self.mission.valid_mask().copy()
 
+    def render(self) -> np.ndarray | None:
+        """The mission panel now (``render_mode="rgb_array"``): an RGB ``uint8`` image of
+        shape :data:`RENDER_SHAPE`; ``None`` without a render mode.
+
+        Raises:
+            IppbenchError: Before :meth:`reset`.
+        """
+        if self.render_mode is None:
+            return None
+        if self.mission is None:
+            raise IppbenchError("call reset() before render()")
+        from ippbench.figures.panel import plot_mission_panel
+        from ippbench.replay import Replay
+
+        m = self.mission
+        path_rc = np.asarray(self._path, dtype=np.int64)
+        flown = Replay(mission=m, path_rc=path_rc, path_m=m.spec.lattice.position_m(path_rc),
+                       measurements_m=np.concatenate(self._measurements)
+                       if self._measurements else np.zeros((0, 2)), unc=float("nan"))
+        fig = plot_mission_panel(flown, f"{m.spec.feature} mission, step {m.steps}, "
+                                        f"{m.budget_left_s:.1f} s of budget left")
+        fig.canvas.draw()
+        return np.ascontiguousarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
+
     # --- internals ------------------------------------------------------------------------
+    def _record_flight(self, start_m: np.ndarray, outcome) -> None:
+        """Keep the pose and the capture points of a flown step for :meth:`render`."""
+        m = self.mission
+        self._path.append(tuple(int(v) for v in m.position))
+        if self.render_mode is not None:  # the points cost a little; only for frames
+            frac = np.unique(outcome.measurement.sites.frac)  # one per sample or image
+            end_m = m.spec.lattice.position_m(m.position)
+            self._measurements.append(start_m + frac[:, None] * (end_m - start_m))
+
     def _refuse(self):
         """The step of a refused action: hover for the shortest move's time, no measurement."""
         m = self.mission

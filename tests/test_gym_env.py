@@ -454,3 +454,43 @@ def test_plain_sb3_ppo_trains_on_gym_make(global_state):
     assert model.num_timesteps == 128 and env.refused > 0
     lengths = [e["l"] for e in model.ep_info_buffer]  # SB3's Monitor: finished episodes
     assert len(lengths) >= 128 // MAX_STEPS - 1 and max(lengths) <= MAX_STEPS
+
+
+@pytest.mark.parametrize("feature", FEATURES)
+def test_rgb_array_frames_are_images_of_the_mission_panel(feature):
+    """check_env with its render check; frames are (400, 1500, 3) uint8 (the 15 x 4 in panel
+    at 100 dpi), and a flown step changes the picture (the path panel and the map)."""
+    from ippbench.gym_env import RENDER_SHAPE
+
+    env = IPPEnv(sampler(feature), "ours", render_mode="rgb_array")
+    check_env(env)  # includes gymnasium's render checks for rgb_array
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == RENDER_SHAPE == (400, 1500, 3) and first.dtype == np.uint8
+    assert len(np.unique(first.reshape(-1, 3), axis=0)) > 10  # an image, not a blank frame
+    for _ in range(3):
+        env.step(int(np.flatnonzero(env.action_masks())[0]))
+    later = env.render()
+    assert later.shape == RENDER_SHAPE and (later != first).mean() > 0.01
+    assert len(env._path) == 4 and len(env._measurements) == 3
+    assert IPPEnv(sampler(feature), "ours").render() is None  # no render mode: no frame
+    with pytest.raises(IppbenchError, match="render_mode must be None or one of"):
+        IPPEnv(sampler(feature), "ours", render_mode="human")
+
+
+def test_registration_bounds_an_episode_by_the_budget():
+    """max_episode_steps = ceil(B / cheapest move): 100 s over 2·sqrt(5/3) s (a 5 m move at
+    5 m/s, 3 m/s², never reaching cruise speed) = 38.73, so 39. The episode terminates
+    first: unmasked play ends within floor(38.73) = 38 steps, never truncated."""
+    env = gymnasium.make(ENV_ID, render_mode="rgb_array")
+    assert env.spec.max_episode_steps == math.ceil(100 / (2 * math.sqrt(5 / 3))) == 39
+    assert env.unwrapped.max_episode_steps == 39  # computed from the probe mission
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    for steps in range(1, 40):  # noqa: B007 - the count after the loop is the check
+        *_, term, trunc, _ = env.step(env.action_space.sample())
+        assert not trunc
+        if term:
+            break
+    assert term and steps <= 38
+    assert env.render().shape == (400, 1500, 3)
