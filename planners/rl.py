@@ -77,9 +77,8 @@ def teacher_formulation(meta: dict[str, Any], spec: MissionSpec, run_formulation
     The scores are part of the policy's observation, so they are computed as in training:
     with the formulation and parameters of the checkpoint's ``train_config`` (``rl_ours``:
     ``ours`` normalised by ``H_0``), not with the run's formulation, which only scores the
-    run (before version 2 of ``rl_ours`` the run's ``ours`` as printed fed the policy
-    step-normalised scores it had never seen). A checkpoint without those parameters gets
-    ``run_formulation``.
+    run (the policy never saw scores of another formulation in training). A checkpoint
+    without those parameters gets ``run_formulation``.
     """
     from ippbench.formulations import make_formulation
     from ippbench.identity import formulation_params
@@ -200,7 +199,7 @@ class RLOursPlanner(RLPlanner):
     """PPO on the unified state (formulation ``ours``), both feature types."""
 
     name = "rl_ours"
-    version = 2  # v2: teacher scores from the training formulation (teacher_formulation)
+    version = 2
     feature_types = frozenset({"continuous", "discrete"})
     formulations = frozenset({"ours"})
 

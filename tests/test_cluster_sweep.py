@@ -1,7 +1,6 @@
 """Sweeps on Hydra's submitit launcher: a ``submitit_local`` multirun runs its jobs in other
 processes, their records travel through the results directory and the jobs' own configs,
-and its results equal a plain run's (issue #15 item 5); the joblib launcher uses every core
-(issue #12 item 6)."""
+and its results equal a plain run's; the joblib launcher uses every core."""
 
 from __future__ import annotations
 

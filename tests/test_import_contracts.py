@@ -1,4 +1,4 @@
-"""The import contracts of ``pyproject.toml`` (``[tool.importlinter]``) hold (issue 11 item 3).
+"""The import contracts of ``pyproject.toml`` (``[tool.importlinter]``) hold.
 
 import-linter finds a package's modules by walking the package's folder, so it would not
 see ``ippbench.planners`` in ``planners/`` (and a plain ``lint-imports`` in the repository

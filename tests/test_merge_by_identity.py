@@ -1,6 +1,6 @@
 """Results of one sweep split over machines or directories pool by run identity (config hash
 and mission index), never by directory name: a mission found twice counts once if the copies
-agree, and is an error naming both places if they do not (issue #15 item 5)."""
+agree, and is an error naming both places if they do not."""
 
 from __future__ import annotations
 

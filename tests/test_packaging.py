@@ -1,4 +1,4 @@
-"""A non-editable install works from any directory (issue 11 item 1).
+"""A non-editable install works from any directory.
 
 The wheel is built from a copy of the source tree and installed, with pip, into a fresh
 virtual environment created without pip. That environment reaches the dependencies through

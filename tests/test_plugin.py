@@ -1,5 +1,5 @@
 """The README's "Adding a planner" section works verbatim for a planner in a user's own
-package, outside the repository (issue 11 item 6).
+package, outside the repository.
 
 The code blocks are read from the README itself, in order: the planner module, the
 ``check_planner`` call, the ``pyproject.toml`` entry point, the ``register()`` script and

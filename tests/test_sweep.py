@@ -1,6 +1,6 @@
 """Sweeps survive a bad job: every job is validated before any starts, a job that fails at
 run time is recorded and the others run, and the sweep ends with a summary and a non-zero
-status (issue #13, item 3)."""
+status."""
 
 from __future__ import annotations
 

@@ -111,8 +111,8 @@ class TrainConfig:
     pose_channel: bool = True  # add a one-hot UAV-position channel to the grid
     # residual policy over the greedy teacher: the observation gains every action's one-step
     # score and the logits start as a multiple of it (ippbench.planners.ppo.network), so
-    # PPO starts from greedy's moves and learns a correction (issue 14: the learned policies
-    # stayed below greedy on discrete missions)
+    # PPO starts from greedy's moves and learns a correction (a plain policy stays below
+    # greedy on discrete missions: docs/training.md)
     teacher_scores: bool = False
     reward_scale: float | None = None  # None: 10 / n_cells (ippbench.gym_env)
     discrete_reward_weight: float | None = None  # extra factor on discrete missions' rewards;
