@@ -52,8 +52,9 @@ def config_hash(root) -> str:
 
     for group in PATH_GROUPS:  # before Hydra makes a folder of them
         check_path_name(f"{group}.name", root[group]["name"])
-    data = {k: OmegaConf.to_container(root[k], resolve=True) if OmegaConf.is_config(root[k])
-            else root[k] for k in root if k not in identity.NON_IDENTITY_KEYS}
+    data = {k: OmegaConf.to_container(root[k], resolve=True, enum_to_str=True)
+            if OmegaConf.is_config(root[k]) else root[k]
+            for k in root if k not in identity.NON_IDENTITY_KEYS}
     try:
         sha = identity.planner_checkpoint_sha256(data["planner"])
     except IppbenchError:
@@ -158,7 +159,8 @@ def _run_task(cfg) -> None:
         return
     try:
         obj = OmegaConf.to_object(cfg)
-        data = {k: v for k, v in OmegaConf.to_container(cfg, resolve=True).items()
+        data = {k: v for k, v in
+                OmegaConf.to_container(cfg, resolve=True, enum_to_str=True).items()
                 if k != "hydra"}
         check_known_keys(data, dataclasses.asdict(obj))
         from ippbench.registry import registry

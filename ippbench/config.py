@@ -1,21 +1,80 @@
 """Config schemas (dataclasses) for the Hydra apps.
 
 Every config group option is validated against one of these schemas when the config is
-composed, so a misspelled key fails at once, not 40 minutes into a sweep. Values are
-checked further (ranges, file paths) when the mission and planner are built.
+composed, so a misspelled key fails at once, not 40 minutes into a sweep. A choice among
+names is a :class:`Choice` (a string enum: :class:`Feature`, :class:`MapKind`, :class:`SensorKind`,
+:class:`TerrainSource`, :class:`Generator`, :class:`Normalise`), which OmegaConf checks when
+it composes (``mission.sensor.kind=cam``: "Invalid value 'cam', expected one of [point,
+camera]"); a member equals its name as a string (``SensorKind.point == "point"``), so code
+and plain-string configs compare alike. Values are checked further (ranges, file paths,
+combinations such as a camera on a continuous mission) when the mission and planner are
+built.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 from typing import Any
+
+
+class Choice(StrEnum):
+    """A config choice: a string enum whose ``repr`` is its value's (``'kf'``), so messages
+    quoting a value (``f"{cfg.map!r}"``) read as they did for plain strings."""
+
+    def __repr__(self) -> str:
+        return repr(self.value)
+
+
+class Feature(Choice):
+    """The feature type of a mission's field."""
+
+    continuous = "continuous"
+    discrete = "discrete"
+
+
+class MapKind(Choice):
+    """The map representation: ``kf``/``gp`` (continuous), ``categorical`` (discrete)."""
+
+    kf = "kf"
+    gp = "gp"
+    categorical = "categorical"
+
+
+class SensorKind(Choice):
+    """Point samples (continuous) or camera images (discrete)."""
+
+    point = "point"
+    camera = "camera"
+
+
+class TerrainSource(Choice):
+    """Where ground truth comes from."""
+
+    synthetic = "synthetic"
+    raster = "raster"
+
+
+class Generator(Choice):
+    """Synthetic terrain generator: ``gp`` (samples of the map's own prior; continuous
+    only) or ``spectral`` (a Gaussian random field)."""
+
+    gp = "gp"
+    spectral = "spectral"
+
+
+class Normalise(Choice):
+    """``ours``'s eq. 6 as printed (``step``: over ``H_t``) or over the prior's ``H_0``."""
+
+    step = "step"
+    prior = "prior"
 
 
 @dataclass
 class SensorConfig:
     """Sensor model; see :mod:`ippbench.sensors`."""
 
-    kind: str = "point"  # point | camera
+    kind: SensorKind = SensorKind.point
     # capture spacing along the flown segment (samples or images); None: a quarter of the
     # lattice spacing (point: 1.25 m, ~one sample per 1.56 m cell) or the lattice spacing
     # (camera: one image per lattice step)
@@ -30,10 +89,10 @@ class SensorConfig:
 class TerrainConfig:
     """Where ground truth comes from."""
 
-    source: str = "synthetic"  # synthetic | raster
+    source: TerrainSource = TerrainSource.synthetic
     # synthetic: gp (continuous only: samples of the map's own prior) | spectral (GRF);
     # None: gp for continuous, spectral for discrete missions
-    generator: str | None = None
+    generator: Generator | None = None
     alpha_min: float = 2.5  # GRF spectral exponent range (synthetic)
     alpha_max: float = 5.0
     path: str | None = None  # raster file (.npy/.npz/.png/.tif/.tiff)
@@ -57,7 +116,7 @@ class MissionConfig:
     """Geometry, budget, map and sensor of a mission type."""
 
     name: str = "continuous"
-    feature: str = "continuous"  # continuous | discrete
+    feature: Feature = Feature.continuous
     side_m: float = 50.0
     grid_size: int = 32
     lattice_spacing_m: float = 5.0
@@ -65,7 +124,7 @@ class MissionConfig:
     budget_s: float = 100.0
     v_max: float = 5.0
     a_max: float = 3.0
-    map: str = "kf"  # kf | gp (continuous); categorical (discrete)
+    map: MapKind = MapKind.kf  # kf | gp (continuous); categorical (discrete)
     signal_var: float = 1.0 / 12.0
     prior_mean: float = 0.5
     n_classes: int = 3
@@ -98,7 +157,7 @@ class FormulationConfig:
     ``undecided_margin`` only ``prev``."""
 
     name: str = "ours"
-    normalise: str = "step"  # ours: eq. 6 as printed (H_t) | prior (H_0)
+    normalise: Normalise = Normalise.step  # ours only
     beta: float = 1.0
     undecided_margin: float = 0.05
 

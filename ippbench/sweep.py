@@ -91,7 +91,7 @@ def compose_job(job: list[str], conf_dir: Path) -> tuple[Any, dict[str, Any]]:
     for group in ("mission", "protocol", "planner", "formulation"):  # they name folders
         check_path_name(f"{group}.name", cfg[group]["name"])
     obj = OmegaConf.to_object(cfg)
-    data = OmegaConf.to_container(cfg, resolve=True)
+    data = OmegaConf.to_container(cfg, resolve=True, enum_to_str=True)
     check_known_keys(data, dataclasses.asdict(obj))
     return obj, data
 
