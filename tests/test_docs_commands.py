@@ -179,13 +179,13 @@ def test_every_command_of_the_document_runs(doc, tmp_path, monkeypatch, capsys):
                 execute(capsys, argv, where)
 
 
-def test_the_marker_and_the_blocks_are_found():
+def test_the_marker_and_the_blocks_are_found(tmp_path):
     text = ("```bash\nippbench planners\n```\n<!-- not-run: a reason\n on two lines -->\n"
             "prose\n```bash\nR=1\nippbench run \\\n  seed=$R  # comment\n```\n"
             "```bash\n# <!-- not-run: quoted in a block, no marker -->\nippbench planners\n```\n")
     blocks = bash_blocks(text)
     assert [r for _, r in blocks] == [None, "a reason\n on two lines", None]
-    assert invocations(blocks[1][0], Path.cwd()) == [["ippbench", "run", "seed=1"]]
+    assert invocations(blocks[1][0], tmp_path) == [["ippbench", "run", "seed=1"]]
 
 
 def test_a_broken_command_is_caught(capsys, tmp_path, monkeypatch):
