@@ -12,7 +12,7 @@ Checks, on missions of a calibration root seed (never the evaluation seeds 0-5):
 4. **How sensitive the coverage baseline is**: its II against lane spacing.
 5. **Paired differences** behind the paper's claims (greedy − coverage, MCTS − greedy,
    ours − prev), II ×100 with a 95 % bootstrap interval, on the same missions.
-6. **The ablations that keep an option** (README "Options"): the named variant configs
+6. **The ablations that keep an option** (docs/options.md): the named variant configs
    ``conf/planner/greedy_raw.yaml`` and ``mcts_reference.yaml`` against the defaults.
 
 Usage (repository root, venv active)::

@@ -39,8 +39,12 @@ def nothing_written(results: Path) -> bool:
     (["mission=discrete", "mission.n_classes=0"], "mission.n_classes must be an integer >= 2"),
     (["mission.grid_size=1000"], "mission.grid_size=1000 with mission.map='kf' needs about"),
     (["mission.budget_s=1e9"], "mission.budget_s=1e+09 allows up to 433,012,701 steps"),
+    (["mission.sensor.kind=cam"], "Invalid value 'cam', expected one of [point, camera]"),
+    (["formulation.normalise=H0"], "Invalid value 'H0', expected one of [step, prior]"),
+    (["mission.map=kalman"], "Invalid value 'kalman', expected one of [kf, gp, categorical]"),
 ], ids=["type", "key-typo", "param-typo", "parse", "plus-key", "plus-nested", "flag",
-        "two-modes", "sweep-without-m", "n_classes", "grid_size", "budget"])
+        "two-modes", "sweep-without-m", "n_classes", "grid_size", "budget", "enum-sensor",
+        "enum-normalise", "enum-map"])
 def test_mistakes_are_one_line_exit_2(capsys, tmp_path, overrides, pattern):
     results = tmp_path / "results"
     code, _, err = cli(capsys, "run", f"results_dir={results}", *SMALL, "n_missions=1",

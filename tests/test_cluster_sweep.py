@@ -185,7 +185,7 @@ def fake_slurm(tmp_path, monkeypatch, jobs_import_tests):
     return monkeypatch
 
 
-#: The README's "Cluster sweeps" settings.
+#: The settings of docs/cluster.md.
 SLURM = ["hydra/launcher=submitit_slurm", "hydra.launcher.partition=cpu",
          "hydra.launcher.cpus_per_task=1", "hydra.launcher.mem_gb=2",
          "hydra.launcher.timeout_min=120", "hydra.launcher.array_parallelism=2"]

@@ -440,7 +440,7 @@ class CountRefusals(gymnasium.Wrapper):
 
 
 # slow: gym.make, refusals and SB3 training through episode ends are each tested faster above
-# and in test_rl.py (MaskablePPO); this is their composition, the README's own-library snippet
+# and in test_rl.py (MaskablePPO); this is their composition, docs/gym.md's snippet
 @pytest.mark.slow
 def test_plain_sb3_ppo_trains_on_gym_make(global_state):
     """SB3's plain PPO (no masking) trains on ``gymnasium.make``'s env through episode ends;

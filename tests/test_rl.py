@@ -216,8 +216,9 @@ def test_discrete_reward_weight_balances_mixed_training_only():
 
 def test_shipped_policies_record_a_config_that_rebuilds():
     """Each shipped yaml's train_config is a valid TrainConfig of its own planner (so the
-    README's `ippbench train` recipe reproduces it), with the reward weight it resolves to;
-    a record with a retired option at another value than today's behaviour is refused."""
+    `ippbench train` recipe of docs/training.md reproduces it), with the reward weight it
+    resolves to; a record with a retired option at another value than today's behaviour is
+    refused."""
     import yaml
 
     from ippbench.planners.ppo.train import (

@@ -11,7 +11,7 @@ activation: tanh
 # "Learned planners"); the policy's observation does not depend on it
 normalise: prior
 # a residual policy over the greedy teacher (chosen over the plain policy on 100 held-out
-# Varying missions per feature, root seed 10002: README, "Learned planners")
+# Varying missions per feature, root seed 10002: docs/training.md)
 teacher_scores: true
 keep_best: true
 n_eval_missions: 24
