@@ -1,7 +1,6 @@
 """Sweeps on Hydra's submitit launcher: a ``submitit_local`` multirun runs its jobs in other
 processes, their records travel through the results directory and the jobs' own configs,
-and its results equal a plain run's (issue #15 item 5); the joblib launcher uses every core
-(issue #12 item 6)."""
+and its results equal a plain run's; the joblib launcher uses every core."""
 
 from __future__ import annotations
 
@@ -186,7 +185,7 @@ def fake_slurm(tmp_path, monkeypatch, jobs_import_tests):
     return monkeypatch
 
 
-#: The README's "Cluster sweeps" settings.
+#: The settings of docs/cluster.md.
 SLURM = ["hydra/launcher=submitit_slurm", "hydra.launcher.partition=cpu",
          "hydra.launcher.cpus_per_task=1", "hydra.launcher.mem_gb=2",
          "hydra.launcher.timeout_min=120", "hydra.launcher.array_parallelism=2"]
