@@ -17,7 +17,6 @@ import io
 import re
 import sys
 from pathlib import Path
-from typing import NoReturn
 
 from ippbench.errors import (
     IppbenchError,
@@ -288,18 +287,6 @@ def _comparison_args(ap: argparse.ArgumentParser) -> None:
                     help="the metric of the paired differences (default ii)")
 
 
-def _parser(prog: str, description: str, usage: str) -> argparse.ArgumentParser:
-    """An argument parser whose mistakes raise one-line :class:`IppbenchError`s (``-h``
-    prints its own usage)."""
-    ap = argparse.ArgumentParser(prog=prog, description=description)
-
-    def error(message: str) -> NoReturn:
-        raise IppbenchError(f"{prog.split()[-1]}: {message} (usage: {usage})")
-
-    ap.error = error  # type: ignore[method-assign]
-    return ap
-
-
 def chosen_comparisons(ns: argparse.Namespace, episodes) -> list | None:
     """The comparisons ``--baseline`` and ``--compare`` name, checked against the labels in
     ``episodes`` (:mod:`ippbench.comparisons`); ``None`` when neither is given."""
@@ -333,10 +320,8 @@ def summarize(args: list[str]) -> None:
     from ippbench.comparisons import compare
     from ippbench.results import load_episodes
 
-    usage = ("ippbench summarize PATH... [--format text|md|csv|json] [--baseline LABEL] "
-             "[--compare A B]... [--metric M]")
-    ap = _parser("ippbench summarize", "mean (std over seeds) of the runs under PATH, and "
-                 "paired differences of the rows you choose (" + COMPARISON_HELP + ")", usage)
+    ap = command_parser("summarize", "mean (std over seeds) of the runs under PATH, and "
+                        "paired differences of the rows you choose (" + COMPARISON_HELP + ")")
     ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
     ap.add_argument("--format", choices=("text", "md", "csv", "json"), default="text",
                     help="text (default), md (markdown tables), csv (one table: the summary, "
@@ -405,9 +390,9 @@ def tables(args: list[str]) -> None:
 
     usage = ("ippbench tables PATH... [--out DIR] [--baseline LABEL] [--compare A B]... "
              "[--metric M] [--latex-float [--caption TEXT] [--label PREFIX]]")
-    ap = _parser("ippbench tables", "render paper-style tables from results; paired.md holds "
-                 "the paired differences of the paper's claims, or of the comparisons you "
-                 "choose (" + COMPARISON_HELP + ")", usage)
+    ap = command_parser("tables", "render paper-style tables from results; paired.md holds "
+                        "the paired differences of the paper's claims, or of the comparisons you "
+                        "choose (" + COMPARISON_HELP + ")")
     ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
     ap.add_argument("--out", type=Path, default=None,
                     help="output folder (default: <first path>/tables)")
@@ -496,11 +481,9 @@ def plot(args: list[str]) -> None:
     from ippbench.figures import make_figures
     from ippbench.results import load_episodes
 
-    usage = ("ippbench plot PATH... [--out DIR] [--mission-index N] [--baseline LABEL] "
-             "[--compare A B]... [--metric M]")
-    ap = _parser("ippbench plot", "draw figures from results; the forest plot shows the "
-                 "paired differences of the paper's claims, or of the comparisons you choose "
-                 "(" + COMPARISON_HELP + ")", usage)
+    ap = command_parser("plot", "draw figures from results; the forest plot shows the "
+                        "paired differences of the paper's claims, or of the comparisons you "
+                        "choose (" + COMPARISON_HELP + ")")
     ap.add_argument("paths", nargs="+", type=Path, help="results directories or files")
     ap.add_argument("--out", type=Path, default=None,
                     help="output folder (default: <first path>/figures)")

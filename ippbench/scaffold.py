@@ -9,7 +9,6 @@ point; a pytest module inheriting :class:`ippbench.testing.PlannerConformance`; 
 
 from __future__ import annotations
 
-import argparse
 import keyword
 import re
 import sys
@@ -17,6 +16,7 @@ from pathlib import Path
 from typing import NoReturn
 
 from ippbench.errors import IppbenchError, io_error
+from ippbench.shell import command_parser
 
 USAGE = "ippbench new-planner NAME DIR"
 #: A planner name: a lower-case Python identifier, short (it names the registry entry, the
@@ -191,14 +191,12 @@ def write_package(name: str, target: Path) -> list[Path]:
 
 def new_planner(args: list[str]) -> None:
     """``ippbench new-planner NAME DIR``: write a planner plugin package into ``DIR``."""
-    ap = argparse.ArgumentParser(
-        prog="ippbench new-planner",
-        description="write a planner plugin package (planner module, pyproject.toml with "
-                    "the entry point, conformance test, README) into DIR; the guide is "
-                    "docs/planners.md")
+    ap = command_parser("new-planner",
+                        "write a planner plugin package (planner module, pyproject.toml "
+                        "with the entry point, conformance test, README) into DIR; the guide "
+                        "is docs/planners.md")
     ap.add_argument("name", metavar="NAME", help="the planner's name, e.g. my_planner")
     ap.add_argument("dir", metavar="DIR", type=Path, help="a new or empty folder")
-    ap.error = _fail  # type: ignore[method-assign]
     ns = ap.parse_args(args)
     for path in write_package(ns.name, ns.dir):
         print(path)

@@ -149,8 +149,9 @@ def mission_config_for(target: str, *, feature: str, cell_size_m: float | None,
         return target, cfg
     path = Path(target)
     if not path.exists():
-        raise IppbenchError(f"{target!r} is neither a raster mission ({', '.join(raster_missions())}) "
-                            "nor an existing raster file")
+        names = ", ".join(raster_missions())
+        raise IppbenchError(f"{target!r} is neither a raster mission ({names}) nor an "
+                            "existing raster file")
     kw = {}
     if feature == "discrete":
         kw = {"map": "categorical", "sensor": SensorConfig(kind="camera")}

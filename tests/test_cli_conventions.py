@@ -21,19 +21,7 @@ from cli_helpers import SMALL, assert_user_error, cli, run_dirs
 
 pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 
-#: Commands whose argument handling another branch converts to argparse (with
-#: ippbench.shell.command_parser or verbosity_parent): until it lands, their --help fails
-#: (summarize) or leaves out -v/-q. Strict: a marker must go once its command passes.
-_HELP_PENDING = {"summarize"}
-_VERBOSITY_PENDING = {"summarize", "tables", "plot"}
-
-
-def _pending(names: set[str]) -> list:
-    return [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason="argparse pending"))
-            if n in names else n for n in COMMANDS]
-
-
-@pytest.mark.parametrize("name", _pending(_HELP_PENDING))
+@pytest.mark.parametrize("name", list(COMMANDS))
 @pytest.mark.parametrize("flag", ["-h", "--help"])
 def test_every_command_answers_help_with_its_own_usage(capsys, name, flag):
     code, out, err = cli(capsys, name, flag)
@@ -42,7 +30,7 @@ def test_every_command_answers_help_with_its_own_usage(capsys, name, flag):
     assert "powered by Hydra" not in out
 
 
-@pytest.mark.parametrize("name", _pending(_VERBOSITY_PENDING))
+@pytest.mark.parametrize("name", list(COMMANDS))
 def test_every_commands_help_documents_the_verbosity_flags(capsys, name):
     _, out, _ = cli(capsys, name, "--help")
     assert "-v, --verbose" in out and "-q, --quiet" in out, out

@@ -132,8 +132,6 @@ def parses(capsys, argv: list[str], where: str) -> None:
     from ippbench.cli import COMMANDS
 
     assert cmd in COMMANDS, f"{where}: no command `ippbench {cmd}`"
-    if cmd in HELP_PENDING:
-        return
     code, out, err = cli(capsys, cmd, "--help")
     assert code == 0, f"{where}: `ippbench {cmd} --help` exited {code}: {err}"
     for flag in (a.split("=")[0] for a in rest if a.startswith("--")):
@@ -142,10 +140,6 @@ def parses(capsys, argv: list[str], where: str) -> None:
         assert rest[0] in out, f"{where}: no experiment {rest[0]!r}"
 
 
-#: Subcommands whose ``--help`` another branch adds (argparse conversion): until it lands,
-#: their commands are checked to be registered only. Remove a name once its help works
-#: (tests/test_cli_conventions.py fails then, to say so).
-HELP_PENDING = {"summarize"}
 
 _IDS = [str(d.relative_to(REPO)) for d in DOCS]
 
@@ -160,10 +154,18 @@ def _blocks(doc: Path, tmp_path: Path):
 
 @pytest.mark.parametrize("doc", DOCS, ids=_IDS)
 def test_every_command_of_the_document_parses(doc, tmp_path, monkeypatch, capsys):
-    """Fast: every command of every block, run or not-run, composes or parses."""
+    """Fast: every command of every block, run or not-run, composes or parses. A planner
+    the document itself scaffolds (``ippbench new-planner NAME``) is not installed here:
+    its run commands compose with a built-in planner in its place (tests/test_new_planner.py
+    installs and runs it)."""
     monkeypatch.chdir(tmp_path)
+    scaffolded: set[str] = set()
     for where, calls, _ in _blocks(doc, tmp_path):
         for argv in calls:
+            if argv[1:2] == ["new-planner"] and len(argv) > 2:
+                scaffolded.add(argv[2])
+            argv = ["planner=greedy" if a.startswith("planner=")
+                    and a.split("=", 1)[1] in scaffolded else a for a in argv]
             parses(capsys, argv, where)
 
 

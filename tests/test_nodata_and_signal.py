@@ -13,13 +13,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from cli_helpers import SMALL, cli, run_dirs
 from ippbench.conformance import small_mission
 from ippbench.episode import run_episode
 from ippbench.formulations import make_formulation
 from ippbench.mission import Mission
 from ippbench.planner import break_ties, exploration_gains, one_step_rewards
 from ippbench.registry import registry
+
+from cli_helpers import SMALL, cli, run_dirs
 
 
 def half_masked(feature: str) -> Mission:
@@ -90,7 +91,7 @@ def test_prev_c_with_an_empty_approximate_roi_warns_and_counts_zero_reward_steps
     rng = np.random.default_rng(0)
     raster = np.cumsum(np.cumsum(rng.normal(size=(40, 40)), 0), 1)
     np.save(tmp_path / "t.npy", raster)
-    code, out, err = cli(capsys, "run", *SMALL, "planner=greedy", "formulation=prev",
+    code, _, err = cli(capsys, "run", *SMALL, "planner=greedy", "formulation=prev",
                          "mission.name=synthetic_raster", "mission.terrain.source=raster",
                          f"mission.terrain.path={tmp_path}/t.npy",
                          "mission.terrain.cell_size_m=0.5", "mission.prior_mean=0.1",
