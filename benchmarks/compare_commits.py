@@ -85,7 +85,12 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2, help="alternating rounds")
     ap.add_argument("--planners", default=",".join(dict.fromkeys(n for n, _ in SETTINGS)),
                     help="comma list of the planners to measure (default: all)")
+    ap.add_argument("--features", default="continuous,discrete",
+                    help="comma list of the mission features to run (default: both)")
     args = ap.parse_args()
+    features = args.features.split(",")
+    if not features or set(features) - {"continuous", "discrete"}:
+        ap.error(f"--features: {args.features!r}; choose from continuous, discrete")
     wanted = args.planners.split(",")
     unknown = sorted(set(wanted) - {n for n, _ in SETTINGS})
     if unknown:
@@ -99,7 +104,7 @@ def main() -> None:
               + " | same actions |")
         print("|---|---|" + "---|" * len(commits) + "---|")
         for name, params in (s for s in SETTINGS if s[0] in wanted):
-            for feature in ("continuous", "discrete"):
+            for feature in features:
                 med = {label: [] for label, _ in commits}
                 acts = {}
                 for _ in range(args.rounds):

@@ -58,7 +58,7 @@ import numpy as np
 
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner, one_step_rewards
+from ippbench.planner import Planner
 from ippbench.planners.objectives import (
     check_objective,
     opportunity_rate,
@@ -66,6 +66,31 @@ from ippbench.planners.objectives import (
     step_values,
     terminal_value,
 )
+from ippbench.sensors import PathSites, Sites
+
+
+def uct_choice(q: list[float], n: list[int], parent_n: int, c: float) -> int:
+    """Index of the child UCT selects: the first maximum of ``Q̃ + c·sqrt(ln N_parent / N)``.
+
+    Args:
+        q: The children's values ``Q``, one per child (at least one).
+        n: Their visit counts ``N`` (every child has been visited once when it is created).
+        parent_n: The parent's visits ``N_parent`` (``ln`` of at least 1).
+        c: Exploration constant, applied to the min–max normalised ``Q̃`` (all zero when the
+            children's values are equal).
+
+    Plain Python over the handful of children: numpy's per-call overhead on arrays of about
+    ten values cost more than the arithmetic (the same IEEE operations in the same order).
+    """
+    lo, hi = min(q), max(q)
+    span = hi - lo
+    log_n = float(np.log(max(parent_n, 1)))
+    best, best_u = 0, -math.inf
+    for i, (qi, ni) in enumerate(zip(q, n, strict=True)):
+        u = ((qi - lo) / span if span > 0 else 0.0) + c * math.sqrt(log_n / max(ni, 1e-9))
+        if u > best_u:
+            best, best_u = i, u
+    return best
 
 
 @dataclass(eq=False)
@@ -142,9 +167,39 @@ class MCTSPlanner(Planner):
         check_objective(p.objective, p.opportunity)
 
     # --- tree mechanics --------------------------------------------------------------------
+    def reset(self, spec, formulation, rng: np.random.Generator) -> None:
+        super().reset(spec, formulation, rng)
+        # per-mission tables of what depends on the lattice point alone (the lattice and
+        # the sensor are fixed for a mission): which moves stay on the lattice, and the
+        # batched sites of the one-step look-ahead
+        self._on_lattice: dict[tuple[int, int], np.ndarray] = {}
+        self._batches: dict[tuple[int, int, bytes], PathSites] = {}
+
+    def _valid(self, position: np.ndarray, budget: float) -> np.ndarray:
+        """``flatnonzero(spec.valid_mask(position, budget))``, its lattice half memoised."""
+        key = (int(position[0]), int(position[1]))
+        inside = self._on_lattice.get(key)
+        if inside is None:
+            inside = self.spec.lattice.contains(np.asarray(position) + self.spec.actions.moves)
+            self._on_lattice[key] = inside
+        return np.flatnonzero(inside & self.spec.fits_budget(self.spec.action_costs_s, budget))
+
     def _node(self, view, position: np.ndarray, budget: float) -> Node:
-        valid = np.flatnonzero(self.spec.valid_mask(position, budget))
-        return Node(view, position, budget, valid)
+        return Node(view, position, budget, self._valid(position, budget))
+
+    def _one_step_rewards(self, ctx: PlanningContext, node: Node) -> np.ndarray:
+        """``one_step_rewards`` of the node's valid actions; the batch of their sites is
+        built once per (lattice point, valid set) and mission, so the look-ahead also
+        reuses its layout of that batch (``simulate_paths``)."""
+        key = (int(node.position[0]), int(node.position[1]), node.valid.tobytes())
+        batch = self._batches.get(key)
+        if batch is None:
+            sites = [ctx.sites(int(a), node.position) for a in node.valid]
+            path = np.repeat(np.arange(len(sites)), [len(x) for x in sites])
+            batch = PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64),
+                              len(sites), 1)
+            self._batches[key] = batch
+        return self.formulation.pair_rewards(node.view, node.view.simulate_paths(batch).step(1))
 
     def _value(self, reward, actions, budget_before):
         """Objective value of the formulation ``reward`` of ``actions`` taken with
@@ -185,8 +240,7 @@ class MCTSPlanner(Planner):
         """
         if node.scores is None:
             if node.depth == int(self.params.depth) - 1:
-                r = one_step_rewards(ctx, self.formulation, node.valid, node.view,
-                                     node.position)
+                r = self._one_step_rewards(ctx, node)
                 views = [None] * len(node.valid)
             else:
                 sites = [ctx.sites(int(a), node.position) for a in node.valid]
@@ -217,12 +271,10 @@ class MCTSPlanner(Planner):
 
     def _select(self, node: Node) -> Node:
         kids = list(node.children.values())
-        q = np.array([k.value(self.params.backup) for k in kids])
-        span = q.max() - q.min()
-        qn = (q - q.min()) / span if span > 0 else np.zeros_like(q)
-        n = np.array([k.n for k in kids], float)
-        ucb = qn + self.params.c * np.sqrt(np.log(max(node.n, 1)) / np.maximum(n, 1e-9))
-        return kids[int(np.argmax(ucb))]
+        b = self.params.backup
+        i = uct_choice([k.value(b) for k in kids], [k.n for k in kids], node.n,
+                       float(self.params.c))
+        return kids[i]
 
     def _rollout(self, ctx: PlanningContext, node: Node, steps: int) -> float:
         """Discounted return of an ε-greedy rollout of ``steps`` actions from ``node``
@@ -239,8 +291,7 @@ class MCTSPlanner(Planner):
         for k in range(steps):
             # the first step leaves from the tree node itself, so scores computed for it
             # here serve its expansions later
-            probe = node if k == 0 else Node(view, pos, budget,
-                                             np.flatnonzero(self.spec.valid_mask(pos, budget)),
+            probe = node if k == 0 else Node(view, pos, budget, self._valid(pos, budget),
                                              depth=node.depth + k)
             valid = probe.valid
             if len(valid) == 0:

@@ -23,6 +23,7 @@ check exactly this file.
 
 from __future__ import annotations
 
+from collections import OrderedDict
 from functools import lru_cache
 
 import numpy as np
@@ -292,6 +293,49 @@ def _merge_repeated_cells(paths: PathSites) -> PathSites:
                      paths.n_steps)
 
 
+#: Layouts of the last few path batches, keyed by the batch's identity (a planner that
+#: looks ahead along the same batch of sites from many views builds it once).
+_LAYOUTS: OrderedDict[int, tuple[PathSites, tuple]] = OrderedDict()
+_LAYOUTS_KEPT = 256
+
+
+def _path_layout(paths: PathSites, merge: bool) -> tuple[PathSites, np.ndarray, np.ndarray]:
+    """The padded layout :meth:`GaussianView.simulate_paths` factorises.
+
+    Every path is padded to the ``K`` sites of the longest; a padded slot gets unit
+    innovation variance, no covariance with anything and a zero row of ``L⁻¹``, so it adds
+    nothing.
+
+    Args:
+        paths: The batch (sites path-major, each path's in flight order).
+        merge: Whether to merge a segment's repeated cells first (grid filters).
+
+    Returns:
+        The (merged) batch, the site index of every slot ``(B, K)`` (0 where padded) and
+        which slots are real ``(B, K)``. Memoised per batch object for the last few
+        batches (the arrays are read-only).
+    """
+    hit = _LAYOUTS.get(id(paths))
+    if hit is not None and hit[0] is paths:
+        _LAYOUTS.move_to_end(id(paths))
+        return hit[1]
+    merged = _merge_repeated_cells(paths) if merge else paths
+    B, sites = merged.n_paths, merged.sites
+    per_path = np.bincount(merged.path, minlength=B)
+    K = int(per_path.max(initial=0))
+    slot = np.arange(len(sites)) - np.repeat(np.cumsum(per_path) - per_path, per_path)
+    idx = np.zeros((B, K), np.int64)
+    real = np.zeros((B, K), bool)
+    idx[merged.path, slot] = np.arange(len(sites))
+    real[merged.path, slot] = True
+    idx.flags.writeable = real.flags.writeable = False
+    layout = (merged, idx, real)
+    _LAYOUTS[id(paths)] = (paths, layout)  # holding ``paths`` keeps its id from reuse
+    if len(_LAYOUTS) > _LAYOUTS_KEPT:
+        _LAYOUTS.popitem(last=False)
+    return layout
+
+
 class GPBelief(GaussianBelief):
     """Exact GP regression on the raw measurement locations (``gp``).
 
@@ -456,19 +500,10 @@ class GaussianView(ViewOfBelief, GaussianBase):
     def simulate_paths(self, paths: PathSites) -> BeliefArrays:
         self._check()
         base = self.base
-        if base.sites_are_cells:
-            paths = _merge_repeated_cells(paths)
+        paths, idx, real = _path_layout(paths, base.sites_are_cells)
         k, sites = self.n_simulated, paths.sites
         B, H = paths.n_paths, paths.n_steps
-        per_path = np.bincount(paths.path, minlength=B)
-        K = int(per_path.max(initial=0))
-        # pad every path to K sites; a padded slot gets unit innovation variance, no
-        # covariance with anything and a zero row of L⁻¹, so it adds nothing
-        slot = np.arange(len(sites)) - np.repeat(np.cumsum(per_path) - per_path, per_path)
-        idx = np.zeros((B, K), np.int64)
-        real = np.zeros((B, K), bool)
-        idx[paths.path, slot] = np.arange(len(sites))
-        real[paths.path, slot] = True
+        K = idx.shape[1]
         rows, S = base.path_covariances(sites, idx)  # (B, K, n), (B, K, K)
         if k:  # condition on what this view has simulated already
             Ux = solve_triangular(self.L, base.cov_sites(self.Z, sites)).T[idx]  # (B, K, k)
@@ -484,11 +519,16 @@ class GaussianView(ViewOfBelief, GaussianBase):
         if H == 1:
             reduction = U.sum(axis=1, keepdims=True)
         else:
-            step = np.full((B, K), H)
-            step[paths.path, slot] = paths.step
-            # (B, H, K) selects each segment's slots; the sum over prefixes gives each state
-            within = (step[:, None, :] == np.arange(H)[None, :, None]).astype(float)
-            reduction = np.cumsum(within @ U, axis=1)  # (B, H, n)
+            # a path's sites come in segment order (padding last), so the state after
+            # segment j removes the running sum of U² up to the path's last site of
+            # segments 0..j: one cumulative sum over the slots and a gather, O(B K n)
+            # (a (B, H, K) segment-selection product would cost O(B H K n))
+            ends = np.zeros((B, H), np.int64)  # sites of each path in segments 0..j
+            np.add.at(ends, (paths.path, paths.step), 1)
+            np.cumsum(ends, axis=1, out=ends)
+            U = np.cumsum(U, axis=1)
+            reduction = np.where((ends > 0)[:, :, None],
+                                 U[np.arange(B)[:, None], np.maximum(ends - 1, 0)], 0.0)
         var = np.empty((B, H + 1, base.n))
         var[:, 0] = self._var
         var[:, 1:] = np.maximum(self._var - reduction, MIN_VAR)
