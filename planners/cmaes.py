@@ -114,6 +114,26 @@ class CMAESPlanner(Planner):
                                           states.step(slice(1, None))).sum(axis=1)
         return np.where(total_t > 0, r / np.where(total_t > 0, total_t, 1.0), 0.0)
 
+    def scored_values(self, ctx: PlanningContext, paths_m: np.ndarray,
+                      cache: dict[bytes, float]) -> np.ndarray:
+        """:meth:`path_values` of ``B`` decoded paths (shape ``(B, H, 2)``), each distinct
+        path scored once per ``cache``.
+
+        The objective of a decoded path is a function of its waypoints and the context
+        alone, and the population concentrates as the search converges: in a replanning step
+        most decoded samples repeat a path an earlier generation (or a sibling) already
+        scored, so ``cache`` (one per ``plan()``, keyed by the waypoints' bytes) makes the
+        look-ahead run only for new paths (about a third of the samples on the default
+        continuous mission).
+        """
+        keys = [row.tobytes() for row in np.ascontiguousarray(paths_m, float)]
+        new = list(dict.fromkeys(k for k in keys if k not in cache))
+        if new:
+            first = {k: i for i, k in reversed(list(enumerate(keys)))}
+            values = self.path_values(ctx, paths_m[[first[k] for k in new]])
+            cache.update(zip(new, values.tolist(), strict=True))
+        return np.array([cache[k] for k in keys])
+
     def decode(self, ctx: PlanningContext, paths_m: np.ndarray
                ) -> tuple[np.ndarray, np.ndarray]:
         """The flyable lattice paths nearest to ``B`` waypoint sequences.
@@ -178,7 +198,8 @@ class CMAESPlanner(Planner):
         init = self.greedy_path(ctx)
         decoded, first = self.decode(ctx, init[None])
         best_x, best_a = decoded[0], int(first[0])
-        best_v = float(self.path_values(ctx, decoded)[0])
+        cache: dict[bytes, float] = {}
+        best_v = float(self.scored_values(ctx, decoded, cache)[0])
         side = self.spec.grid.side_m
         opts = {"popsize": int(self.params.popsize), "maxiter": int(self.params.max_iter),
                 "bounds": [0.0, side], "seed": np.nan, "verbose": -9, "verb_log": 0,
@@ -190,7 +211,7 @@ class CMAESPlanner(Planner):
             while not es.stop():
                 xs = es.ask()
                 decoded, first = self.decode(ctx, np.reshape(xs, (len(xs), -1, 2)))
-                values = self.path_values(ctx, decoded)
+                values = self.scored_values(ctx, decoded, cache)
                 es.tell(xs, (-values).tolist())
                 i = int(np.argmax(values))
                 if values[i] > best_v and first[i] >= 0:

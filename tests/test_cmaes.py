@@ -125,3 +125,26 @@ def test_the_plan_scored_is_the_plan_flown(feature):
     assert planner.last_value == pytest.approx(planner.path_value(ctx, planner.last_path_m),
                                                rel=1e-10)
 
+
+
+def test_scored_values_runs_the_look_ahead_once_per_distinct_path(monkeypatch):
+    planner, ctx = planner_at("continuous")
+    rng = np.random.default_rng(3)
+    decoded, _ = planner.decode(ctx, rng.uniform(0, 20, (4, 2, 2)))
+    batch = decoded[[0, 1, 0, 2, 3, 1]]  # six samples, four distinct paths
+    reference = planner.path_values(ctx, batch)
+    scored = []
+    original = planner.path_values
+
+    def counting(ctx_, paths):
+        scored.append(len(paths))
+        return original(ctx_, paths)
+
+    monkeypatch.setattr(planner, "path_values", counting)
+    cache: dict[bytes, float] = {}
+    got = planner.scored_values(ctx, batch, cache)
+    np.testing.assert_allclose(got, reference, rtol=1e-12, atol=0)
+    assert got[0] == got[2] and got[1] == got[5]
+    assert scored == [len({row.tobytes() for row in batch})]
+    planner.scored_values(ctx, decoded[[3, 2]], cache)  # all seen: no look-ahead at all
+    assert scored == [4]
