@@ -2,10 +2,11 @@
 
 Each commit is a Python interpreter with that commit installed (a clone and its own venv).
 For every planner setting and feature the commits run the same missions (root seed 0,
-formulation ``prev``, one BLAS thread) in alternating rounds, so machine load drifts over all
-of them alike; the table gives each commit's median over the rounds, its ratio to the first
-commit, and whether every commit flew the same actions (a speed change must not change
-results).
+formulation ``prev`` unless ``--formulation ours``, one BLAS thread) in alternating rounds,
+so machine load drifts over all of them alike; the table gives each commit's median over
+the rounds, its ratio to the first commit, and whether every commit flew the same actions
+(a speed change must not change results). A 1024² Cholesky timed before and after gives
+the yardstick for Cholesky units.
 
 Usage::
 
@@ -50,7 +51,7 @@ except ImportError:  # older commits: the worker's environment pins BLAS to one 
     from contextlib import nullcontext as one_blas_thread
 
 name, feature, n = sys.argv[1], sys.argv[2], int(sys.argv[3])
-params = json.loads(sys.argv[4])
+params, formulation = json.loads(sys.argv[4]), sys.argv[5]
 cfg = MissionConfig(grid_size=32) if feature == "continuous" else MissionConfig(
     name="discrete", feature="discrete", map="categorical", grid_size=32,
     sensor=SensorConfig(kind="camera"))
@@ -60,7 +61,7 @@ with one_blas_thread():
         m = build_mission(cfg, ProtocolConfig(), 0, i)
         ctx = m.reset(seed=i)
         p = registry.make(name, **params)
-        p.reset(m.spec, make_formulation("prev", m.spec), np.random.default_rng(i))
+        p.reset(m.spec, make_formulation(formulation, m.spec), np.random.default_rng(i))
         while not m.done:
             t0 = time.perf_counter()
             a = p.plan(ctx)
@@ -85,6 +86,8 @@ def main() -> None:
     ap.add_argument("--rounds", type=int, default=2, help="alternating rounds")
     ap.add_argument("--planners", default=",".join(dict.fromkeys(n for n, _ in SETTINGS)),
                     help="comma list of the planners to measure (default: all)")
+    ap.add_argument("--formulation", default="prev", choices=("prev", "ours"),
+                    help="the planners' formulation (default: prev)")
     ap.add_argument("--features", default="continuous,discrete",
                     help="comma list of the mission features to run (default: both)")
     args = ap.parse_args()
@@ -97,6 +100,7 @@ def main() -> None:
         ap.error(f"--planners: unknown {', '.join(unknown)}; choose from "
                  f"{', '.join(dict.fromkeys(n for n, _ in SETTINGS))}")
     commits = [c.split("=", 1) for c in args.commits]
+    chol = [cholesky_ms()]
     with tempfile.TemporaryDirectory() as tmp:  # run outside any checkout (no shadowing)
         worker = Path(tmp) / "worker.py"
         worker.write_text(WORKER)
@@ -110,7 +114,8 @@ def main() -> None:
                 for _ in range(args.rounds):
                     for label, python in commits:
                         out = subprocess.run([python, str(worker), name, feature,
-                                              str(args.missions), json.dumps(params)],
+                                              str(args.missions), json.dumps(params),
+                                              args.formulation],
                                              capture_output=True, text=True, check=True,
                                              cwd=tmp, env=ONE_THREAD_ENV)
                         d = json.loads(out.stdout)
@@ -127,6 +132,23 @@ def main() -> None:
                 print(f"| {setting} | {feature} | " + " | ".join(cells)
                       + f" | {'yes' if same else 'NO'} |")
                 sys.stdout.flush()
+    chol.append(cholesky_ms())
+    print(f"\nYardstick: a 1024² Cholesky (one BLAS thread) took {chol[0]:.0f} ms before and "
+          f"{chol[1]:.0f} ms after; divide the times by their mean for Cholesky units.")
+
+
+def cholesky_ms(repeats: int = 5) -> float:
+    """Median milliseconds of a 1024² Cholesky on one BLAS thread, in a worker like the
+    timed ones (the benchmarks' yardstick of machine speed)."""
+    code = ("import time, numpy as np, scipy.linalg as s\n"
+            "a = np.random.default_rng(0).standard_normal((1024, 1024))\n"
+            "a = a @ a.T + 1024 * np.eye(1024)\nts = []\n"
+            f"for _ in range({repeats}):\n"
+            "    t = time.perf_counter(); s.cholesky(a, check_finite=False)\n"
+            "    ts.append(time.perf_counter() - t)\nprint(sorted(ts)[len(ts) // 2] * 1e3)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, env=ONE_THREAD_ENV)
+    return float(out.stdout)
 
 
 if __name__ == "__main__":

@@ -526,7 +526,8 @@ class GaussianView(ViewOfBelief, GaussianBase):
             ends = np.zeros((B, H), np.int64)  # sites of each path in segments 0..j
             np.add.at(ends, (paths.path, paths.step), 1)
             np.cumsum(ends, axis=1, out=ends)
-            U = np.cumsum(U, axis=1)
+            for j in range(1, K):  # running sum over the slots, in place (numpy's cumsum
+                U[:, j] += U[:, j - 1]  # along a middle axis is several times slower)
             reduction = np.where((ends > 0)[:, :, None],
                                  U[np.arange(B)[:, None], np.maximum(ends - 1, 0)], 0.0)
         var = np.empty((B, H + 1, base.n))
