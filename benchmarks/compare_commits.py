@@ -90,6 +90,8 @@ def main() -> None:
                     help="the planners' formulation (default: prev)")
     ap.add_argument("--features", default="continuous,discrete",
                     help="comma list of the mission features to run (default: both)")
+    ap.add_argument("--defaults-only", action="store_true",
+                    help="only the planners' default settings (skip the other rows)")
     args = ap.parse_args()
     features = args.features.split(",")
     if not features or set(features) - {"continuous", "discrete"}:
@@ -107,7 +109,8 @@ def main() -> None:
         print("| planner | feature | " + " | ".join(label for label, _ in commits)
               + " | same actions |")
         print("|---|---|" + "---|" * len(commits) + "---|")
-        for name, params in (s for s in SETTINGS if s[0] in wanted):
+        for name, params in (s for s in SETTINGS if s[0] in wanted
+                             and not (args.defaults_only and s[1])):
             for feature in features:
                 med = {label: [] for label, _ in commits}
                 acts = {}
