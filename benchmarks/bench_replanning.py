@@ -1,12 +1,13 @@
 """Replanning time: median ``plan()`` wall-clock time per planner, and how it scales.
 
 Three tables, all measured in this one process with BLAS pinned to one thread (as the
-runner does):
+runner does), with a 1024² Cholesky timed before and after them as the yardstick (times
+divided by it are comparable across machines: "Cholesky units"):
 
 1. every planner at its default settings on the default continuous and discrete missions
    (full missions, every step's ``plan()`` timed), with the paper's reported times beside
    them for orientation (Table I; they were measured on other hardware);
-2. greedy and MCTS against map grid size G (same 50 m terrain);
+2. greedy and MCTS against map grid size G (same 50 m terrain), up to G = 64;
 3. MCTS against its simulation count.
 
 Usage: python benchmarks/bench_replanning.py [--quick] [--missions N]
@@ -64,6 +65,7 @@ def main() -> None:
     args = ap.parse_args()
     n = 1 if args.quick else args.missions
     steps = 3 if args.quick else None
+    chol0 = cholesky_s()
     with one_blas_thread():
         print("Default settings, median (p90) plan() time in ms over all steps of "
               f"{n} mission(s) per feature")
@@ -81,7 +83,7 @@ def main() -> None:
         print("\nScaling with grid size G (continuous, KF map), median ms per plan()")
         print("| G | cells | greedy | mcts |")
         print("|---|---|---|---|")
-        for g in (16, 32, 48):
+        for g in (16, 32, 48, 64):
             cfg = mission_config("continuous", g)
             row = [np.median(plan_times(p, cfg, 1, 3 if args.quick else 8)) * 1e3
                    for p in ("greedy", "mcts")]
@@ -95,6 +97,25 @@ def main() -> None:
                                         n_simulations=sims)) * 1e3
                    for f in ("continuous", "discrete")]
             print(f"| {sims} | {row[0]:.1f} | {row[1]:.1f} |")
+    chol1 = cholesky_s()
+    print(f"\nYardstick: a 1024² Cholesky took {chol0 * 1e3:.0f} ms before and "
+          f"{chol1 * 1e3:.0f} ms after (one BLAS thread); Cholesky units = ms / "
+          f"{(chol0 + chol1) / 2 * 1e3:.0f}.")
+
+
+def cholesky_s(repeats: int = 5) -> float:
+    """Median seconds of a 1024² Cholesky on one BLAS thread."""
+    import scipy.linalg
+
+    a = np.random.default_rng(0).standard_normal((1024, 1024))
+    a = a @ a.T + 1024 * np.eye(1024)
+    ts = []
+    with one_blas_thread():
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            scipy.linalg.cholesky(a, lower=True, check_finite=False)
+            ts.append(time.perf_counter() - t0)
+    return float(np.median(ts))
 
 
 if __name__ == "__main__":
