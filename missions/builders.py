@@ -230,7 +230,21 @@ def check_mission_size(cfg: MissionConfig) -> None:
         raise IppbenchError(
             f"mission.grid_size={cfg.grid_size} with mission.map={cfg.map!r} needs about "
             f"{need / 2**30:,.1f} GiB of memory ({cfg.grid_size}² cells), more than the "
-            f"{avail / 2**30:,.1f} GiB available; use mission.grid_size <= {g}")
+            f"{avail / 2**30:,.1f} GiB available{_scalable_hint(cfg, steps, avail)}; use "
+            f"mission.grid_size <= {g}")
+
+
+def _scalable_hint(cfg: MissionConfig, steps: int, avail: int) -> str:
+    """A hint naming the settings whose memory grows linearly in the cells (the exact
+    ``gp`` map, ``O(N n)`` for ``N`` measurements, and the FFT terrain), when they would fit
+    where a dense ``n×n`` map or ground-truth factor does not (``docs/scaling.md``)."""
+    if cfg.feature != "continuous" or cfg.terrain.source != "synthetic":
+        return ""
+    alt = replace(cfg, map="gp", terrain=replace(cfg.terrain, generator="spectral"))
+    if alt == cfg or memory_estimate_bytes(alt, steps) > avail:
+        return ""
+    return (" (mission.map=gp mission.terrain.generator=spectral would fit: memory linear "
+            "in the cells)")
 
 
 def build_mission(cfg: MissionConfig, protocol: ProtocolConfig, root_seed: int,

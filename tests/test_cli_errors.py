@@ -197,3 +197,25 @@ def test_a_closed_stdout_ends_quietly():
         os.close(w)
     assert res.returncode == 141, res.stderr
     assert res.stderr == ""
+
+
+def test_memory_refusal_names_the_settings_that_scale(monkeypatch):
+    """With 1 GiB available a 128² kf map (4·8·128⁴ B = 8 GiB) is refused; the exact gp map
+    on an FFT terrain holds N×(n + N) floats for N ≈ 5 m/s · 100 s / 1.25 m + 38 = 438
+    measurements (4·8·438·16 822 B ≈ 0.22 GiB), so the message names it, and it fits."""
+    from dataclasses import replace
+
+    from ippbench.config import TerrainConfig
+
+    monkeypatch.setattr(builders, "available_memory_bytes", lambda: 2**30)
+    with pytest.raises(IppbenchError, match=r"mission\.map=gp mission\.terrain\.generator="
+                                            r"spectral would fit.*grid_size <= \d+$"):
+        builders.check_mission_size(MissionConfig(grid_size=128))
+    alt = replace(MissionConfig(grid_size=128), map="gp",
+                  terrain=TerrainConfig(generator="spectral"))
+    assert builders.memory_estimate_bytes(alt, 38) == 4 * 8 * 438 * (128**2 + 438)
+    builders.check_mission_size(alt)
+    # a grid so large that even the linear settings do not fit gets no such hint
+    with pytest.raises(IppbenchError) as exc:
+        builders.check_mission_size(MissionConfig(grid_size=1000))
+    assert "would fit" not in str(exc.value)
