@@ -94,6 +94,24 @@ class Node:
         return self.best if backup == "max" and self.n else self.q
 
 
+def uct_select(values: np.ndarray, visits: np.ndarray, parent_visits: int, c: float) -> int:
+    """Index of the child UCT selects: the largest ``Q̃ + c·sqrt(ln N_parent / N_child)``.
+
+    Args:
+        values: The children's values ``Q`` (mean or best return), shape ``(m,)``.
+        visits: The children's visit counts ``N_child``, shape ``(m,)``.
+        parent_visits: The parent's visit count ``N_parent`` (``ln`` of at least 1).
+        c: Exploration constant, on the min–max normalised scale of ``Q̃``.
+
+    Returns:
+        The first index of the largest score (``argmax``).
+    """
+    span = values.max() - values.min()
+    qn = (values - values.min()) / span if span > 0 else np.zeros_like(values)
+    ucb = qn + c * np.sqrt(np.log(max(parent_visits, 1)) / np.maximum(visits, 1e-9))
+    return int(np.argmax(ucb))
+
+
 class MCTSPlanner(Planner):
     """Rollout MCTS over the action set (see the module docstring)."""
 
@@ -218,11 +236,8 @@ class MCTSPlanner(Planner):
     def _select(self, node: Node) -> Node:
         kids = list(node.children.values())
         q = np.array([k.value(self.params.backup) for k in kids])
-        span = q.max() - q.min()
-        qn = (q - q.min()) / span if span > 0 else np.zeros_like(q)
         n = np.array([k.n for k in kids], float)
-        ucb = qn + self.params.c * np.sqrt(np.log(max(node.n, 1)) / np.maximum(n, 1e-9))
-        return kids[int(np.argmax(ucb))]
+        return kids[uct_select(q, n, node.n, self.params.c)]
 
     def _rollout(self, ctx: PlanningContext, node: Node, steps: int) -> float:
         """Discounted return of an ε-greedy rollout of ``steps`` actions from ``node``

@@ -1,0 +1,155 @@
+"""Mutation testing of the science core with mutmut 3: which small bugs does the suite miss?
+
+mutmut rewrites each function of the files in :data:`SCIENCE_CORE` into many mutants (an
+operator flipped, a constant changed, an argument dropped), runs the tests that cover that
+function against each mutant, and counts a mutant *killed* when a test fails. A *survivor*
+is a change of the science that no test notices: either a missing test or an equivalent
+mutant (one that cannot change behaviour, listed in :data:`EQUIVALENT_FILE` with the reason).
+
+mutmut names a mutant after its file path (``planners/mcts.py`` would be ``planners.mcts``)
+and copies only a source folder, while the repository installs ``planners/``, ``missions/``,
+``conf/`` and ``paper_tables/`` as sub-packages of ``ippbench`` (pyproject's package-dir). So
+this script lays the sources out *as installed* in a staging folder (``build/mutation/``:
+``ippbench/planners/…``), writes a ``[tool.mutmut]`` section into the staged
+``pyproject.toml``, and runs ``mutmut run`` there; ``mutants/`` (mutmut's copy) is put first
+on ``sys.path``, so ``import ippbench`` loads the mutated copy, not the editable install.
+
+It is not part of the default test run (it takes hours on two shared cores). Usage::
+
+    python benchmarks/mutation.py                      # the whole science core
+    python benchmarks/mutation.py --only ippbench/metrics.py ippbench/episode.py
+    python benchmarks/mutation.py --report-only        # re-read the last run's results
+
+The summary (killed / survived / timeout / no tests per file, the survivors, the kill rate
+over non-equivalent mutants) is printed and written to ``build/mutation/summary.json``.
+``mutmut show NAME`` in ``build/mutation/`` prints one mutant's diff.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import subprocess
+import sys
+from collections import Counter
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+STAGE = REPO / "build" / "mutation"
+EQUIVALENT_FILE = Path(__file__).with_name("mutation_equivalents.txt")
+
+#: Repository folder -> import path of the package it installs as (pyproject package-dir).
+LAYOUT = {"ippbench": "ippbench", "planners": "ippbench/planners",
+          "missions": "ippbench/missions", "conf": "ippbench/conf",
+          "paper_tables": "ippbench/paper_tables"}
+
+#: The files mutated, as installed (the science: maps, formulations, metrics, episode loop,
+#: sensors, and the search planners).
+SCIENCE_CORE = [
+    "ippbench/maps/*.py", "ippbench/formulations.py", "ippbench/metrics.py",
+    "ippbench/episode.py", "ippbench/sensors.py", "ippbench/planners/greedy.py",
+    "ippbench/planners/mcts.py", "ippbench/planners/cmaes.py", "ippbench/planners/coverage.py",
+]
+
+#: The fast test files that exercise the science core; mutmut runs, per mutant, only those
+#: of their tests that call the mutated function (it records that in one run of them all).
+TESTS = [
+    "tests/test_science_pins.py", "tests/test_metrics.py", "tests/test_maps.py",
+    "tests/test_formulations.py", "tests/test_geometry_sensors.py",
+    "tests/test_known_answer.py", "tests/test_cmaes.py", "tests/test_objectives.py",
+    "tests/test_path_lookahead.py", "tests/test_planner_conformance.py",
+    "tests/test_interesting_classes.py", "tests/test_terrains.py",
+]
+
+
+def stage(only: list[str], tests: list[str]) -> None:
+    """Copy the sources into :data:`STAGE` laid out as installed, with a mutmut config."""
+    for sub in ("ippbench", "tests"):
+        shutil.rmtree(STAGE / sub, ignore_errors=True)
+    skip = shutil.ignore_patterns("__pycache__", "*.pyc", "*.pt")  # policies: not needed
+    for folder, target in LAYOUT.items():
+        shutil.copytree(REPO / folder, STAGE / target, ignore=skip, dirs_exist_ok=True)
+    shutil.copytree(REPO / "tests", STAGE / "tests", ignore=skip)
+    pyproject = (REPO / "pyproject.toml").read_text()
+    section = "\n".join([
+        "", "[tool.mutmut]",
+        'source_paths = ["ippbench"]',
+        f"only_mutate = {json.dumps(only)}",
+        f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
+        # -x: a mutant is killed by its first failing test; -p no:randomly etc. not needed
+        'pytest_add_cli_args = ["-x", "-q", "-p", "no:cacheprovider", "--durations=0"]',
+        "",
+    ])
+    (STAGE / "pyproject.toml").write_text(pyproject + section)
+
+
+def mutmut(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+    env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
+    exe = Path(sys.executable).with_name("mutmut")
+    return subprocess.run([str(exe), *args], cwd=STAGE, env=env, check=check, text=True,
+                          capture_output=args[0] != "run")
+
+
+def equivalents() -> dict[str, str]:
+    """Mutant name -> why it cannot change behaviour (``name  reason`` lines)."""
+    if not EQUIVALENT_FILE.exists():
+        return {}
+    out = {}
+    for line in EQUIVALENT_FILE.read_text().splitlines():
+        if line.strip() and not line.startswith("#"):
+            name, _, reason = line.partition(" ")
+            out[name] = reason.strip()
+    return out
+
+
+def summarise() -> dict:
+    """Counts per file and status from ``mutmut results --all true``."""
+    res = mutmut("results", "--all", "true").stdout
+    status: dict[str, str] = {}
+    for line in res.splitlines():
+        name, sep, st = line.strip().rpartition(": ")
+        if sep and "__mutmut_" in name:
+            status[name] = st.strip()
+    equiv = equivalents()
+    per_file: dict[str, Counter] = {}
+    for name, st in status.items():
+        module = name.rsplit(".", 1)[0]
+        per_file.setdefault(module, Counter())[
+            "equivalent" if st == "survived" and name in equiv else st] += 1
+    total = sum(per_file.values(), Counter())
+    killed = total["killed"] + total["timeout"]
+    scored = killed + total["survived"] + total["no tests"]
+    return {
+        "per_file": {m: dict(c) for m, c in sorted(per_file.items())},
+        "total": dict(total),
+        "kill_rate_non_equivalent": killed / scored if scored else float("nan"),
+        "survivors": sorted(n for n, st in status.items()
+                            if st in ("survived", "no tests") and n not in equiv),
+        "equivalent": {n: equiv[n] for n in sorted(equiv) if status.get(n) == "survived"},
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--only", nargs="+", default=SCIENCE_CORE, metavar="GLOB",
+                    help="files to mutate, as installed (default: the science core)")
+    ap.add_argument("--tests", nargs="+", default=TESTS, help="test files mutmut may run")
+    ap.add_argument("--max-children", type=int, default=2, help="parallel mutant workers")
+    ap.add_argument("--report-only", action="store_true",
+                    help="summarise the last run without running anything")
+    args = ap.parse_args(argv)
+    if not args.report_only:
+        STAGE.mkdir(parents=True, exist_ok=True)
+        shutil.rmtree(STAGE / "mutants", ignore_errors=True)  # always a fresh run
+        stage(args.only, args.tests)
+        mutmut("run", "--max-children", str(args.max_children), check=False)
+    summary = summarise()
+    (STAGE / "summary.json").write_text(json.dumps(summary, indent=1))
+    print(json.dumps(summary, indent=1))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,370 @@
+"""Science worked out from first principles: the behaviours small realistic bugs changed
+without failing a test (the II of a point-sensor episode, UCT selection, MCTS's discount,
+prev-C's defaults and approximate ROI, the categorical Bayes update with an asymmetric
+confusion matrix, coverage lanes of a point sensor).
+
+Every expected number is computed here by hand-written code or written out in a comment,
+never taken from the function under test.
+"""
+
+from __future__ import annotations
+
+import importlib.resources
+import itertools
+import math
+from dataclasses import fields
+
+import numpy as np
+import pytest
+import yaml
+
+from ippbench.config import FormulationConfig, ProtocolConfig
+from ippbench.conformance import small_mission, small_mission_config
+from ippbench.episode import run_episode
+from ippbench.formulations import PrevFormulation, make_formulation
+from ippbench.maps.categorical import CategoricalBelief
+from ippbench.missions.builders import build_mission
+from ippbench.planners.coverage import CoveragePlanner, footprint_lane_steps, lane_waypoints
+from ippbench.planners.mcts import Node, uct_select
+from ippbench.registry import registry
+from ippbench.sensors import Measurement, Sites
+
+pytestmark = pytest.mark.unit
+
+
+# --- the II of a point-sensor (continuous) episode --------------------------------------------
+def _ii_linear_by_hand(t: list[float], u: list[float], budget_s: float) -> float:
+    """``1 − (1/B) ∫_0^B Unc`` of the curve through ``(t_i, u_i)``, linear between records
+    and held at the last one, sampled every second to ``B`` and summed by the trapezoid rule
+    (the grid :func:`ippbench.metrics.information_integral` documents), written with loops."""
+    def at(b: float) -> float:
+        if b >= t[-1]:
+            return u[-1]
+        for i in range(len(t) - 1):
+            if t[i] <= b <= t[i + 1]:
+                if t[i + 1] == t[i]:
+                    return u[i + 1]
+                return u[i] + (u[i + 1] - u[i]) * (b - t[i]) / (t[i + 1] - t[i])
+        raise AssertionError(b)
+
+    grid = [min(float(k), budget_s) for k in range(math.ceil(budget_s) + 1)]
+    area = sum(0.5 * (at(a) + at(b)) * (b - a) for a, b in itertools.pairwise(grid))
+    return 1.0 - area / budget_s
+
+
+@pytest.fixture(scope="module")
+def point_episode():
+    mission = small_mission("continuous", index=1, seed=3, budget_s=30.0)
+    assert mission.spec.sensor.kind == "point"
+    res = run_episode(mission, registry.make("greedy"), make_formulation("ours", mission.spec),
+                      sensor_seed=5, planner_seed=6)
+    return mission, res
+
+
+def test_point_sensor_ii_is_the_integral_over_budget_used(point_episode):
+    """The continuous II integrates Unc. over the budget used (interpolated between step
+    rows), not over the step index."""
+    mission, res = point_episode
+    b = mission.spec.budget_s
+    t = [r["budget_used_s"] for r in res.steps]
+    u = [r["unc"] for r in res.steps]
+    assert t[0] == 0.0 and u[0] == 1.0 and len(t) >= 5
+    # the steps are not one second each: budget used and step index are different axes
+    assert all(abs(ti - i) > 0.5 for i, ti in enumerate(t) if i > 0)
+    ii = res.summary["ii"]
+    assert ii == pytest.approx(_ii_linear_by_hand(t, u, b), abs=1e-12)
+    # the same curve against the step index (1 s per step) scores a clearly different II
+    by_index = _ii_linear_by_hand([float(r["step"]) for r in res.steps], u, b)
+    assert abs(by_index - ii) > 0.05
+    # and holding each step's Unc. (the camera rule) is another number again
+    held = 1.0 - sum(u[i] * ((t[i + 1] if i + 1 < len(t) else b) - t[i])
+                     for i in range(len(t))) / b
+    assert abs(held - ii) > 1e-3
+
+
+# --- MCTS: the UCT selection rule -------------------------------------------------------------
+def test_uct_select_by_hand():
+    # Q = (0, 5, 10) normalises to Q̃ = (0, 0.5, 1); visits (1, 4, 10), parent 15, c = 1:
+    # ln 15 = 2.70805; bonuses sqrt(2.70805 / n) = 1.64562, 0.82281, 0.52039;
+    # scores 1.64562, 1.32281, 1.52039: the rarely visited child wins.
+    q, n = np.array([0.0, 5.0, 10.0]), np.array([1.0, 4.0, 10.0])
+    assert uct_select(q, n, 15, 1.0) == 0
+    # c = 0.5: bonuses 0.82281, 0.41141, 0.26020; scores 0.82281, 0.91141, 1.26020
+    assert uct_select(q, n, 15, 0.5) == 2
+    # c = 0.9: scores 1.48106, 1.24053, 1.46835: child 0, barely
+    assert uct_select(q, n, 15, 0.9) == 0
+    # c = 0.3 with (1, 1, 10) visits: 0.49369, 0.99369, 1.15612
+    assert uct_select(q, np.array([1.0, 1.0, 10.0]), 15, 0.3) == 2
+    # c = 0: pure exploitation; an unvisited child (N = 0) gets an unbounded bonus when c > 0
+    assert uct_select(q, n, 15, 0.0) == 2
+    assert uct_select(q, np.array([3.0, 0.0, 10.0]), 13, 0.1) == 1
+    # equal values: Q̃ = 0 everywhere and the bonus alone decides; ties go to the first
+    assert uct_select(np.array([2.0, 2.0]), np.array([5.0, 2.0]), 7, 1.0) == 1
+    assert uct_select(np.array([2.0, 2.0]), np.array([3.0, 3.0]), 6, 1.0) == 0
+    # the scale of Q does not matter (min–max normalised), only its order
+    assert uct_select(1e-6 * q, n, 15, 0.5) == uct_select(1e6 * q, n, 15, 0.5) == 2
+    # a parent with 1 visit: ln 1 = 0, no bonus, best value
+    assert uct_select(q, n, 1, 5.0) == 2
+
+
+def test_mcts_select_on_a_hand_made_node():
+    """MCTSPlanner._select reads each child's value under the configured backup."""
+    spec = small_mission("continuous").spec
+
+    def child(n: int, w: float, best: float) -> Node:
+        return Node(None, np.zeros(2), 0.0, np.array([], int), n=n, w=w, best=best)
+
+    # mean values (w / n): 1.0, 2.0, 0.5; best returns: 4.0, 2.5, 1.0
+    root = Node(None, np.zeros(2), 0.0, np.array([0, 1, 2]), n=12)
+    root.children = {0: child(2, 2.0, 4.0), 1: child(8, 16.0, 2.5), 2: child(2, 1.0, 1.0)}
+    for backup, c, want in [
+        # mean: Q̃ = (1/3, 1, 0); ln 12 = 2.48491; bonuses sqrt(2.48491/n) = 1.11466,
+        # 0.55733, 1.11466; c = 0.1: 0.44480, 1.05573, 0.11147 -> child 1
+        ("mean", 0.1, 1),
+        # c = 1: 1.44799, 1.55733, 1.11466 -> child 1
+        ("mean", 1.0, 1),
+        # c = 2: 2.56265, 2.11466, 2.22932 -> child 0
+        ("mean", 2.0, 0),
+        # max: Q̃ = (1, 0.5, 0); c = 0.1: 1.11147, 0.55573, 0.11147 -> child 0
+        ("max", 0.1, 0),
+        # c = 2: 3.22932, 1.61466, 2.22932 -> child 0
+        ("max", 2.0, 0),
+    ]:
+        mcts = registry.make("mcts", backup=backup, c=c)
+        mcts.reset(spec, make_formulation("ours", spec), np.random.default_rng(0))
+        assert mcts._select(root) is root.children[want], (backup, c)
+
+
+# --- MCTS: a discounted known-answer mission --------------------------------------------------
+DEPTH = 3
+GAMMA = 0.7
+
+
+def _step_rates(ctx, formulation) -> list[tuple[int, list[float]]]:
+    """Brute force: ``(first action, [r_t / cost_t for t < DEPTH])`` of every valid action
+    sequence of ``DEPTH`` moves (``r_t`` the formulation reward of the look-ahead step)."""
+    spec = ctx.spec
+    out = []
+    for seq in itertools.product(range(spec.n_actions), repeat=DEPTH):
+        view, pos, budget, terms = ctx.belief, np.asarray(ctx.position), ctx.budget_left_s, []
+        for a in seq:
+            if not spec.valid_mask(pos, budget)[a]:
+                break
+            nxt = view.simulate(ctx.sites(a, pos))
+            cost = spec.action_costs_s[a]
+            terms.append(formulation.reward(view, nxt) / cost)
+            view, budget, pos = nxt, budget - cost, spec.destination(pos, a)
+        else:
+            out.append((seq[0], terms))
+    return out
+
+
+def _discounted_optimum(rates, gamma: float) -> tuple[int, float]:
+    """First action of the best ``Σ_t γ^t r_t / cost_t`` and its margin over the runner-up."""
+    best: dict[int, float] = {}
+    for a, terms in rates:
+        best[a] = max(best.get(a, -np.inf), sum(gamma ** t * x for t, x in enumerate(terms)))
+    opt = max(best, key=best.get)
+    return opt, best[opt] / max(v for a, v in best.items() if a != opt)
+
+
+@pytest.fixture(scope="module")
+def discounted_instance():
+    """A tiny mission (4 one-step moves: 64 sequences; found by searching the first 20) whose
+    optimum first action under γ = 0.7 is another than under γ² = 0.49, the same objective
+    with the discount applied twice."""
+    cfg = small_mission_config("continuous", grid_size=10, budget_s=60.0)
+    cfg.move_radius_steps = 1.0
+    index = 17
+    mission = build_mission(cfg, ProtocolConfig(), 0, index)
+    ctx = mission.reset(seed=index)
+    for a in (0, 1):  # a little history, so the belief is not uniform
+        if ctx.valid_mask[a]:
+            mission.step(a)
+            ctx = mission.context()
+    formulation = make_formulation("ours", mission.spec)
+    return ctx, formulation, _step_rates(ctx, formulation)
+
+
+def test_mcts_discounted_known_answer(discounted_instance):
+    """γ = 0.7 under the ``rate`` objective: MCTS with 200 simulations (the tree has 84
+    nodes; the other known-answer tests use 3000) finds the brute-force discounted optimum."""
+    ctx, formulation, rates = discounted_instance
+    opt, margin = _discounted_optimum(rates, GAMMA)
+    twice, margin_twice = _discounted_optimum(rates, GAMMA ** 2)
+    assert opt != twice and margin > 1.02 and margin_twice > 1.02  # the instance separates
+    # the max backup: each first action's value is its best simulated path's return
+    mcts = registry.make("mcts", n_simulations=200, depth=DEPTH, gamma=GAMMA, c=2.0,
+                         pw_k=100.0, epsilon_expand=0.0, epsilon_rollout=0.0,
+                         objective="rate", backup="max")
+    mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
+    assert mcts.plan(ctx) == opt
+
+
+# --- prev: defaults and prev-C's approximate ROI ----------------------------------------------
+def test_prev_defaults_equal_the_config_schema_and_yaml():
+    spec = small_mission("continuous").spec
+    f = make_formulation("prev", spec)
+    schema = {x.name: x.default for x in fields(FormulationConfig)}
+    text = importlib.resources.files("ippbench.conf").joinpath("formulation/prev.yaml")
+    yaml_cfg = yaml.safe_load(text.read_text())
+    assert (f.beta, f.undecided_margin) == (schema["beta"], schema["undecided_margin"])
+    assert (f.beta, f.undecided_margin) == (yaml_cfg["beta"], yaml_cfg["undecided_margin"])
+    assert f.beta == 1.0 and f.undecided_margin == 0.05  # the paper's prev-C / prev-D
+
+
+class _Gaussian:
+    """A continuous belief written out by hand (mean, variance, threshold)."""
+
+    feature = "continuous"
+
+    def __init__(self, mean, var, f_th):
+        self.mean, self.variance, self.f_th = np.asarray(mean), np.asarray(var), f_th
+
+    def uncertainty(self, measure):
+        assert measure == "variance"
+        return self.variance
+
+
+def test_prev_c_approximate_roi_by_hand():
+    spec = small_mission("continuous").spec
+    before = _Gaussian([0.20, 0.42, 0.45, 0.60, 0.10], [0.01, 0.01, 1e-4, 0.04, 0.25], 0.5)
+    after = _Gaussian(before.mean, [0.005, 0.002, 5e-5, 0.01, 0.05], 0.5)
+    # μ + 1·σ = 0.30, 0.52, 0.46, 0.80, 0.60 >= 0.5 -> Î = cells 1, 3, 4
+    f = make_formulation("prev", spec)
+    np.testing.assert_array_equal(f.interest_weights(before), [0, 1, 0, 1, 1])
+    # reward: variance reduction over Î = 0.008 + 0.03 + 0.2
+    assert f.reward(before, after) == pytest.approx(0.238, abs=1e-12)
+    # β = 0: Î = {μ >= 0.5} = cell 3 alone; β = 3: 0.50, 0.72, 0.48, 1.20, 1.60 -> 0, 1, 3, 4
+    np.testing.assert_array_equal(
+        PrevFormulation(spec, beta=0.0).interest_weights(before), [0, 0, 0, 1, 0])
+    np.testing.assert_array_equal(
+        PrevFormulation(spec, beta=3.0).interest_weights(before), [1, 1, 0, 1, 1])
+    assert PrevFormulation(spec, beta=0.0).reward(before, after) == pytest.approx(0.03)
+
+
+class _Categorical:
+    feature = "discrete"
+
+    def __init__(self, p_interest):
+        self.p = np.asarray(p_interest)
+
+    def interest_probability(self):
+        return self.p
+
+
+def test_prev_d_weights_by_hand():
+    spec = small_mission("discrete").spec
+    prior = len(spec.interesting_classes) / spec.n_classes
+    # default δ = 0.05: above prior + δ -> 1, below prior − δ -> 0, in between 0.5
+    p = prior + np.array([0.2, 0.051, 0.049, 0.0, -0.049, -0.051, -0.2])
+    w = make_formulation("prev", spec).interest_weights(_Categorical(p))
+    np.testing.assert_array_equal(w, [1, 1, 0.5, 0.5, 0.5, 0, 0])
+
+
+# --- the categorical Bayes update with an asymmetric confusion matrix -------------------------
+#: rows: true class, columns: observed label; rows sum to 1; C ≠ Cᵀ
+CONFUSION = np.array([[0.7, 0.2, 0.1],
+                      [0.1, 0.8, 0.1],
+                      [0.3, 0.3, 0.4]])
+
+
+def _sites(cells):
+    cells = np.asarray(cells)
+    return Sites(cells, np.zeros((len(cells), 2)), np.zeros(len(cells)))
+
+
+def test_categorical_update_asymmetric_confusion_by_hand():
+    belief = CategoricalBelief(3, 3, np.array([2]), CONFUSION)
+    # cell 0 sees label 0: p ∝ C[:, 0] = (0.7, 0.1, 0.3) / 1.1
+    # cell 1 sees labels 0 and 2: p ∝ C[:, 0]·C[:, 2] = (0.07, 0.01, 0.12) / 0.2
+    belief.update(Measurement(_sites([0, 1, 1]), np.array([0, 0, 2])))
+    np.testing.assert_allclose(belief.probs[0], [0.7 / 1.1, 0.1 / 1.1, 0.3 / 1.1], atol=1e-12)
+    np.testing.assert_allclose(belief.probs[1], [0.35, 0.05, 0.6], atol=1e-12)
+    np.testing.assert_allclose(belief.probs[2], [1 / 3] * 3, atol=1e-12)
+    # p_I = p(class 2): 0.3/1.1, 0.6, 1/3
+    np.testing.assert_allclose(belief.interest_probability(), [0.3 / 1.1, 0.6, 1 / 3])
+    # a second batch on the non-uniform prior of cell 0: label 1 -> ∝ (0.7·0.2, 0.1·0.8,
+    # 0.3·0.3) = (0.14, 0.08, 0.09) / 0.31
+    belief.update(Measurement(_sites([0]), np.array([1])))
+    np.testing.assert_allclose(belief.probs[0], [0.14 / 0.31, 0.08 / 0.31, 0.09 / 0.31],
+                               atol=1e-12)
+
+
+def _entropy(p):
+    p = np.asarray(p, float)
+    return float(-(p[p > 0] * np.log(p[p > 0])).sum())
+
+
+def test_categorical_expected_lookahead_asymmetric_confusion_by_hand():
+    """E[H] after one or two looks at a cell: Σ over labels o of q(o)·H(posterior), with the
+    predictive q(o) = Σ_k p(k)·C[k, o] (rows of C are true classes)."""
+    belief = CategoricalBelief(2, 3, np.array([2]), CONFUSION)
+    belief.update(Measurement(_sites([0]), np.array([2])))  # cell 0: ∝ (0.1, 0.1, 0.4)
+    p = np.array([0.1, 0.1, 0.4]) / 0.6
+    np.testing.assert_allclose(belief.probs[0], p, atol=1e-12)
+    one = 0.0
+    for o in range(3):
+        joint = [p[k] * CONFUSION[k, o] for k in range(3)]
+        q = sum(joint)
+        one += q * _entropy([j / q for j in joint])
+    two = 0.0
+    for o1, o2 in itertools.product(range(3), repeat=2):
+        joint = [p[k] * CONFUSION[k, o1] * CONFUSION[k, o2] for k in range(3)]
+        q = sum(joint)
+        two += q * _entropy([j / q for j in joint])
+    v1 = belief.simulate(_sites([0]))
+    assert v1.uncertainty("entropy")[0] == pytest.approx(one, abs=1e-12)
+    assert v1.uncertainty("entropy")[1] == pytest.approx(math.log(3), abs=1e-12)
+    v2 = belief.simulate(_sites([0, 0]))
+    assert v2.uncertainty("entropy")[0] == pytest.approx(two, abs=1e-12)
+    assert v2.uncertainty("exp_entropy")[1] == pytest.approx(3.0, abs=1e-12)
+
+
+def test_categorical_sampled_lookahead_draws_from_the_predictive():
+    """A sampled look-ahead draws each label from q(o) = Σ_k p(k) C[k, o] and applies
+    Bayes' rule: over many cells the label frequencies match q (uniform prior:
+    q = column sums / 3 = (1.1, 1.3, 0.6) / 3), and each posterior is ∝ C[:, o]."""
+    n = 30000
+    belief = CategoricalBelief(n, 3, np.array([2]), CONFUSION)
+    view = belief.simulate(_sites(np.arange(n)), rng=np.random.default_rng(0))
+    post = {o: CONFUSION[:, o] / CONFUSION[:, o].sum() for o in range(3)}
+    labels = np.full(n, -1)
+    for o, p in post.items():
+        labels[np.all(np.isclose(view.probs, p, atol=1e-12), axis=1)] = o
+    assert (labels >= 0).all()
+    freq = np.bincount(labels, minlength=3) / n
+    # binomial standard error sqrt(q(1−q)/n) <= 0.003; 5 of them
+    np.testing.assert_allclose(freq, np.array([1.1, 1.3, 0.6]) / 3, atol=0.015)
+
+
+# --- coverage lanes of a point sensor ---------------------------------------------------------
+def test_lane_waypoints_by_hand():
+    # 5×5 lattice, lanes 2 apart: rows 0, 2, 4, alternating direction, spanning 4 steps
+    assert lane_waypoints(5, 2, False, False, False) == [
+        (0, 0), (0, 4), (2, 4), (2, 0), (4, 0), (4, 4)]
+    # 6×6, spacing 2: 3 lanes over 5 steps leave 1 spare, centred: rows 0, 2, 4 (first = 0)
+    # with two-step moves a lane spans 4 of the 5 steps
+    assert lane_waypoints(6, 2, False, False, False, leg_steps=2) == [
+        (0, 0), (0, 4), (2, 4), (2, 0), (4, 0), (4, 4)]
+    # 7×7, spacing 4: 2 lanes, 6 − 4 = 2 spare -> first lane at row 1; transposed, flipped
+    assert lane_waypoints(7, 4, True, True, False) == [(0, 5), (6, 5), (6, 1), (0, 1)]
+
+
+def test_point_sensor_lanes_are_one_lattice_step_apart():
+    mission = small_mission("continuous", budget_s=200.0)
+    spec = mission.spec
+    assert spec.sensor.kind == "point" and footprint_lane_steps(spec) == 1
+    planner = CoveragePlanner()
+    planner.reset(spec, make_formulation("ours", spec), np.random.default_rng(0))
+    n = spec.lattice.n
+    wp = np.array(planner.waypoints)
+    assert len(wp) == 2 * n  # one lane per lattice line, two waypoints each
+    lane_axis = 0 if len(set(wp[:, 0])) == n else 1
+    assert sorted(set(wp[:, lane_axis])) == list(range(n))
+    # consecutive lanes are neighbours: the pattern steps one lattice line at a time
+    np.testing.assert_array_equal(np.abs(np.diff(wp[::2, lane_axis])), np.ones(n - 1))
+    # flown with budget to spare, the episode reaches every waypoint of the pattern
+    res = run_episode(mission, planner, make_formulation("ours", spec), 1, 2)
+    visited = {(r["row"], r["col"]) for r in res.steps}
+    assert {tuple(int(x) for x in p) for p in wp} <= visited
