@@ -61,6 +61,7 @@ TESTS = [
     "tests/test_known_answer.py", "tests/test_cmaes.py", "tests/test_objectives.py",
     "tests/test_path_lookahead.py", "tests/test_planner_conformance.py",
     "tests/test_interesting_classes.py", "tests/test_terrains.py",
+    "tests/test_conformance_catches_bugs.py",
 ]
 
 
@@ -78,8 +79,8 @@ def stage(only: list[str], tests: list[str]) -> None:
         'source_paths = ["ippbench"]',
         f"only_mutate = {json.dumps(only)}",
         f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
-        # -x: a mutant is killed by its first failing test; -p no:randomly etc. not needed
-        'pytest_add_cli_args = ["-x", "-q", "-p", "no:cacheprovider", "--durations=0"]',
+        # -x: a mutant is killed by its first failing test
+        'pytest_add_cli_args = ["-x", "-q", "-p", "no:cacheprovider"]',
         "",
     ])
     (STAGE / "pyproject.toml").write_text(pyproject + section)

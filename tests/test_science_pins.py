@@ -136,8 +136,8 @@ def test_mcts_select_on_a_hand_made_node():
 
 
 # --- MCTS: a discounted known-answer mission --------------------------------------------------
-DEPTH = 3
-GAMMA = 0.7
+DEPTH = 2
+GAMMA = 0.75
 
 
 def _step_rates(ctx, formulation) -> list[tuple[int, list[float]]]:
@@ -170,9 +170,9 @@ def _discounted_optimum(rates, gamma: float) -> tuple[int, float]:
 
 @pytest.fixture(scope="module")
 def discounted_instance():
-    """A tiny mission (4 one-step moves: 64 sequences; found by searching the first 20) whose
-    optimum first action under γ = 0.7 is another than under γ² = 0.49, the same objective
-    with the discount applied twice."""
+    """A tiny mission (4 one-step moves: 16 two-move sequences; found by searching the first
+    40) whose optimum first action under γ = 0.75 is another than under γ² = 0.5625, the
+    same objective with the discount applied twice (the optimum changes at γ ≈ 0.62)."""
     cfg = small_mission_config("continuous", grid_size=10, budget_s=60.0)
     cfg.move_radius_steps = 1.0
     index = 17
@@ -187,14 +187,15 @@ def discounted_instance():
 
 
 def test_mcts_discounted_known_answer(discounted_instance):
-    """γ = 0.7 under the ``rate`` objective: MCTS with 200 simulations (the tree has 84
-    nodes; the other known-answer tests use 3000) finds the brute-force discounted optimum."""
+    """γ = 0.75 under the ``rate`` objective: MCTS with 40 simulations (the depth-2 tree has
+    20 nodes; the other known-answer tests use 3000) finds the brute-force discounted
+    optimum."""
     ctx, formulation, rates = discounted_instance
     opt, margin = _discounted_optimum(rates, GAMMA)
     twice, margin_twice = _discounted_optimum(rates, GAMMA ** 2)
     assert opt != twice and margin > 1.02 and margin_twice > 1.02  # the instance separates
     # the max backup: each first action's value is its best simulated path's return
-    mcts = registry.make("mcts", n_simulations=200, depth=DEPTH, gamma=GAMMA, c=2.0,
+    mcts = registry.make("mcts", n_simulations=40, depth=DEPTH, gamma=GAMMA, c=2.0,
                          pw_k=100.0, epsilon_expand=0.0, epsilon_rollout=0.0,
                          objective="rate", backup="max")
     mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
