@@ -19,6 +19,7 @@ It is not part of the default test run (it takes hours on two shared cores). Usa
     python benchmarks/mutation.py                      # the whole science core
     python benchmarks/mutation.py --only ippbench/metrics.py ippbench/episode.py
     python benchmarks/mutation.py --report-only        # re-read the last run's results
+    python benchmarks/mutation.py --rerun-survivors    # after adding tests: the survivors again
 
 The summary (killed / survived / timeout / no tests per file, the survivors, the kill rate
 over non-equivalent mutants) is printed and written to ``build/mutation/summary.json``.
@@ -140,8 +141,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-children", type=int, default=2, help="parallel mutant workers")
     ap.add_argument("--report-only", action="store_true",
                     help="summarise the last run without running anything")
+    ap.add_argument("--rerun-survivors", action="store_true",
+                    help="copy the tests again and re-run only the last run's survivors "
+                         "(after adding tests; the sources must be unchanged)")
     args = ap.parse_args(argv)
-    if not args.report_only:
+    if args.rerun_survivors:
+        survivors = json.loads((STAGE / "summary.json").read_text())["survivors"]
+        shutil.rmtree(STAGE / "tests")
+        shutil.copytree(REPO / "tests", STAGE / "tests",
+                        ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        if survivors:
+            mutmut("run", "--max-children", str(args.max_children), *survivors, check=False)
+    elif not args.report_only:
         STAGE.mkdir(parents=True, exist_ok=True)
         shutil.rmtree(STAGE / "mutants", ignore_errors=True)  # always a fresh run
         stage(args.only, args.tests)

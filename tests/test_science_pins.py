@@ -369,3 +369,83 @@ def test_point_sensor_lanes_are_one_lattice_step_apart():
     res = run_episode(mission, planner, make_formulation("ours", spec), 1, 2)
     visited = {(r["row"], r["col"]) for r in res.steps}
     assert {tuple(int(x) for x in p) for p in wp} <= visited
+
+
+# --- gaps found by mutation testing (benchmarks/mutation.py) ----------------------------------
+def test_belief_snapshot_is_a_frozen_copy():
+    """BeliefArrays.of: the arrays a reward needs, copied and read-only, for both maps."""
+    from ippbench.maps.arrays import BeliefArrays
+
+    for feature in ("continuous", "discrete"):
+        mission = small_mission(feature)
+        ctx = mission.reset(seed=0)
+        mission.step(int(np.flatnonzero(ctx.valid_mask)[0]))
+        live = mission.belief
+        snap = BeliefArrays.of(live)
+        assert snap.feature == feature
+        np.testing.assert_array_equal(snap.interest_probability(), live.interest_probability())
+        if feature == "continuous":
+            assert snap.f_th == live.f_th == mission.spec.f_th
+            np.testing.assert_array_equal(snap.mean, live.mean)
+            np.testing.assert_array_equal(snap.uncertainty("variance"), live.variance)
+            frozen = (snap.mean, snap.variance, snap.interest_probability())
+        else:
+            np.testing.assert_array_equal(snap.probs, live.probs)
+            np.testing.assert_array_equal(snap.interesting, mission.spec.interesting_classes)
+            np.testing.assert_array_equal(snap.uncertainty("entropy"),
+                                          live.uncertainty("entropy"))
+            frozen = (snap.probs, snap.interest_probability())
+        for a in frozen:
+            assert not a.flags.writeable
+            assert not np.shares_memory(a, np.asarray(live.interest_probability()))
+        before = [np.array(a, copy=True) for a in frozen]
+        ctx = mission.context()
+        mission.step(int(np.flatnonzero(ctx.valid_mask)[-1]))  # the live belief moves on
+        for a, b in zip(frozen, before, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_footprint_lane_spacing_at_an_exact_multiple():
+    """A footprint exactly two lattice steps wide gives two-step lanes, although
+    ``2 h tan(45°)`` is a hair under ``2 h`` in floating point."""
+    import dataclasses
+
+    spec = small_mission("discrete").spec
+    assert spec.lattice.spacing_m == 4.0
+    cam = dataclasses.replace(spec.sensor, kind="camera", altitude_m=4.0, fov_deg=90.0)
+    assert 2 * 4.0 * np.tan(np.deg2rad(45.0)) < 8.0  # 7.999999999999999
+    assert footprint_lane_steps(dataclasses.replace(spec, sensor=cam)) == 2
+    # 11.5 m over 4 m: floor(2.87) = 2; 3.9 m: below one step, still 1
+    for fov, h, want in [(60.0, 9.96, 2), (60.0, 3.38, 1)]:
+        cam = dataclasses.replace(spec.sensor, kind="camera", altitude_m=h, fov_deg=fov)
+        assert footprint_lane_steps(dataclasses.replace(spec, sensor=cam)) == want
+
+
+def test_coverage_restarts_its_pattern_when_it_ends_with_budget_left():
+    import dataclasses
+
+    mission = small_mission("continuous", budget_s=400.0)
+    spec = mission.spec
+    planner = CoveragePlanner()
+    planner.reset(spec, make_formulation("ours", spec), np.random.default_rng(0))
+    wp = [np.array(p) for p in planner.waypoints]
+    ctx = mission.reset(seed=0)
+
+    def at(ij):
+        return dataclasses.replace(ctx, position=tuple(int(x) for x in ij),
+                                   valid_mask=spec.valid_mask(np.asarray(ij), 400.0))
+
+    def towards(ij, target):  # the move that gets closest to target (hand-written)
+        dest = np.asarray(ij)[None, :] + spec.actions.moves
+        ok = spec.valid_mask(np.asarray(ij), 400.0)
+        d = np.where(ok, np.hypot(*(dest - target).T) * 1e3 + spec.action_costs_s, np.inf)
+        return int(np.argmin(d))
+
+    # at the last waypoint with the pattern done: head back to the first
+    planner._next = len(wp) - 1
+    assert planner.plan(at(wp[-1])) == towards(wp[-1], wp[0])
+    assert planner._next == 0
+    # done while standing on the first waypoint: head for the second
+    planner._next = len(wp)
+    assert planner.plan(at(wp[0])) == towards(wp[0], wp[1])
+    assert planner._next == 1
