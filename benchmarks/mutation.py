@@ -19,6 +19,7 @@ It is not part of the default test run (it takes hours on two shared cores). Usa
     python benchmarks/mutation.py                      # the whole science core
     python benchmarks/mutation.py --only ippbench/metrics.py ippbench/episode.py
     python benchmarks/mutation.py --report-only        # re-read the last run's results
+    python benchmarks/mutation.py --resume             # continue an interrupted run
     python benchmarks/mutation.py --rerun-survivors    # after adding tests: the survivors again
 
 The summary (killed / survived / timeout / no tests per file, the survivors, the kill rate
@@ -74,6 +75,11 @@ def stage(only: list[str], tests: list[str]) -> None:
     for folder, target in LAYOUT.items():
         shutil.copytree(REPO / folder, STAGE / target, ignore=skip, dirs_exist_ok=True)
     shutil.copytree(REPO / "tests", STAGE / "tests", ignore=skip)
+    write_config(only, tests)
+
+
+def write_config(only: list[str], tests: list[str]) -> None:
+    """The staged ``pyproject.toml``: the repository's plus a ``[tool.mutmut]`` section."""
     pyproject = (REPO / "pyproject.toml").read_text()
     section = "\n".join([
         "", "[tool.mutmut]",
@@ -82,6 +88,9 @@ def stage(only: list[str], tests: list[str]) -> None:
         f"pytest_add_cli_args_test_selection = {json.dumps(tests)}",
         # -x: a mutant is killed by its first failing test
         'pytest_add_cli_args = ["-x", "-q", "-p", "no:cacheprovider"]',
+        # a mutant that loops (a waypoint never reached) would hold a worker for 15x its
+        # tests' time (mutmut's default); 4x + 5 s still leaves room for a loaded machine
+        "timeout_multiplier = 4.0", "timeout_constant = 5.0",
         "",
     ])
     (STAGE / "pyproject.toml").write_text(pyproject + section)
@@ -141,11 +150,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-children", type=int, default=2, help="parallel mutant workers")
     ap.add_argument("--report-only", action="store_true",
                     help="summarise the last run without running anything")
+    ap.add_argument("--resume", action="store_true",
+                    help="continue an interrupted run (mutants not yet checked)")
     ap.add_argument("--rerun-survivors", action="store_true",
                     help="copy the tests again and re-run only the last run's survivors "
                          "(after adding tests; the sources must be unchanged)")
     args = ap.parse_args(argv)
-    if args.rerun_survivors:
+    if args.resume:
+        write_config(args.only, args.tests)
+        mutmut("run", "--max-children", str(args.max_children), check=False)
+    elif args.rerun_survivors:
         survivors = json.loads((STAGE / "summary.json").read_text())["survivors"]
         shutil.rmtree(STAGE / "tests")
         shutil.copytree(REPO / "tests", STAGE / "tests",

@@ -449,3 +449,35 @@ def test_coverage_restarts_its_pattern_when_it_ends_with_budget_left():
     planner._next = len(wp)
     assert planner.plan(at(wp[0])) == towards(wp[0], wp[1])
     assert planner._next == 1
+
+
+def test_gp_belief_defaults_equal_the_grid_filters():
+    """``gp`` and ``kf`` built with their defaults are the same model (σ_f² = 1, prior mean
+    0.5, f_th = 0.5): the same posterior after the same batch."""
+    from ippbench.maps.gaussian import GPBelief, KalmanBelief
+
+    centres = np.stack(np.meshgrid((np.arange(4) + 0.5) / 4, (np.arange(4) + 0.5) / 4),
+                       -1).reshape(-1, 2)
+    gp, kf = GPBelief(centres, 0.3), KalmanBelief(centres, 0.3)
+    assert (gp.signal_var, gp.prior_mean, gp.f_th) == (1.0, 0.5, 0.5)
+    np.testing.assert_allclose(gp.variance, 1.0)
+    np.testing.assert_allclose(gp.mean, 0.5)
+    cells = np.array([0, 5, 10])
+    m = Measurement(Sites(cells, centres[cells], np.full(3, 0.01)), np.array([0.9, 0.2, 0.6]))
+    gp.update(m)
+    kf.update(m)
+    np.testing.assert_allclose(gp.mean, kf.mean, atol=1e-8)
+    np.testing.assert_allclose(gp.variance, kf.variance, atol=1e-8)
+    np.testing.assert_allclose(gp.interest_probability(), kf.interest_probability(), atol=1e-8)
+
+
+def test_formulation_refuses_a_belief_of_another_threshold_with_the_fix():
+    from ippbench.errors import IppbenchError
+
+    spec = small_mission("continuous").spec
+    wrong = _Gaussian(np.zeros(3), np.ones(3), spec.f_th + 0.1)
+    for name in ("ours", "prev"):
+        with pytest.raises(IppbenchError) as err:
+            make_formulation(name, spec).state(wrong, np.zeros(2), 10.0)
+        assert str(err.value).endswith("build the belief with MissionSpec.make_belief")
+        assert f"f_th={spec.f_th!r}" in str(err.value)
