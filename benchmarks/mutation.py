@@ -152,13 +152,15 @@ def main(argv: list[str] | None = None) -> int:
                     help="summarise the last run without running anything")
     ap.add_argument("--resume", action="store_true",
                     help="continue an interrupted run (mutants not yet checked)")
+    ap.add_argument("--mutants", nargs="+", default=[], metavar="PATTERN",
+                    help="with --resume: only the mutants matching these globs (a subset)")
     ap.add_argument("--rerun-survivors", action="store_true",
                     help="copy the tests again and re-run only the last run's survivors "
                          "(after adding tests; the sources must be unchanged)")
     args = ap.parse_args(argv)
     if args.resume:
         write_config(args.only, args.tests)
-        mutmut("run", "--max-children", str(args.max_children), check=False)
+        mutmut("run", "--max-children", str(args.max_children), *args.mutants, check=False)
     elif args.rerun_survivors:
         survivors = json.loads((STAGE / "summary.json").read_text())["survivors"]
         shutil.rmtree(STAGE / "tests")

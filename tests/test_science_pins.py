@@ -481,3 +481,67 @@ def test_formulation_refuses_a_belief_of_another_threshold_with_the_fix():
             make_formulation(name, spec).state(wrong, np.zeros(2), 10.0)
         assert str(err.value).endswith("build the belief with MissionSpec.make_belief")
         assert f"f_th={spec.f_th!r}" in str(err.value)
+
+
+def _move(spec, dr: int, dc: int) -> int:
+    """The action index of the lattice move ``(dr, dc)``."""
+    (i,) = np.flatnonzero((spec.actions.moves == (dr, dc)).all(axis=1))
+    return int(i)
+
+
+def test_step_towards_by_hand():
+    from ippbench.planners.coverage import step_towards
+
+    spec = small_mission("continuous").spec  # moves of radius 2: 1, diagonal and 2 steps
+    one, two = _move(spec, 0, 1), _move(spec, 0, 2)
+    assert spec.action_costs_s[one] < spec.action_costs_s[two]
+    # (2, 0) -> (2, 4): the two-step move ends 2 away, the one-step move 3
+    assert step_towards(spec, np.array([2, 0]), np.array([2, 4])) == two
+    # (2, 0) -> (2, 1.5): (2, 1) and (2, 2) are both 0.5 away: the cheaper move wins
+    assert step_towards(spec, np.array([2, 0]), np.array([2.0, 1.5])) == one
+    # only the moves of a mask count
+    mask = np.zeros(spec.n_actions, bool)
+    mask[one] = True
+    assert step_towards(spec, np.array([2, 0]), np.array([2, 4]), mask) == one
+
+
+def test_path_cost_by_hand():
+    from ippbench.planners.coverage import path_cost
+
+    spec = small_mission("continuous").spec
+    c = spec.action_costs_s
+    assert path_cost(spec, (2, 0), []) == 0.0
+    assert path_cost(spec, (2, 0), [(2, 0)]) == 0.0
+    # (2, 0) -> (2, 4): two two-step moves; then back to (2, 3): one one-step move
+    assert path_cost(spec, (2, 0), [(2, 4), (2, 3)]) == pytest.approx(
+        2 * c[_move(spec, 0, 2)] + c[_move(spec, 0, -1)])
+
+
+def test_point_sensor_lanes_on_a_fine_lattice():
+    """A point sensor has no footprint width: one-step lanes even when a lattice step is
+    shorter than a metre."""
+    import dataclasses
+
+    spec = small_mission("continuous").spec
+    fine = dataclasses.replace(spec, lattice=dataclasses.replace(spec.lattice, spacing_m=0.5))
+    assert footprint_lane_steps(fine) == 1
+
+
+def test_fit_budget_takes_the_densest_pattern_that_fits():
+    spec = small_mission("continuous", budget_s=400.0).spec
+    n = spec.lattice.n
+
+    def fitted(budget_s):
+        import dataclasses
+
+        p = CoveragePlanner(fit_budget=True)
+        s = dataclasses.replace(spec, budget_s=budget_s)
+        p.reset(s, make_formulation("ours", s), np.random.default_rng(0))
+        lanes = sorted({w[0] for w in p.waypoints} if p.waypoints[0][0] == p.waypoints[1][0]
+                       else {w[1] for w in p.waypoints})
+        return lanes, p.pattern_cost_s
+
+    lanes, cost = fitted(400.0)  # everything fits: lanes one step apart
+    assert lanes == list(range(n)) and cost <= 400.0
+    sparse, sparse_cost = fitted(cost - 1e-6)  # the densest no longer fits: sparser lanes
+    assert len(sparse) < n and sparse_cost <= cost - 1e-6
