@@ -545,3 +545,26 @@ def test_fit_budget_takes_the_densest_pattern_that_fits():
     assert lanes == list(range(n)) and cost <= 400.0
     sparse, sparse_cost = fitted(cost - 1e-6)  # the densest no longer fits: sparser lanes
     assert len(sparse) < n and sparse_cost <= cost - 1e-6
+
+
+def test_information_integral_grid_and_first_record_by_hand():
+    from ippbench import metrics
+
+    # linear: records (0, 1), (6, 0.4), B = 10, grid step 4 -> b = 0, 4, 8, 10 with
+    # Unc. 1, 0.6, 0.4, 0.4; trapezoids 3.2 + 2.0 + 0.8 = 6.0 -> II = 1 − 6/10 = 0.4
+    # (the exact area under the polyline, 5.8, would give 0.42)
+    ii = metrics.information_integral(np.array([0.0, 6.0]), np.array([1.0, 0.4]), 10.0,
+                                      step_s=4.0)
+    assert ii == pytest.approx(0.4, abs=1e-12)
+    # step 1 on the same curve: the grid hits the kink at 6, so the polyline's 0.42
+    assert metrics.information_integral(np.array([0.0, 6.0]), np.array([1.0, 0.4]),
+                                        10.0) == pytest.approx(0.42, abs=1e-12)
+    # held, first image at 10 s: Unc. 1 until then, 0.5 on [10, 30), 0.2 to B = 100:
+    # area 10 + 10 + 14 = 34 -> 0.66
+    ii = metrics.information_integral(np.array([10.0, 30.0]), np.array([0.5, 0.2]), 100.0,
+                                      hold=True)
+    assert ii == pytest.approx(0.66, abs=1e-12)
+    # a record past B counts up to B only: (0, 1), (8, 0.5), (12, 0.1) held, B = 10 -> 8 + 1
+    ii = metrics.information_integral(np.array([0.0, 8.0, 12.0]), np.array([1.0, 0.5, 0.1]),
+                                      10.0, hold=True)
+    assert ii == pytest.approx(0.1, abs=1e-12)
