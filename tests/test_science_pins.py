@@ -568,3 +568,65 @@ def test_information_integral_grid_and_first_record_by_hand():
     ii = metrics.information_integral(np.array([0.0, 8.0, 12.0]), np.array([1.0, 0.5, 0.1]),
                                       10.0, hold=True)
     assert ii == pytest.approx(0.1, abs=1e-12)
+
+
+def _coverage(spec, **params) -> CoveragePlanner:
+    p = CoveragePlanner(**params)
+    p.reset(spec, make_formulation("ours", spec), np.random.default_rng(0))
+    return p
+
+
+def test_coverage_flies_the_cheapest_of_the_eight_orientations():
+    """The pattern is the cheapest of the 8 lane layouts (rows or columns, either direction
+    each way, the approach from the start included). On a 9×9 lattice with lanes 3 apart
+    each start below has its only cheapest layouts transposed or flipped."""
+    import dataclasses
+
+    from ippbench.planners.coverage import path_cost
+
+    cfg = small_mission_config("continuous", budget_s=400.0)
+    cfg.side_m, cfg.lattice_spacing_m, cfg.grid_size = 45.0, 5.0, 16
+    spec = build_mission(cfg, ProtocolConfig(), 0, 0).spec
+    n = spec.lattice.n
+    assert n == 9 and spec.actions.radius_steps == 2.0
+    layouts = {(t, fr, fc): lane_waypoints(n, 3, t, fr, fc, leg_steps=2)
+               for t in (False, True) for fr in (False, True) for fc in (False, True)}
+    chosen = set()
+    for start in ((0, 5), (5, 4), (5, 6)):
+        s = dataclasses.replace(spec, start=start)
+        p = _coverage(s, lane_spacing_steps=3)
+        costs = {k: path_cost(s, start, v) for k, v in layouts.items()}
+        assert p.pattern_cost_s == pytest.approx(min(costs.values()))
+        (k,) = [k for k, v in layouts.items() if v == p.waypoints]
+        assert costs[k] == min(costs.values())
+        chosen.add(k)
+    # each of transposing, flipping rows and flipping columns was needed somewhere
+    assert all(any(k[i] for k in chosen) for i in range(3)), chosen
+
+
+def test_coverage_lanes_span_whole_moves():
+    """9 lattice steps hold four two-step moves: a lane spans 8 steps, not 9."""
+    cfg = small_mission_config("continuous", budget_s=400.0)
+    cfg.side_m, cfg.lattice_spacing_m, cfg.grid_size = 50.0, 5.0, 16
+    spec = build_mission(cfg, ProtocolConfig(), 0, 0).spec
+    assert spec.lattice.n == 10 and spec.actions.radius_steps == 2.0
+    wp = np.array(_coverage(spec).waypoints)
+    spans = np.abs(wp[0::2] - wp[1::2]).max(axis=1)
+    np.testing.assert_array_equal(spans, 8)
+
+
+def test_coverage_lane_spacing_wider_than_the_lattice():
+    """A spacing of n − 1 steps or more leaves the two edge lanes (the sparsest pattern)."""
+    spec = small_mission("continuous").spec
+    n = spec.lattice.n
+    for s in (n - 1, n, 3 * n):
+        wp = _coverage(spec, lane_spacing_steps=s).waypoints
+        lanes = {w[0] for w in wp} if wp[0][0] == wp[1][0] else {w[1] for w in wp}
+        assert sorted(lanes) == [0, n - 1], s
+    # a two-point lattice: two lanes, one step apart
+    cfg = small_mission_config("continuous")
+    cfg.lattice_spacing_m = 10.0
+    spec = build_mission(cfg, ProtocolConfig(), 0, 0).spec
+    assert spec.lattice.n == 2
+    wp = _coverage(spec, lane_spacing_steps=5).waypoints
+    assert len(wp) == 4 and {w[0] for w in wp} == {w[1] for w in wp} == {0, 1}
