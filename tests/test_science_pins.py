@@ -630,3 +630,20 @@ def test_coverage_lane_spacing_wider_than_the_lattice():
     assert spec.lattice.n == 2
     wp = _coverage(spec, lane_spacing_steps=5).waypoints
     assert len(wp) == 4 and {w[0] for w in wp} == {w[1] for w in wp} == {0, 1}
+
+
+def test_greedy_ranks_by_reward_per_second_or_raw_reward():
+    """``per_cost=True`` takes the best reward per second of flight, ``False`` the best raw
+    reward (both recomputed here from the look-ahead), and they differ on this mission."""
+    mission = small_mission("continuous", index=1, seed=0)
+    ctx = mission.reset(seed=0)
+    spec = mission.spec
+    f = make_formulation("ours", spec)
+    valid = np.flatnonzero(ctx.valid_mask)
+    raw = {int(a): f.reward(ctx.belief, ctx.belief.simulate(ctx.sites(int(a)))) for a in valid}
+    rate = {a: r / spec.action_costs_s[a] for a, r in raw.items()}
+    assert max(raw, key=raw.get) != max(rate, key=rate.get)
+    for per_cost, want in ((True, rate), (False, raw)):
+        g = registry.make("greedy", per_cost=per_cost)
+        g.reset(spec, f, np.random.default_rng(0))
+        assert g.plan(ctx) == max(want, key=want.get)
