@@ -261,6 +261,11 @@ def test_prev_d_weights_by_hand():
     p = prior + np.array([0.2, 0.051, 0.049, 0.0, -0.049, -0.051, -0.2])
     w = make_formulation("prev", spec).interest_weights(_Categorical(p))
     np.testing.assert_array_equal(w, [1, 1, 0.5, 0.5, 0.5, 0, 0])
+    # the band is closed: |p_I − prior| <= δ is undecided (conf/formulation/prev.yaml)
+    edges = np.array([prior + 0.05, prior - 0.05])
+    f = make_formulation("prev", spec)
+    np.testing.assert_array_equal(f.interest_weights(_Categorical(edges)), [0.5, 0.5])
+    assert f.interest_weights(_Categorical(edges)).dtype == np.float64
 
 
 # --- the categorical Bayes update with an asymmetric confusion matrix -------------------------
@@ -350,6 +355,16 @@ def test_lane_waypoints_by_hand():
         (0, 0), (0, 4), (2, 4), (2, 0), (4, 0), (4, 4)]
     # 7×7, spacing 4: 2 lanes, 6 − 4 = 2 spare -> first lane at row 1; transposed, flipped
     assert lane_waypoints(7, 4, True, True, False) == [(0, 5), (6, 5), (6, 1), (0, 1)]
+    # 6×6 with one-step moves (the default): a lane spans all 5 steps; 2 lanes 3 apart
+    # leave 2 spare -> rows 1 and 4; columns flipped
+    assert lane_waypoints(6, 3, False, False, True) == [(1, 5), (1, 0), (4, 0), (4, 5)]
+    # 10×10, three-step moves: 9 steps hold three, span 9; with two-step moves, span 8
+    assert lane_waypoints(10, 9, False, False, False, leg_steps=3) == [
+        (0, 0), (0, 9), (9, 9), (9, 0)]
+    assert lane_waypoints(10, 9, False, False, False, leg_steps=2)[1] == (0, 8)
+    # 2×2 with two-step moves: no whole move fits, a lane still spans the one step
+    assert lane_waypoints(2, 1, False, False, False, leg_steps=2) == [
+        (0, 0), (0, 1), (1, 1), (1, 0)]
 
 
 def test_point_sensor_lanes_are_one_lattice_step_apart():
@@ -543,6 +558,7 @@ def test_fit_budget_takes_the_densest_pattern_that_fits():
 
     lanes, cost = fitted(400.0)  # everything fits: lanes one step apart
     assert lanes == list(range(n)) and cost <= 400.0
+    assert fitted(cost) == (lanes, cost)  # a flight of exactly the budget fits
     sparse, sparse_cost = fitted(cost - 1e-6)  # the densest no longer fits: sparser lanes
     assert len(sparse) < n and sparse_cost <= cost - 1e-6
 
@@ -647,3 +663,31 @@ def test_greedy_ranks_by_reward_per_second_or_raw_reward():
         g = registry.make("greedy", per_cost=per_cost)
         g.reset(spec, f, np.random.default_rng(0))
         assert g.plan(ctx) == max(want, key=want.get)
+
+
+def test_coverage_heads_for_the_first_waypoint_first():
+    from ippbench.planners.coverage import step_towards
+
+    for index in range(3):
+        mission = small_mission("continuous", index=index, budget_s=100.0)
+        ctx = mission.reset(seed=0)
+        p = _coverage(mission.spec)
+        wp = [np.array(w) for w in p.waypoints]
+        ij = np.array(ctx.position)
+        target = wp[1] if np.array_equal(ij, wp[0]) else wp[0]
+        assert p.plan(ctx) == step_towards(mission.spec, ij, target, ctx.valid_mask)
+
+
+@pytest.mark.parametrize(("params", "message"), [
+    ({"lane_spacing_steps": 1.5}, "lane_spacing_steps must be an integer >= 1 or null, got 1.5"),
+    ({"lane_spacing_steps": 0}, "lane_spacing_steps must be an integer >= 1 or null, got 0"),
+    ({"lane_spacing_steps": 2, "fit_budget": True},
+     "planner.params.fit_budget=true chooses the lane spacing itself; leave "
+     "lane_spacing_steps null (got 2)"),
+])
+def test_coverage_refuses_bad_lane_settings(params, message):
+    from ippbench.errors import IppbenchError
+
+    with pytest.raises(IppbenchError) as err:
+        registry.make("coverage", **params)
+    assert message in str(err.value)
