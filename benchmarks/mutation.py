@@ -104,7 +104,8 @@ def mutmut(*args: str, check: bool = True) -> subprocess.CompletedProcess:
 
 
 def equivalents() -> dict[str, str]:
-    """Mutant name -> why it cannot change behaviour (``name  reason`` lines)."""
+    """Mutant name -> why it cannot change behaviour (``name  reason`` lines); a reason that
+    starts with ``pending`` marks a survivor in code another change is rewriting."""
     if not EQUIVALENT_FILE.exists():
         return {}
     out = {}
@@ -123,22 +124,27 @@ def summarise() -> dict:
         name, sep, st = line.strip().rpartition(": ")
         if sep and "__mutmut_" in name:
             status[name] = st.strip()
-    equiv = equivalents()
+    marked = equivalents()
     per_file: dict[str, Counter] = {}
     for name, st in status.items():
         module = name.rsplit(".", 1)[0]
-        per_file.setdefault(module, Counter())[
-            "equivalent" if st == "survived" and name in equiv else st] += 1
+        if st in ("survived", "no tests") and name in marked:
+            st = "pending" if marked[name].startswith("pending") else "equivalent"
+        per_file.setdefault(module, Counter())[st] += 1
     total = sum(per_file.values(), Counter())
     killed = total["killed"] + total["timeout"]
     scored = killed + total["survived"] + total["no tests"]
     return {
         "per_file": {m: dict(c) for m, c in sorted(per_file.items())},
         "total": dict(total),
+        # pending: survivors of code another change is rewriting, left out of the rate
         "kill_rate_non_equivalent": killed / scored if scored else float("nan"),
+        "kill_rate_counting_pending": (killed / (scored + total["pending"])
+                                       if scored + total["pending"] else float("nan")),
         "survivors": sorted(n for n, st in status.items()
-                            if st in ("survived", "no tests") and n not in equiv),
-        "equivalent": {n: equiv[n] for n in sorted(equiv) if status.get(n) == "survived"},
+                            if st in ("survived", "no tests") and n not in marked),
+        "marked": {n: marked[n] for n in sorted(marked)
+                   if status.get(n) in ("survived", "no tests")},
     }
 
 
@@ -174,8 +180,8 @@ def main(argv: list[str] | None = None) -> int:
         stage(args.only, args.tests)
         mutmut("run", "--max-children", str(args.max_children), check=False)
     summary = summarise()
-    (STAGE / "summary.json").write_text(json.dumps(summary, indent=1))
-    print(json.dumps(summary, indent=1))
+    (STAGE / "summary.json").write_text(json.dumps(summary, indent=1, ensure_ascii=False))
+    print(json.dumps(summary, indent=1, ensure_ascii=False))
     return 0
 
 
