@@ -691,3 +691,23 @@ def test_coverage_refuses_bad_lane_settings(params, message):
     with pytest.raises(IppbenchError) as err:
         registry.make("coverage", **params)
     assert message in str(err.value)
+
+
+def test_metric_recorder_scores_only_valid_cells():
+    """Cells outside the raster's valid mask leave the ROI; no mask means every cell."""
+    from ippbench.episode import MetricRecorder
+
+    for feature in ("continuous", "discrete"):
+        mission = small_mission(feature)
+        mission.reset(seed=0)
+        spec, truth = mission.spec, np.asarray(mission.truth)
+        roi = truth >= spec.f_th if feature == "continuous" \
+            else np.isin(truth, spec.interesting_classes)
+        assert roi.sum() >= 4
+        valid = np.zeros(truth.shape, bool)
+        valid[: truth.size // 2] = True
+        assert (roi & ~valid).any() and (roi & valid).any()
+        rec = MetricRecorder(spec, truth, mission.belief, valid)
+        np.testing.assert_array_equal(rec.roi, roi & valid)
+        np.testing.assert_array_equal(MetricRecorder(spec, truth, mission.belief).roi, roi)
+        assert rec.record(mission.belief)["unc"] == pytest.approx(1.0)
