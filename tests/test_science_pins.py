@@ -710,4 +710,8 @@ def test_metric_recorder_scores_only_valid_cells():
         rec = MetricRecorder(spec, truth, mission.belief, valid)
         np.testing.assert_array_equal(rec.roi, roi & valid)
         np.testing.assert_array_equal(MetricRecorder(spec, truth, mission.belief).roi, roi)
-        assert rec.record(mission.belief)["unc"] == pytest.approx(1.0)
+        row = rec.record(mission.belief)
+        assert row["unc"] == pytest.approx(1.0)
+        # the metrics of the other feature type are float NaN (a row of floats)
+        for k in (("miou", "f1") if feature == "continuous" else ("rmse", "mll")):
+            assert isinstance(row[k], float) and math.isnan(row[k])
