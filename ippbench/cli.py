@@ -76,6 +76,9 @@ COMMANDS: dict[str, Command] = {
                     "figures as PNG and PDF: Unc. over budget per planner with bootstrap\n"
                     "bands, a replayed mission's maps and path, a forest plot of the\n"
                     "paired comparisons"),
+    "report": Command("ippbench.webreport:report", "report RESULTS_DIR [--out DIR] [--open]",
+                      "an offline HTML results browser (Overview, Compare, Curves,\n"
+                      "Missions, Provenance); works from file://"),
 }
 
 

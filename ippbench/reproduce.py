@@ -244,10 +244,12 @@ def render(exp: Experiment, episodes: pd.DataFrame, runs: list[Path], out: Path,
            panel_seed: int) -> list[Path]:
     """Write the experiment's tables, comparisons, paired differences and figures
     (Unc. curves, the forest plot, and a Fig. 3-like panel of mission 0 of every run of
-    root seed ``panel_seed``) into ``out``."""
+    root seed ``panel_seed``) into ``out``, and the results browser of those runs into
+    ``out/report`` (:mod:`ippbench.webreport`)."""
     from ippbench.atomic import atomic_write_bytes
     from ippbench.figures import make_figures
     from ippbench.tables import comparison_markdown, paired_markdown, render_table
+    from ippbench.webreport import build_report
 
     files = {f"{t}.tex": render_table(t, episodes) for t in exp.tables}
     files["comparison.md"] = comparison_markdown(episodes)
@@ -256,7 +258,8 @@ def render(exp: Experiment, episodes: pd.DataFrame, runs: list[Path], out: Path,
     for name, text in files.items():
         atomic_write_bytes(out / name, text.encode())
         paths.append(out / name)
-    return paths + make_figures(runs, out / "figures", 0, panel_seed=panel_seed)
+    paths += make_figures(runs, out / "figures", 0, panel_seed=panel_seed)
+    return [*paths, build_report(runs, out / "report")["out"] / "index.html"]
 
 
 def write_readme(exp: Experiment, out: Path, argv: list[str], quick: bool, wall_s: float,

@@ -11,9 +11,9 @@ from ippbench.aggregate import check_variants
 from ippbench.errors import IppbenchError, io_error
 from ippbench.figures.curves import STEP_COLUMNS, cell_curves, plot_unc_curves
 from ippbench.figures.forest import forest_rows, plot_forest
-from ippbench.figures.output import display_name, file_stem, save_figure
-from ippbench.figures.panel import plot_mission_panel
-from ippbench.replay import replay_mission
+from ippbench.figures.output import file_stem, save_figure
+from ippbench.figures.panel import class_names, panel_title, plot_mission_panel
+from ippbench.replay import read_run_config, replay_mission
 from ippbench.results import load_episodes
 from ippbench.tables import missions_in
 
@@ -141,10 +141,9 @@ def make_figures(paths: list[Path], out_dir: Path, mission_index: int = 0,
                  "no forest plot")
     for run_dir, replay in replays.items():
         ep = runs[run_dir].iloc[0]
-        name = display_name(ep["label"], ep["planner"], ep["formulation"])
-        title = (f"{name} · {ep['mission']} / {ep['protocol']} · seed {ep['seed']} · "
-                 f"mission {mission_index} · final Unc. {replay.unc:.3f}")
-        written += save_figure(plot_mission_panel(replay, title), out_dir, file_stem(
+        names = class_names(read_run_config(run_dir), replay.mission.spec.n_classes)
+        fig = plot_mission_panel(replay, panel_title(ep, mission_index, replay.unc), names)
+        written += save_figure(fig, out_dir, file_stem(
             "panel", f"{ep['mission']}-{ep['protocol']}",
             f"{ep['label']}-{ep['formulation']}", f"seed{ep['seed']}", f"m{mission_index}"))
     return written

@@ -1,0 +1,77 @@
+"""The mission panels of the results browser: PNGs of replayed missions, for a chosen
+subset.
+
+A static site cannot replay a mission when a reader asks (there is no server), so the
+panels are drawn when the site is built, for the missions ``0..n-1`` of every run directory
+(``ippbench report --panels N``, default :data:`DEFAULT_PANELS`): each such mission is
+drawn once per variant that flew it, and the Missions page shows them side by side. A
+mission outside the subset lists the command that draws it.
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+
+import pandas as pd
+
+from ippbench.figures.output import DPI, file_stem
+from ippbench.figures.panel import class_names, panel_title, plot_mission_panel
+from ippbench.replay import read_run_config, replay_mission
+from ippbench.threads import one_blas_thread
+from ippbench.webreport.data import run_tasks, variant_key
+
+#: Missions per run directory drawn by default (mission indices ``0..n-1``).
+DEFAULT_PANELS = 1
+
+
+def mission_id(row) -> str:
+    """The key of one mission across variants: ``mission/protocol/seed/index``."""
+    return f"{row['mission']}/{row['protocol']}/{int(row['seed'])}/{int(row['mission_index'])}"
+
+
+def panel_tasks(runs: dict[Path, pd.DataFrame], n_panels: int) -> list[tuple]:
+    """``(run_dir, mission_index, episode row)`` of every panel to draw: the finished
+    missions with index ``< n_panels`` of every run directory."""
+    tasks = []
+    for run_dir, ep in sorted(runs.items(), key=lambda kv: str(kv[0])):
+        for _, row in ep[ep["mission_index"] < n_panels].sort_values("mission_index").iterrows():
+            tasks.append((run_dir, int(row["mission_index"]), row))
+    return tasks
+
+
+def render_panel(task: tuple) -> bytes:
+    """The PNG bytes of one panel (:func:`ippbench.figures.panel.plot_mission_panel`).
+
+    Raises:
+        IppbenchError: A replay that departs from its record.
+    """
+    run_dir, index, row = task
+    with one_blas_thread():
+        replay = replay_mission(run_dir, index)
+        names = class_names(read_run_config(run_dir), replay.mission.spec.n_classes)
+        fig = plot_mission_panel(replay, panel_title(row, index, replay.unc), names)
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=DPI, metadata={"Software": None})
+    return buf.getvalue()
+
+
+def render_panels(runs: dict[Path, pd.DataFrame], n_panels: int, out_dir: Path,
+                  workers: int = 1) -> dict[str, list[dict]]:
+    """Draw the panels of :func:`panel_tasks` into ``out_dir/panels/``.
+
+    Returns:
+        ``{mission_id: [{"key": variant, "file": "panels/<name>.png"}, ...]}``, the
+        variants in the order drawn.
+    """
+    tasks = panel_tasks(runs, n_panels)
+    pngs = run_tasks(render_panel, tasks, workers)
+    (out_dir / "panels").mkdir(parents=True, exist_ok=True)
+    index: dict[str, list[dict]] = {}
+    for (_, mission_index, row), png in zip(tasks, pngs, strict=True):
+        name = file_stem(row["mission"], row["protocol"], row["label"], row["formulation"],
+                         f"seed{int(row['seed'])}", f"m{mission_index}") + ".png"
+        (out_dir / "panels" / name).write_bytes(png)
+        index.setdefault(mission_id(row), []).append(
+            {"key": variant_key(row["label"], row["formulation"]), "file": f"panels/{name}"})
+    return index
