@@ -159,10 +159,11 @@ def test_curves_and_missions_hold_every_finished_mission(built, results):
         assert got[(r["label"], r["seed"], r["mission_index"])] == r["ii"]
 
 
-def test_panels_are_drawn_for_mission_0_of_every_run(built):
+def test_panels_are_drawn_for_mission_0_of_every_run_of_the_first_seed(built):
     out, data, done = built
-    assert done["panels"] == 4  # 2 variants x 2 seeds, mission 0 each
-    assert set(data["panels"]) == {"continuous/static/0/0", "continuous/static/1/0"}
+    assert done["panels"] == 2  # 2 variants, mission 0 of root seed 0
+    assert set(data["panels"]) == {"continuous/static/0/0"}
+    assert data["panel_seed"] == 0
     for drawn in data["panels"].values():
         assert {p["key"] for p in drawn} == {"greedy (ours)", "coverage (ours)"}
         for p in drawn:

@@ -32,7 +32,8 @@ def report(args: list[str]) -> None:
                     help="the site's folder (default: <first RESULTS_DIR>/report); an "
                          "older report there is replaced whole")
     ap.add_argument("--panels", type=str, default=str(DEFAULT_PANELS), metavar="N",
-                    help="draw the panels of missions 0..N-1 of every run "
+                    help="draw the panels of missions 0..N-1 of every run of the lowest "
+                         "root seed "
                          f"(default {DEFAULT_PANELS}; 0: none)")
     ap.add_argument("--open", action="store_true",
                     help="open the overview in the default web browser afterwards")

@@ -3,9 +3,12 @@ subset.
 
 A static site cannot replay a mission when a reader asks (there is no server), so the
 panels are drawn when the site is built, for the missions ``0..n-1`` of every run directory
-(``ippbench report --panels N``, default :data:`DEFAULT_PANELS`): each such mission is
-drawn once per variant that flew it, and the Missions page shows them side by side. A
-mission outside the subset lists the command that draws it.
+of the lowest root seed (``ippbench report --panels N``, default :data:`DEFAULT_PANELS`), as
+``ippbench reproduce`` draws its panels: each such mission is drawn once per variant that
+flew it (every variant flies the same missions of a seed), and the Missions page shows them
+side by side. A panel costs a replay and a matplotlib rendering (about 1 s, 70 kB), so a
+Table I folder (24 runs per seed) gets 24, not 72 or 7200. A mission outside the subset
+lists the command that draws it.
 """
 
 from __future__ import annotations
@@ -32,10 +35,14 @@ def mission_id(row) -> str:
 
 def panel_tasks(runs: dict[Path, pd.DataFrame], n_panels: int) -> list[tuple]:
     """``(run_dir, mission_index, episode row)`` of every panel to draw: the finished
-    missions with index ``< n_panels`` of every run directory."""
+    missions with index ``< n_panels`` of every run directory of the lowest root seed."""
     tasks = []
+    if not runs:
+        return tasks
+    seed = min(int(ep["seed"].min()) for ep in runs.values())
     for run_dir, ep in sorted(runs.items(), key=lambda kv: str(kv[0])):
-        for _, row in ep[ep["mission_index"] < n_panels].sort_values("mission_index").iterrows():
+        drawn = ep[(ep["mission_index"] < n_panels) & (ep["seed"] == seed)]
+        for _, row in drawn.sort_values("mission_index").iterrows():
             tasks.append((run_dir, int(row["mission_index"]), row))
     return tasks
 

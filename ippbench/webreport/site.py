@@ -147,7 +147,8 @@ def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
     Args:
         paths: Results folders or ``episodes.parquet`` files.
         out: The site's folder.
-        n_panels: Mission indices ``0..n_panels-1`` of every run drawn as panels (0: none).
+        n_panels: Mission indices ``0..n_panels-1`` of every run of the lowest root seed
+            drawn as panels (0: none).
         command: The command line shown on the Provenance page.
         workers: Processes for the comparisons and panels (default: every usable core).
 
@@ -178,6 +179,7 @@ def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
         data = build_data(episodes, steps, workers)
         data["panels"] = render_panels(runs, int(n_panels), tmp, workers)
         data["n_panels"] = int(n_panels)
+        data["panel_seed"] = int(episodes["seed"].min())
         js, plotly_version = plotly_js()
         dirs = [Path(p) if Path(p).is_dir() else Path(p).parent for p in paths]
         root = Path(os.path.commonpath([d.resolve() for d in dirs]))

@@ -108,16 +108,16 @@ function missionValues(cell, key, metric) {
 function compare(main) {
   const keys = [...new Set(D.cells.flatMap(c => c.variants.map(v => v.key)))];
   const metrics = [...new Set(D.cells.flatMap(c => c.metrics))];
-  const select = (id, options, value) => {
+  const select = (id, options, value, label) => {
     const s = el("select", {id: id});
-    options.forEach(o => s.append(el("option", {value: o, text: o})));
+    options.forEach(o => s.append(el("option", {value: o, text: label ? label(o) : o})));
     s.value = value;
     s.addEventListener("change", draw);
     return s;
   };
   const selA = select("compare-a", keys, keys[0]);
   const selB = select("compare-b", keys, keys[1] || keys[0]);
-  const selM = select("compare-metric", metrics, metrics[0]);
+  const selM = select("compare-metric", metrics, metrics[0], metricName);
   const out = el("div", {id: "compare-out"});
   main.append(el("h1", {text: "Compare"}),
     el("p", {text: "Paired differences A − B on the same missions (same terrain, start and " +
@@ -235,6 +235,13 @@ function curves(main) {
 }
 
 // ---------------------------------------------------------------------------- Missions
+function drawnText() {
+  const seed = " of every run of root seed " + D.panel_seed;
+  return D.n_panels === 0 ? "No panels were drawn (--panels 0)"
+    : D.n_panels === 1 ? "Panels were drawn for mission 0" + seed
+    : "Panels were drawn for missions 0 to " + (D.n_panels - 1) + seed;
+}
+
 function missions(main) {
   const cols = D.missions.columns;
   const ix = n => cols.indexOf(n);
@@ -247,8 +254,8 @@ function missions(main) {
   main.append(el("h1", {text: "Missions"}),
     el("p", {text: "One row per finished mission and variant (accuracy ×100). Click a row " +
       "to see the mission's panels for every variant that flew it: ground truth, map, " +
-      "unified belief p_I and the flown path over the map's uncertainty. Panels were drawn " +
-      "for missions 0.." + (D.n_panels - 1) + " of every run."}),
+      "unified belief p_I and the flown path over the map's uncertainty. " + drawnText() +
+      " (rows marked ▣)."}),
     el("div", {class: "controls"}, filter), info, panel, table);
   const shownCols = cols.filter(c => c !== "planner");
   table.append(el("thead", {}, el("tr", {}, ...shownCols.map(c =>
@@ -283,9 +290,9 @@ function missions(main) {
     if (!drawn) {
       const index = id.split("/")[3];
       panel.append(el("p", {class: "note", text: "No panel was drawn for this mission " +
-        "(the report draws missions 0.." + (D.n_panels - 1) + " of every run). Draw it with: " +
-        "ippbench plot " + D.source.join(" ") + " --mission-index " + index + ", or rebuild " +
-        "the report with --panels " + (Number(index) + 1) + "."}));
+        "(" + drawnText() + "). Draw it with: " +
+        "ippbench plot " + D.source.join(" ") + " --mission-index " + index +
+        " (every run's mission " + index + ")."}));
     } else {
       const row = el("div", {class: "panels"});
       for (const p of drawn) {
