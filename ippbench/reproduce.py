@@ -259,7 +259,7 @@ def render(exp: Experiment, episodes: pd.DataFrame, runs: list[Path], out: Path,
         atomic_write_bytes(out / name, text.encode())
         paths.append(out / name)
     paths += make_figures(runs, out / "figures", 0, panel_seed=panel_seed)
-    return [*paths, build_report(runs, out / "report")["out"] / "index.html"]
+    return [*paths, build_report(runs, out / "report", only=episodes)["out"] / "index.html"]
 
 
 def write_readme(exp: Experiment, out: Path, argv: list[str], quick: bool, wall_s: float,

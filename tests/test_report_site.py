@@ -184,6 +184,21 @@ def test_provenance_names_every_run_with_its_file_digests(built, results):
         assert re.fullmatch(r"[0-9a-f]{8}", r["config_hash"])
 
 
+def test_only_the_selected_missions_are_reported(results, tmp_path):
+    ep = load_episodes([results])
+    chosen = ep[ep["mission_index"] < 2]  # as a table's selection of 2 missions per seed
+    out = tmp_path / "site"
+    build_report([results], out, n_panels=0, workers=1, only=chosen)
+    data = read_data(out)
+    assert len(data["missions"]["rows"]) == len(chosen) == 8
+    (cell,) = data["cells"]
+    assert {c["n"] for c in cell["curves"]} == {4}
+    assert {r["n_missions"] for r in cell["overview"]} == {2}
+    want = paired_difference(chosen, "ii", {"label": "greedy"}, {"label": "coverage"})
+    assert cell["pairs"]["greedy (ours)"]["coverage (ours)"]["ii"]["mean"] == \
+        100 * want["mean"]
+
+
 def test_a_rebuild_replaces_the_report_whole(results, tmp_path):
     out = tmp_path / "site"
     build_report([results], out, n_panels=0, workers=1)

@@ -32,7 +32,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ippbench.aggregate import check_variants
+from ippbench.aggregate import MISSION_IDENTITY, check_variants
 from ippbench.atomic import fsync_dir
 from ippbench.digest import sha256_file
 from ippbench.errors import IppbenchError, io_error
@@ -140,7 +140,8 @@ def check_out(out: Path) -> None:
 
 
 def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
-                 command: str = "", workers: int | None = None) -> dict:
+                 command: str = "", workers: int | None = None,
+                 only: pd.DataFrame | None = None) -> dict:
     """Write the report of the results under ``paths`` into ``out`` (replacing an older
     report there).
 
@@ -151,6 +152,9 @@ def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
             drawn as panels (0: none).
         command: The command line shown on the Provenance page.
         workers: Processes for the comparisons and panels (default: every usable core).
+        only: Episode rows to report (e.g. the ones a paper table selected): the missions
+            under ``paths`` not among them, by run config hash and mission index, are left
+            out of every page. ``None``: all.
 
     Returns:
         ``{"out", "seconds", "bytes", "files", "panels"}`` of the site written.
@@ -169,6 +173,8 @@ def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
     episodes = load_episodes(list(paths))
     check_variants(episodes, TABLE_GROUP)
     _, steps, runs = load_runs(list(paths))
+    if only is not None:
+        episodes, steps, runs = restrict(episodes, steps, runs, only)
     workers = default_workers() if workers is None else max(1, int(workers))
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
@@ -205,6 +211,23 @@ def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
     return {"out": out, "seconds": time.perf_counter() - t0,
             "bytes": sum(p.stat().st_size for p in files), "files": len(files),
             "panels": sum(len(v) for v in data["panels"].values())}
+
+
+def restrict(episodes: pd.DataFrame, steps: pd.DataFrame, runs: dict[Path, pd.DataFrame],
+             only: pd.DataFrame) -> tuple[pd.DataFrame, pd.DataFrame,
+                                          dict[Path, pd.DataFrame]]:
+    """The episodes, steps and runs of the missions of ``only`` (matched by
+    :data:`ippbench.aggregate.MISSION_IDENTITY`; steps, which do not carry the config hash,
+    by variant, cell, seed and mission index)."""
+    keep = only[MISSION_IDENTITY].drop_duplicates()
+    episodes = episodes.merge(keep, on=MISSION_IDENTITY, how="inner")
+    runs = {d: ep.merge(keep, on=MISSION_IDENTITY, how="inner") for d, ep in runs.items()}
+    runs = {d: ep for d, ep in runs.items() if len(ep)}
+    step_keys = ["mission", "protocol", "label", "formulation", "seed", "mission_index"]
+    steps = steps.merge(episodes[step_keys].drop_duplicates(), on=step_keys, how="inner")
+    if not len(episodes):
+        raise IppbenchError("none of the selected missions is under the results paths")
+    return episodes, steps, runs
 
 
 def _swap_into_place(tmp: Path, out: Path) -> None:
