@@ -38,19 +38,27 @@ def make_results(root: Path, main) -> Path:
 
 
 def _main(*args: str) -> None:
+    """``ippbench ARGS`` in-process (a failure raises), leaving no Hydra state behind: the
+    config groups a run registers are removed, as conftest's ``_no_leaked_config_groups``
+    does for a test (a module fixture runs outside it)."""
     import sys
 
+    from hydra.core.config_store import ConfigStore
     from hydra.core.global_hydra import GlobalHydra
 
     from ippbench.cli import main
 
-    with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(sys, "argv", ["ippbench"])
-        GlobalHydra.instance().clear()
-        try:
-            main(list(args))
-        finally:
+    repo = ConfigStore.instance().repo
+    before = set(repo)
+    try:
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(sys, "argv", ["ippbench"])
             GlobalHydra.instance().clear()
+            main(list(args))
+    finally:
+        GlobalHydra.instance().clear()
+        for key in set(repo) - before - {"hydra"}:
+            del repo[key]
 
 
 def read_data(site: Path) -> dict:
