@@ -294,3 +294,25 @@ def test_panel_titles_and_class_names():
     assert class_names({"mission": {"terrain": {"path": None}}}, 3) == [
         "class 0", "class 1", "class 2"]
     assert class_names(raleigh, 4) == ["class 0", "class 1", "class 2", "class 3"]
+
+
+def test_panel_colorbars_say_what_they_measure_and_name_classes(tmp_path):
+    from ippbench.figures.panel import plot_mission_panel
+    from ippbench.replay import replay_mission
+
+    root = tmp_path / "discrete"
+    _main("run", f"results_dir={root}", "n_missions=1", "mission=discrete", *SMALL)
+    (run_dir,) = {p.parent for p in root.rglob("episodes.parquet")}
+    replay = replay_mission(run_dir, 0)
+    names = ["water", "forest", "field"]
+    fig = plot_mission_panel(replay, "t", names)
+    fig.canvas.draw()
+    bars = [ax for ax in fig.axes if ax.get_label() == "<colorbar>"]
+    assert len(bars) == 4
+    wanted = set(replay.mission.spec.interesting_classes)
+    marked = [f"{n} *" if i in wanted else n for i, n in enumerate(names)]
+    for bar in bars[:2]:  # truth and class map: one tick per class, named
+        assert [t.get_text() for t in bar.get_yticklabels()] == marked
+    assert [bar.get_ylabel() for bar in bars[2:]] == ["P(cell interesting)", "entropy [nats]"]
+    with pytest.raises(ValueError, match="2 class names for 3 classes"):
+        plot_mission_panel(replay, "t", names[:2])
