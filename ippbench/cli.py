@@ -9,6 +9,7 @@
     ippbench tables PATH... [--out DIR]   paper-style LaTeX tables + comparison with the paper
     ippbench data list | fetch NAME...    the real-raster catalogue and its download cache
     ippbench plot PATH... [--out DIR] [--mission-index N]   figures (PNG + PDF)
+    ippbench report RESULTS_DIR [--out DIR] [--panels N] [--open]   offline HTML browser
     ippbench --version
 
 Subcommands are *registered* in :data:`COMMANDS` as lazy ``"module:function"`` targets and
@@ -76,7 +77,8 @@ COMMANDS: dict[str, Command] = {
                     "figures as PNG and PDF: Unc. over budget per planner with bootstrap\n"
                     "bands, a replayed mission's maps and path, a forest plot of the\n"
                     "paired comparisons"),
-    "report": Command("ippbench.webreport:report", "report RESULTS_DIR [--out DIR] [--open]",
+    "report": Command("ippbench.webreport:report",
+                      "report RESULTS_DIR [--out DIR] [--panels N] [--open]",
                       "an offline HTML results browser (Overview, Compare, Curves,\n"
                       "Missions, Provenance); works from file://"),
 }
