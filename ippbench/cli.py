@@ -74,9 +74,10 @@ COMMANDS: dict[str, Command] = {
                          "reproduce table1|table2|table3 [--quick] [--out DIR] [OVERRIDES]",
                          "run one table of the paper (resumable) and write its .tex,\n"
                          "comparison, paired differences and figures"),
-    "data": Command("ippbench.commands:data", "data list|fetch NAME",
+    "data": Command("ippbench.commands:data", "data list|fetch NAME|prior NAME|PATH",
                     "the catalogue of real rasters; fetch downloads one into the\n"
-                    "cache ($IPPBENCH_DATA, default ~/.cache/ippbench/data)"),
+                    "cache ($IPPBENCH_DATA, default ~/.cache/ippbench/data); prior\n"
+                    "derives a raster's map prior from random mission windows"),
     "new-planner": Command("ippbench.scaffold:new_planner", "new-planner NAME DIR",
                            "write a planner plugin package to start from (guide:\n"
                            "docs/planners.md)"),

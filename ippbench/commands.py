@@ -443,24 +443,34 @@ def list_datasets() -> str:
 
 
 def data(args: list[str]) -> None:
-    """``ippbench data list`` | ``ippbench data fetch NAME...``: the real-raster catalogue
-    (:mod:`ippbench.datasets`)."""
+    """``ippbench data list`` | ``ippbench data fetch NAME...`` | ``ippbench data prior
+    NAME|PATH``: the real-raster catalogue (:mod:`ippbench.datasets`), and a raster's map
+    prior from random mission windows (:mod:`ippbench.missions.priors`)."""
     from ippbench import datasets
+    from ippbench.missions.priors import add_prior_arguments, run_prior
 
     ap = command_parser("data", "the catalogue of real rasters, and their download cache "
                         f"(${datasets.CACHE_ENV}, default ~/.cache/ippbench/data)")
-    sub = ap.add_subparsers(dest="action", required=True, metavar="{list,fetch}")
+    sub = ap.add_subparsers(dest="action", required=True, metavar="{list,fetch,prior}")
     sub.add_parser("list", help="the catalogue, and what is cached here",
                    parents=[verbosity_parent()])
     fetch = sub.add_parser("fetch", help="download, extract and verify rasters",
                            parents=[verbosity_parent()])
     fetch.add_argument("names", nargs="*", metavar="NAME",
                        help=f"datasets: {', '.join(datasets.catalogue())}")
+    prior = sub.add_parser("prior", parents=[verbosity_parent()],
+                           help="a raster's map prior (prior_mean, signal_var, Matern-3/2 "
+                                "lengthscale; class shares of a class map) from random "
+                                "mission windows of root seed 1000")
+    add_prior_arguments(prior)
     for p in sub.choices.values():
         p.error = ap.error  # type: ignore[method-assign]
     ns = ap.parse_args(args)
     if ns.action == "list":
         print(list_datasets())
+        return
+    if ns.action == "prior":
+        print(run_prior(ns))
         return
     names = ns.names
     if not names:

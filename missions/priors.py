@@ -163,12 +163,8 @@ def mission_config_for(target: str, *, feature: str, cell_size_m: float | None,
     return path.stem, replace(cfg)
 
 
-def prior_command(argv: list[str]) -> None:
-    """``ippbench data prior NAME|PATH [options]``: print a raster's map prior."""
-    ap = argparse.ArgumentParser(
-        prog="ippbench data prior",
-        description="A raster's map prior (mean, variance, Matérn-3/2 lengthscale; class "
-                    "shares for class maps) from random mission windows (root seed 1000).")
+def add_prior_arguments(ap: argparse.ArgumentParser) -> None:
+    """The arguments of ``ippbench data prior`` (:func:`run_prior`)."""
     ap.add_argument("raster", help="a raster mission (e.g. ndvi_raleigh) or a raster file")
     ap.add_argument("--windows", type=int, default=300, help="missions pooled (default 300)")
     ap.add_argument("--feature", choices=("continuous", "discrete"), default="continuous",
@@ -179,8 +175,11 @@ def prior_command(argv: list[str]) -> None:
     ap.add_argument("--grid-size", type=int, default=32, help="for a file: map cells a side")
     ap.add_argument("--band", type=int, default=None, help="for a file: band of a multi-band")
     ap.add_argument("--nodata", type=float, default=None, help="for a file: no-data value")
-    ns = ap.parse_args(argv)
+
+
+def run_prior(ns: argparse.Namespace) -> str:
+    """The summary line of ``ippbench data prior`` for parsed arguments ``ns``."""
     name, cfg = mission_config_for(ns.raster, feature=ns.feature, cell_size_m=ns.cell_size_m,
                                    side_m=ns.side_m, grid_size=ns.grid_size, band=ns.band,
                                    nodata=ns.nodata)
-    print(field_prior(cfg, ns.windows).summary(name))
+    return field_prior(cfg, ns.windows).summary(name)

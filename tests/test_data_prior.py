@@ -10,13 +10,9 @@ from scipy import ndimage
 from ippbench.config import ProtocolConfig
 from ippbench.errors import IppbenchError
 from ippbench.missions.builders import build_mission
-from ippbench.missions.priors import (
-    PRIOR_SEED,
-    field_prior,
-    matern32,
-    mission_config_for,
-    prior_command,
-)
+from ippbench.missions.priors import PRIOR_SEED, field_prior, matern32, mission_config_for
+
+from cli_helpers import cli
 
 
 def _raster(tmp_path, feature="continuous"):
@@ -69,9 +65,10 @@ def test_lengthscale_fit_recovers_a_matern_correlogram():
 
 def test_discrete_prior_gives_class_shares(tmp_path, capsys):
     path = _raster(tmp_path, "discrete")
-    prior_command([str(path), "--feature", "discrete", "--cell-size-m", "0.5",
-                   "--side-m", "16", "--grid-size", "16", "--windows", "8"])
-    out = capsys.readouterr().out
+    code, out, err = cli(capsys, "data", "prior", str(path), "--feature", "discrete",
+                         "--cell-size-m", "0.5", "--side-m", "16", "--grid-size", "16",
+                         "--windows", "8")
+    assert code == 0, err
     assert "class shares 0:" in out
     _, cfg = mission_config_for(str(path), feature="discrete", cell_size_m=0.5, side_m=16.0,
                                 grid_size=16, band=None, nodata=None)
@@ -80,7 +77,11 @@ def test_discrete_prior_gives_class_shares(tmp_path, capsys):
     assert len(got.class_shares) == 3
 
 
-def test_bad_targets_are_one_clear_error(tmp_path):
+def test_bad_targets_are_one_clear_error(tmp_path, capsys):
+    from cli_helpers import assert_user_error
+
+    code, _, err = cli(capsys, "data", "prior", str(tmp_path / "nope.npy"))
+    assert_user_error(code, err, "neither a raster mission")
     with pytest.raises(IppbenchError, match="neither a raster mission"):
         mission_config_for(str(tmp_path / "nope.npy"), feature="continuous", cell_size_m=None,
                            side_m=50.0, grid_size=32, band=None, nodata=None)

@@ -11,6 +11,7 @@ used. Where either is missing the tests are skipped, saying which. With
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 from pathlib import Path
@@ -21,6 +22,8 @@ from test_report_site import _main, make_results
 from ippbench.aggregate import paired_difference
 from ippbench.results import load_episodes
 from ippbench.webreport import build_report
+
+from cli_helpers import cli
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu",
@@ -87,9 +90,8 @@ def test_overview_opens_from_file_and_sorts(page, site, tmp_path):
     assert page.errors == []
 
 
-# TODO(lead): once `ippbench tables --compare A B` is merged (branch cmp), compare the page's
-# numbers with that command's output instead of paired_difference x 100 directly.
-def test_compare_shows_the_paired_difference_of_two_chosen_variants(page, site, tmp_path):
+def test_compare_shows_the_paired_difference_of_two_chosen_variants(page, site, tmp_path,
+                                                                   capsys):
     results, out = site
     _open(page, out, "compare.html")
     page.select_option("#compare-a", "coverage (ours)")
@@ -106,6 +108,15 @@ def test_compare_shows_the_paired_difference_of_two_chosen_variants(page, site, 
                      "hi": f"{100 * want['hi']:+.2f}", "poi": f"{want['poi']:.2f}",
                      "poi-lo": f"{want['poi_lo']:.2f}", "poi-hi": f"{want['poi_hi']:.2f}"}
     assert page.inner_text(f"{row} .n") == str(want["n"])
+    # and what the command line says for the same pair (summarize --compare, in x100)
+    code, out, err = cli(capsys, "summarize", str(results), "--compare", "coverage (ours)",
+                         "greedy (ours)", "--format", "json")
+    assert code == 0, err
+    (cmd,) = [c for c in json.loads(out)["comparisons"]
+              if (c["mission"], c["protocol"], c["metric"]) == ("continuous", "static", "ii")]
+    assert {k: shown[k] for k in ("mean", "lo", "hi")} == \
+        {k: f"{cmd[k]:+.2f}" for k in ("mean", "lo", "hi")}
+    assert shown["poi"] == f"{cmd['p_better']:.2f}" and cmd["n"] == want["n"]
     n_points = page.evaluate(
         "document.getElementById('scatter-continuous-static').data[0].x.length")
     assert n_points == want["n"]

@@ -9,23 +9,19 @@ mission panels drawn for a chosen subset (:mod:`ippbench.webreport.panels`).
 
 from __future__ import annotations
 
-import argparse
 import shlex
 from pathlib import Path
-from typing import NoReturn
 
 from ippbench.errors import IppbenchError
+from ippbench.shell import command_parser
 from ippbench.webreport.panels import DEFAULT_PANELS
 from ippbench.webreport.site import build_report
-
-USAGE = "usage: ippbench report RESULTS_DIR... [--out DIR] [--panels N] [--open]"
 
 
 def report(args: list[str]) -> None:
     """``ippbench report``: build the site and print where it is, its size and time."""
-    ap = argparse.ArgumentParser(
-        prog="ippbench report",
-        description="an offline HTML report of a results folder (open <out>/index.html)")
+    ap = command_parser("report",
+                        "an offline HTML report of a results folder (open <out>/index.html)")
     ap.add_argument("paths", nargs="+", type=Path, metavar="RESULTS_DIR",
                     help="results folders or episodes.parquet files")
     ap.add_argument("--out", type=Path, default=None,
@@ -37,11 +33,6 @@ def report(args: list[str]) -> None:
                          f"(default {DEFAULT_PANELS}; 0: none)")
     ap.add_argument("--open", action="store_true",
                     help="open the overview in the default web browser afterwards")
-
-    def error(message: str) -> NoReturn:
-        raise IppbenchError(f"report: {message} ({USAGE})")
-
-    ap.error = error  # type: ignore[method-assign]
     ns = ap.parse_args(args)
     try:
         n_panels = int(ns.panels)
