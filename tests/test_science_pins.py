@@ -715,3 +715,28 @@ def test_metric_recorder_scores_only_valid_cells():
         # the metrics of the other feature type are float NaN (a row of floats)
         for k in (("miou", "f1") if feature == "continuous" else ("rmse", "mll")):
             assert isinstance(row[k], float) and math.isnan(row[k])
+
+
+def test_episode_scores_only_the_valid_cells_of_its_mission():
+    from ippbench.mission import Mission
+
+    base = small_mission("continuous", budget_s=12.0)
+    valid = np.zeros(base.truth.shape, bool)
+    valid[: base.truth.size // 2] = True
+    mission = Mission(base.spec, base.truth, valid)
+    roi = np.asarray(base.truth) >= base.spec.f_th
+    assert (roi & ~valid).any()
+    res = run_episode(mission, registry.make("greedy"),
+                      make_formulation("ours", mission.spec), 1, 2)
+    assert res.summary["roi_cells"] == int((roi & valid).sum())
+
+
+def test_belief_arrays_interest_probability_of_a_batch():
+    """p_I of a (B, n, K) batch of categorical states: the interesting classes' sum per cell
+    (eq. 4), shape (B, n)."""
+    from ippbench.maps.arrays import BeliefArrays
+
+    probs = np.array([[[0.5, 0.3, 0.2], [0.1, 0.1, 0.8]],
+                      [[0.2, 0.2, 0.6], [0.7, 0.2, 0.1]]])  # B = 2, n = 2, K = 3
+    arrays = BeliefArrays("discrete", probs=probs, interesting=np.array([1, 2]))
+    np.testing.assert_allclose(arrays.interest_probability(), [[0.5, 0.9], [0.8, 0.3]])
