@@ -740,3 +740,55 @@ def test_belief_arrays_interest_probability_of_a_batch():
                       [[0.2, 0.2, 0.6], [0.7, 0.2, 0.1]]])  # B = 2, n = 2, K = 3
     arrays = BeliefArrays("discrete", probs=probs, interesting=np.array([1, 2]))
     np.testing.assert_allclose(arrays.interest_probability(), [[0.5, 0.9], [0.8, 0.3]])
+
+
+class _Scripted:
+    """A planner that returns the given actions in turn (then the first valid one)."""
+
+    id = "scripted-v1"
+
+    def __init__(self, actions):
+        self.actions = list(actions)
+
+    def reset(self, spec, formulation, rng):
+        pass
+
+    def plan(self, ctx):
+        return self.actions.pop(0) if self.actions else int(np.flatnonzero(ctx.valid_mask)[0])
+
+
+def test_episode_rows_and_summary_bookkeeping(point_episode):
+    mission, res = point_episode
+    rows, s = res.steps, res.summary
+    first = rows[0]
+    assert (first["step"], first["budget_used_s"], first["action"]) == (0, 0.0, -1)
+    assert (first["row"], first["col"]) == tuple(mission.spec.start)
+    assert math.isnan(first["replan_time_s"])
+    times = [r["replan_time_s"] for r in rows[1:]]
+    assert all(0.0 < t < 60.0 for t in times)
+    assert s["n_steps"] == len(rows) - 1 == rows[-1]["step"]
+    assert s["replan_time_median_s"] == pytest.approx(float(np.median(times)))
+    assert s["replan_time_mean_s"] == pytest.approx(float(np.mean(times)))
+    assert s["budget_used_s"] == rows[-1]["budget_used_s"]
+    for k in ("unc", "rmse", "mll"):
+        assert s[k] == rows[-1][k]
+        assert s.get(f"prior_{k}", first[k]) == first[k]
+    # a point sensor: one measurement per sample site along every flown segment
+    mission.reset(seed=5)
+    n = sum(len(mission.step(r["action"]).measurement.sites) for r in rows[1:])
+    assert s["n_measurements"] == n
+
+
+@pytest.mark.parametrize("bad", [True, 1.0, -1, 12, "first-invalid"])
+def test_episode_refuses_an_invalid_action(bad):
+    from ippbench.episode import PlannerError
+
+    mission = small_mission("continuous")
+    ctx = mission.reset(seed=0)
+    if bad == "first-invalid":
+        bad = int(np.flatnonzero(~ctx.valid_mask)[0])
+    with pytest.raises(PlannerError) as err:
+        run_episode(mission, _Scripted([bad]), make_formulation("ours", mission.spec), 0, 0)
+    valid = np.flatnonzero(ctx.valid_mask)
+    assert str(err.value) == (f"planner scripted-v1 returned invalid action {bad!r} at step 0 "
+                              f"(valid: {valid})")
