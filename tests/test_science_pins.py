@@ -608,7 +608,7 @@ def test_coverage_flies_the_cheapest_of_the_eight_orientations():
     layouts = {(t, fr, fc): lane_waypoints(n, 3, t, fr, fc, leg_steps=2)
                for t in (False, True) for fr in (False, True) for fc in (False, True)}
     chosen = set()
-    for start in ((0, 5), (5, 4), (5, 6)):
+    for start in ((0, 5), (5, 4), (5, 6), (8, 5)):
         s = dataclasses.replace(spec, start=start)
         p = _coverage(s, lane_spacing_steps=3)
         costs = {k: path_cost(s, start, v) for k, v in layouts.items()}
@@ -616,8 +616,10 @@ def test_coverage_flies_the_cheapest_of_the_eight_orientations():
         (k,) = [k for k, v in layouts.items() if v == p.waypoints]
         assert costs[k] == min(costs.values())
         chosen.add(k)
-    # each of transposing, flipping rows and flipping columns was needed somewhere
-    assert all(any(k[i] for k in chosen) for i in range(3)), chosen
+    # each of transposing, flipping rows and flipping columns was needed somewhere, and so
+    # was leaving each out
+    assert all(any(k[i] for k in chosen) and any(not k[i] for k in chosen)
+               for i in range(3)), chosen
 
 
 def test_coverage_lanes_span_whole_moves():
@@ -792,3 +794,14 @@ def test_episode_refuses_an_invalid_action(bad):
     valid = np.flatnonzero(ctx.valid_mask)
     assert str(err.value) == (f"planner scripted-v1 returned invalid action {bad!r} at step 0 "
                               f"(valid: {valid})")
+
+
+def test_episode_with_no_move_that_fits():
+    """A budget below the cheapest move: no step, the prior's Unc. held to B (II = 0) and
+    no replanning time to report."""
+    mission = small_mission("continuous", budget_s=1.0)
+    res = run_episode(mission, registry.make("greedy"), make_formulation("ours", mission.spec),
+                      0, 0)
+    s = res.summary
+    assert s["n_steps"] == 0 and len(res.steps) == 1 and s["ii"] == 0.0
+    assert math.isnan(s["replan_time_median_s"]) and math.isnan(s["replan_time_mean_s"])
