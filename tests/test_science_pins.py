@@ -608,7 +608,7 @@ def test_coverage_flies_the_cheapest_of_the_eight_orientations():
     layouts = {(t, fr, fc): lane_waypoints(n, 3, t, fr, fc, leg_steps=2)
                for t in (False, True) for fr in (False, True) for fc in (False, True)}
     chosen = set()
-    for start in ((0, 5), (5, 4), (5, 6)):
+    for start in ((0, 5), (5, 4), (5, 6), (8, 5)):
         s = dataclasses.replace(spec, start=start)
         p = _coverage(s, lane_spacing_steps=3)
         costs = {k: path_cost(s, start, v) for k, v in layouts.items()}
@@ -616,8 +616,10 @@ def test_coverage_flies_the_cheapest_of_the_eight_orientations():
         (k,) = [k for k, v in layouts.items() if v == p.waypoints]
         assert costs[k] == min(costs.values())
         chosen.add(k)
-    # each of transposing, flipping rows and flipping columns was needed somewhere
-    assert all(any(k[i] for k in chosen) for i in range(3)), chosen
+    # each of transposing, flipping rows and flipping columns was needed somewhere, and so
+    # was leaving each out
+    assert all(any(k[i] for k in chosen) and any(not k[i] for k in chosen)
+               for i in range(3)), chosen
 
 
 def test_coverage_lanes_span_whole_moves():
@@ -715,3 +717,91 @@ def test_metric_recorder_scores_only_valid_cells():
         # the metrics of the other feature type are float NaN (a row of floats)
         for k in (("miou", "f1") if feature == "continuous" else ("rmse", "mll")):
             assert isinstance(row[k], float) and math.isnan(row[k])
+
+
+def test_episode_scores_only_the_valid_cells_of_its_mission():
+    from ippbench.mission import Mission
+
+    base = small_mission("continuous", budget_s=12.0)
+    valid = np.zeros(base.truth.shape, bool)
+    valid[: base.truth.size // 2] = True
+    mission = Mission(base.spec, base.truth, valid)
+    roi = np.asarray(base.truth) >= base.spec.f_th
+    assert (roi & ~valid).any()
+    res = run_episode(mission, registry.make("greedy"),
+                      make_formulation("ours", mission.spec), 1, 2)
+    assert res.summary["roi_cells"] == int((roi & valid).sum())
+
+
+def test_belief_arrays_interest_probability_of_a_batch():
+    """p_I of a (B, n, K) batch of categorical states: the interesting classes' sum per cell
+    (eq. 4), shape (B, n)."""
+    from ippbench.maps.arrays import BeliefArrays
+
+    probs = np.array([[[0.5, 0.3, 0.2], [0.1, 0.1, 0.8]],
+                      [[0.2, 0.2, 0.6], [0.7, 0.2, 0.1]]])  # B = 2, n = 2, K = 3
+    arrays = BeliefArrays("discrete", probs=probs, interesting=np.array([1, 2]))
+    np.testing.assert_allclose(arrays.interest_probability(), [[0.5, 0.9], [0.8, 0.3]])
+
+
+class _Scripted:
+    """A planner that returns the given actions in turn (then the first valid one)."""
+
+    id = "scripted-v1"
+
+    def __init__(self, actions):
+        self.actions = list(actions)
+
+    def reset(self, spec, formulation, rng):
+        pass
+
+    def plan(self, ctx):
+        return self.actions.pop(0) if self.actions else int(np.flatnonzero(ctx.valid_mask)[0])
+
+
+def test_episode_rows_and_summary_bookkeeping(point_episode):
+    mission, res = point_episode
+    rows, s = res.steps, res.summary
+    first = rows[0]
+    assert (first["step"], first["budget_used_s"], first["action"]) == (0, 0.0, -1)
+    assert (first["row"], first["col"]) == tuple(mission.spec.start)
+    assert math.isnan(first["replan_time_s"])
+    times = [r["replan_time_s"] for r in rows[1:]]
+    assert all(0.0 < t < 60.0 for t in times)
+    assert s["n_steps"] == len(rows) - 1 == rows[-1]["step"]
+    assert s["replan_time_median_s"] == pytest.approx(float(np.median(times)))
+    assert s["replan_time_mean_s"] == pytest.approx(float(np.mean(times)))
+    assert s["budget_used_s"] == rows[-1]["budget_used_s"]
+    for k in ("unc", "rmse", "mll"):
+        assert s[k] == rows[-1][k]
+        assert s.get(f"prior_{k}", first[k]) == first[k]
+    # a point sensor: one measurement per sample site along every flown segment
+    mission.reset(seed=5)
+    n = sum(len(mission.step(r["action"]).measurement.sites) for r in rows[1:])
+    assert s["n_measurements"] == n
+
+
+@pytest.mark.parametrize("bad", [True, 1.0, -1, 12, "first-invalid"])
+def test_episode_refuses_an_invalid_action(bad):
+    from ippbench.episode import PlannerError
+
+    mission = small_mission("continuous")
+    ctx = mission.reset(seed=0)
+    if bad == "first-invalid":
+        bad = int(np.flatnonzero(~ctx.valid_mask)[0])
+    with pytest.raises(PlannerError) as err:
+        run_episode(mission, _Scripted([bad]), make_formulation("ours", mission.spec), 0, 0)
+    valid = np.flatnonzero(ctx.valid_mask)
+    assert str(err.value) == (f"planner scripted-v1 returned invalid action {bad!r} at step 0 "
+                              f"(valid: {valid})")
+
+
+def test_episode_with_no_move_that_fits():
+    """A budget below the cheapest move: no step, the prior's Unc. held to B (II = 0) and
+    no replanning time to report."""
+    mission = small_mission("continuous", budget_s=1.0)
+    res = run_episode(mission, registry.make("greedy"), make_formulation("ours", mission.spec),
+                      0, 0)
+    s = res.summary
+    assert s["n_steps"] == 0 and len(res.steps) == 1 and s["ii"] == 0.0
+    assert math.isnan(s["replan_time_median_s"]) and math.isnan(s["replan_time_mean_s"])
