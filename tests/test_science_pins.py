@@ -83,7 +83,7 @@ def test_point_sensor_ii_is_the_integral_over_budget_used(point_episode):
 
 
 # --- MCTS: the UCT selection rule -------------------------------------------------------------
-def test_uct_select_by_hand():
+def test_uct_choice_by_hand_pins():
     # Q = (0, 5, 10) normalises to Q̃ = (0, 0.5, 1); visits (1, 4, 10), parent 15, c = 1:
     # ln 15 = 2.70805; bonuses sqrt(2.70805 / n) = 1.64562, 0.82281, 0.52039;
     # scores 1.64562, 1.32281, 1.52039: the rarely visited child wins.
