@@ -225,8 +225,10 @@ def test_bad_names_and_arguments_are_one_error_each(capsys, fake):
     code, _, err = cli(capsys, "data", "fetch", "fake", "nope")
     assert_user_error(code, err, "unknown dataset 'nope'; known: fake")
     assert not datasets.local_path(datasets.get("fake")).exists()  # checked before fetching
-    for args, msg in ((("data",), "data: the following arguments are required: {list,fetch}"),
-                      (("data", "get"), "invalid choice: 'get' (choose from 'list', 'fetch')"),
+    for args, msg in ((("data",),
+                       "data: the following arguments are required: {list,fetch,prior}"),
+                      (("data", "get"),
+                       "invalid choice: 'get' (choose from 'list', 'fetch', 'prior')"),
                       (("data", "fetch"), "data fetch needs a dataset name; known: fake"),
                       (("data", "list", "x"), "unrecognized arguments: x")):
         code, _, err = cli(capsys, *args)

@@ -134,6 +134,10 @@ def parses(capsys, argv: list[str], where: str) -> None:
     assert cmd in COMMANDS, f"{where}: no command `ippbench {cmd}`"
     code, out, err = cli(capsys, cmd, "--help")
     assert code == 0, f"{where}: `ippbench {cmd} --help` exited {code}: {err}"
+    sub = rest[0] if rest and re.search(rf"[{{,]{re.escape(rest[0])}[,}}]", out) else None
+    if sub is not None:  # a subcommand (data prior ...): its options are in its own help
+        code, out, err = cli(capsys, cmd, sub, "--help")
+        assert code == 0, f"{where}: `ippbench {cmd} {sub} --help` exited {code}: {err}"
     for flag in (a.split("=")[0] for a in rest if a.startswith("--")):
         assert flag in out, f"{where}: `ippbench {cmd}` has no option {flag}"
     if cmd == "reproduce":
