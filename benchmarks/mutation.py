@@ -63,7 +63,8 @@ TESTS = [
     "tests/test_known_answer.py", "tests/test_cmaes.py", "tests/test_objectives.py",
     "tests/test_path_lookahead.py", "tests/test_planner_conformance.py",
     "tests/test_interesting_classes.py", "tests/test_terrains.py",
-    "tests/test_conformance_catches_bugs.py",
+    "tests/test_conformance_catches_bugs.py", "tests/test_nodata_and_signal.py",
+    "tests/test_coverage_lanes.py", "tests/test_mcts_tables.py",
 ]
 
 
