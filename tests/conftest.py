@@ -14,6 +14,17 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 
 @pytest.fixture(autouse=True)
+def _fresh_lattice_tables():
+    """Start every test with an empty process-wide table of lattice-move sites
+    (``ippbench.sensors._LATTICE_TABLES``): a table built by an earlier test would hide from
+    a later one (and from mutmut's per-function test selection) the code that builds it."""
+    from ippbench import sensors
+
+    sensors._LATTICE_TABLES.clear()
+    yield
+
+
+@pytest.fixture(autouse=True)
 def _no_leaked_config_groups():
     """Drop the config entries a test added to Hydra's process-wide ConfigStore.
 

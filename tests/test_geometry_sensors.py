@@ -226,9 +226,20 @@ def test_point_sensor_samples_along_segment():
     (10.0000000005, 0.0, [5.0, 10.0000000005], 0.0),  # within the tolerance of the end
 ])
 def test_capture_distances_hand(d, carry, where, left):
-    np.testing.assert_allclose(capture_distances(d, 5.0, carry), where, atol=1e-12)
+    np.testing.assert_allclose(capture_distances(d, 5.0, carry), where, rtol=0, atol=1e-12)
     assert capture_count(d, 5.0, carry) == len(where)
-    assert carry_after(d, 5.0, carry) == pytest.approx(left, abs=1e-9)
+    if left == 0.0:  # a capture at the end leaves exactly no carry, not round-off
+        assert carry_after(d, 5.0, carry) == 0.0
+    else:
+        assert carry_after(d, 5.0, carry) == pytest.approx(left, abs=1e-9)
+
+
+def test_capture_tolerance_is_in_metres():
+    # a capture due within CAPTURE_TOLERANCE_M (1e-9 m) of the end is taken there; one due
+    # 3e-9 m after it is not (the tolerance is metres, not metres per spacing)
+    assert capture_count(10 - 0.5e-9, 5.0) == 2
+    assert capture_count(10 - 3e-9, 5.0) == 1
+    assert capture_count(10 - 3e-9, 0.5) == 19
 
 
 @pytest.mark.parametrize("move", [(0, 1), (1, 1), (1, 2), (2, 2)], ids=str)
