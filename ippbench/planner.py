@@ -63,10 +63,7 @@ def exploration_gains(ctx: PlanningContext, formulation, actions: np.ndarray, vi
     """
     view = ctx.belief if view is None else view
     measure, _ = formulation.reward_terms(view)
-    sites = [ctx.sites(int(a), origin, carry_m) for a in actions]
-    path = np.repeat(np.arange(len(sites)), [len(s) for s in sites])
-    batch = PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64), len(sites), 1)
-    after = view.simulate_paths(batch).step(1)
+    after = view.simulate_paths(one_step_batch(ctx, actions, origin, carry_m)).step(1)
     gain = view.uncertainty(measure) - after.uncertainty(measure)
     observable = getattr(ctx.spec, "observable", None)
     if observable is not None:
@@ -124,10 +121,18 @@ def one_step_rewards(ctx: PlanningContext, formulation, actions: np.ndarray, vie
     path); no view is built, so a planner that needs the view of one chosen action calls
     ``view.simulate`` for that one. ``origin`` and ``carry_m`` as in :func:`one_step_scores`.
     """
+    batch = one_step_batch(ctx, actions, origin, carry_m)
+    return formulation.pair_rewards(view, view.simulate_paths(batch).step(1))
+
+
+def one_step_batch(ctx: PlanningContext, actions: np.ndarray, origin=None,
+                   carry_m: float | None = None) -> PathSites:
+    """The sites of each action in ``actions`` as a batch of one-segment paths (one path per
+    action, in order), for ``simulate_paths``; ``origin`` and ``carry_m`` as in
+    :func:`one_step_scores`."""
     sites = [ctx.sites(int(a), origin, carry_m) for a in actions]
     path = np.repeat(np.arange(len(sites)), [len(s) for s in sites])
-    batch = PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64), len(sites), 1)
-    return formulation.pair_rewards(view, view.simulate_paths(batch).step(1))
+    return PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64), len(sites), 1)
 
 
 class Planner:

@@ -60,7 +60,7 @@ import numpy as np
 
 from ippbench.errors import IppbenchError, check_positive, check_range
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner, break_ties, tied_best
+from ippbench.planner import Planner, break_ties, one_step_batch, tied_best
 from ippbench.planners.objectives import (
     check_objective,
     opportunity_rate,
@@ -68,7 +68,7 @@ from ippbench.planners.objectives import (
     step_values,
     terminal_value,
 )
-from ippbench.sensors import PathSites, Sites
+from ippbench.sensors import PathSites
 
 
 def uct_choice(q: list[float], n: list[int], parent_n: int, c: float) -> int:
@@ -204,10 +204,7 @@ class MCTSPlanner(Planner):
                node.valid.tobytes())
         batch = self._batches.get(key)
         if batch is None:
-            sites = [ctx.sites(int(a), node.position, node.carry_m) for a in node.valid]
-            path = np.repeat(np.arange(len(sites)), [len(x) for x in sites])
-            batch = PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64),
-                              len(sites), 1)
+            batch = one_step_batch(ctx, node.valid, node.position, node.carry_m)
             self._batches[key] = batch
         return self.formulation.pair_rewards(node.view, node.view.simulate_paths(batch).step(1))
 

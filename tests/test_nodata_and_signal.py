@@ -147,13 +147,18 @@ def _ii_by_hand(budget_s: float, points: list[tuple[float, float]], hold: bool) 
     return 1.0 - area / budget_s
 
 
-def test_camera_ii_is_recomputed_from_steps_parquet(tmp_path, capsys):
-    code, _, err = cli(capsys, "run", *SMALL, "mission=discrete", "planner=greedy",
-                       "n_missions=3", f"results_dir={tmp_path}")
+def _greedy_tables(capsys, tmp_path, *overrides: str) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """Episodes (indexed by mission) and steps of 3 small greedy missions, from the files."""
+    code, _, err = cli(capsys, "run", *SMALL, *overrides, "planner=greedy", "n_missions=3",
+                       f"results_dir={tmp_path}")
     assert code == 0, err
     (run,) = run_dirs(tmp_path)
-    ep = pd.read_parquet(run / "episodes.parquet").set_index("mission_index")
-    st = pd.read_parquet(run / "steps.parquet")
+    return (pd.read_parquet(run / "episodes.parquet").set_index("mission_index"),
+            pd.read_parquet(run / "steps.parquet"))
+
+
+def test_camera_ii_is_recomputed_from_steps_parquet(tmp_path, capsys):
+    ep, st = _greedy_tables(capsys, tmp_path, "mission=discrete")
     for i, rows in st.groupby("mission_index"):
         rows = rows.sort_values("step")
         points = [(0.0, float(rows["unc"].iloc[0]))]
@@ -173,12 +178,7 @@ def test_camera_ii_is_recomputed_from_steps_parquet(tmp_path, capsys):
 
 
 def test_point_sensor_ii_is_recomputed_from_steps_parquet(tmp_path, capsys):
-    code, _, err = cli(capsys, "run", *SMALL, "planner=greedy", "n_missions=3",
-                       f"results_dir={tmp_path}")
-    assert code == 0, err
-    (run,) = run_dirs(tmp_path)
-    ep = pd.read_parquet(run / "episodes.parquet").set_index("mission_index")
-    st = pd.read_parquet(run / "steps.parquet")
+    ep, st = _greedy_tables(capsys, tmp_path)
     for i, rows in st.groupby("mission_index"):
         rows = rows.sort_values("step")
         assert rows["capture_budget_s"].map(len).sum() == 0  # point samples: the steps
