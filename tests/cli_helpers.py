@@ -46,3 +46,30 @@ def assert_user_error(code: int, err: str, pattern: str) -> None:
 def files_of(d: Path) -> dict[str, bytes]:
     """Name -> bytes of every file in ``d`` (to prove a refusal wrote nothing)."""
     return {p.name: p.read_bytes() for p in sorted(d.iterdir()) if p.is_file()}
+
+
+def tiny_policy_writer(path: Path):
+    """``write(seed)``: save a tiny ``rl_base_c`` policy (random weights from ``seed``) for
+    the small continuous mission to ``path``, so a test can swap a checkpoint's bytes.
+    Needs torch (call after ``pytest.importorskip("torch")``)."""
+    import torch
+
+    from ippbench.config import MissionConfig, ProtocolConfig
+    from ippbench.missions.builders import build_mission
+    from ippbench.observations import observation_signature
+    from ippbench.planners.ppo.checkpoint import save_checkpoint
+    from ippbench.planners.ppo.network import PolicyNet, network_config
+
+    spec = build_mission(MissionConfig(grid_size=12, side_m=20, lattice_spacing_m=4,
+                                       budget_s=30), ProtocolConfig(), 0, 0).spec
+    sig = observation_signature(spec, "prev", 8, True)
+    net = network_config(len(sig["channels"]), 8, sig["vector_dim"], sig["n_actions"],
+                         [4, 8], 16, 8, [16])
+
+    def write(seed: int) -> None:
+        torch.manual_seed(seed)
+        save_checkpoint(path, planner="rl_base_c", feature_types=["continuous"],
+                        observation_signature=sig, network=net,
+                        state_dict=PolicyNet(net).state_dict())
+
+    return write

@@ -15,7 +15,7 @@ from ippbench.errors import IppbenchError
 from ippbench.runner import run_hash, run_inputs
 from ippbench.tables import render_table1, render_table3, tex_escape
 
-from cli_helpers import SMALL, assert_user_error, cli, run_dirs
+from cli_helpers import SMALL, assert_user_error, cli, run_dirs, tiny_policy_writer
 
 pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 
@@ -115,25 +115,9 @@ def test_a_changed_planner_version_is_a_different_run_identity(monkeypatch):
 
 
 def test_swapped_checkpoint_in_an_explicit_directory_is_refused(capsys, tmp_path):
-    torch = pytest.importorskip("torch")
-    from ippbench.config import MissionConfig, ProtocolConfig
-    from ippbench.missions.builders import build_mission
-    from ippbench.observations import observation_signature
-    from ippbench.planners.ppo.checkpoint import save_checkpoint
-    from ippbench.planners.ppo.network import PolicyNet, network_config
-
-    spec = build_mission(MissionConfig(grid_size=12, side_m=20, lattice_spacing_m=4,
-                                       budget_s=30), ProtocolConfig(), 0, 0).spec
-    sig = observation_signature(spec, "prev", 8, True)
-    net = network_config(len(sig["channels"]), 8, sig["vector_dim"], sig["n_actions"],
-                         [4, 8], 16, 8, [16])
+    pytest.importorskip("torch")
     path = tmp_path / "p.pt"
-
-    def policy(seed: int) -> None:
-        torch.manual_seed(seed)
-        save_checkpoint(path, planner="rl_base_c", feature_types=["continuous"],
-                        observation_signature=sig, network=net,
-                        state_dict=PolicyNet(net).state_dict())
+    policy = tiny_policy_writer(path)
 
     d = tmp_path / "run"
     args = ["run", f"hydra.run.dir={d}", f"results_dir={tmp_path}", *SMALL, "n_missions=1",

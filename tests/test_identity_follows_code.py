@@ -20,7 +20,7 @@ import pytest
 from ippbench import codedigest
 from ippbench.registry import registry
 
-from cli_helpers import SMALL, assert_user_error, cli, files_of, run_dirs
+from cli_helpers import SMALL, assert_user_error, cli, files_of, run_dirs, tiny_policy_writer
 
 pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 
@@ -241,27 +241,16 @@ def test_a_checkpoint_swapped_mid_run_is_refused_and_nothing_is_written(capsys, 
 
 def test_the_rl_planner_refuses_a_policy_replaced_between_missions(tmp_path):
     """The planner itself pins the policy it first loaded (a sweep worker, the gym env)."""
-    torch = pytest.importorskip("torch")
+    pytest.importorskip("torch")
     from ippbench.config import MissionConfig, ProtocolConfig
     from ippbench.errors import IppbenchError
     from ippbench.formulations import make_formulation
     from ippbench.missions.builders import build_mission
-    from ippbench.observations import observation_signature
-    from ippbench.planners.ppo.checkpoint import save_checkpoint
-    from ippbench.planners.ppo.network import PolicyNet, network_config
 
     spec = build_mission(MissionConfig(grid_size=12, side_m=20, lattice_spacing_m=4,
                                        budget_s=30), ProtocolConfig(), 0, 0).spec
-    sig = observation_signature(spec, "prev", 8, True)
-    net = network_config(len(sig["channels"]), 8, sig["vector_dim"], sig["n_actions"],
-                         [4, 8], 16, 8, [16])
     path = tmp_path / "p.pt"
-
-    def policy(seed: int) -> None:
-        torch.manual_seed(seed)
-        save_checkpoint(path, planner="rl_base_c", feature_types=["continuous"],
-                        observation_signature=sig, network=net,
-                        state_dict=PolicyNet(net).state_dict())
+    policy = tiny_policy_writer(path)
 
     policy(0)
     planner = registry.make("rl_base_c", checkpoint=str(path))
