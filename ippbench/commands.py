@@ -32,6 +32,7 @@ from ippbench.shell import (
     command_parser,
     hydra_errors_raised,
     is_empty_dir,
+    non_negative_int,
     register_help,
     register_job_logging,
     remove_empty_dirs,
@@ -501,13 +502,7 @@ def plot(args: list[str]) -> None:
                     help="the mission of every run drawn as a map panel (default 0)")
     _comparison_args(ap)
     ns = ap.parse_args(args)
-    try:
-        index = int(ns.mission_index)
-    except ValueError:
-        index = -1
-    if index < 0:
-        raise IppbenchError(f"--mission-index must be an integer >= 0, got "
-                            f"{ns.mission_index!r}")
+    index = non_negative_int("--mission-index", ns.mission_index)
     comparisons = None
     if ns.baseline is not None or ns.compare or ns.metric != "ii":
         comparisons = chosen_comparisons(ns, load_episodes(ns.paths))

@@ -104,6 +104,22 @@ def command_parser(prog: str, description: str) -> argparse.ArgumentParser:
     return parser
 
 
+def non_negative_int(option: str, text: str) -> int:
+    """The value of a command-line ``option`` that must be an integer >= 0 (argparse reads
+    it as text, so a float or a word gets this one-line error rather than argparse's).
+
+    Raises:
+        IppbenchError: ``"<option> must be an integer >= 0, got '<text>'"``.
+    """
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if value < 0:
+        raise IppbenchError(f"{option} must be an integer >= 0, got {text!r}")
+    return value
+
+
 def configure_logging(level: str = "INFO") -> None:
     """Apply :data:`LOGGING` at ``level`` (replacing the root logger's handlers:
     idempotent). The level is kept in :data:`LOGGING`, so the Hydra jobs that configure

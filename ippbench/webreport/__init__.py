@@ -12,8 +12,7 @@ from __future__ import annotations
 import shlex
 from pathlib import Path
 
-from ippbench.errors import IppbenchError
-from ippbench.shell import command_parser
+from ippbench.shell import command_parser, non_negative_int
 from ippbench.webreport.panels import DEFAULT_PANELS
 from ippbench.webreport.site import build_report
 
@@ -34,12 +33,7 @@ def report(args: list[str]) -> None:
     ap.add_argument("--open", action="store_true",
                     help="open the overview in the default web browser afterwards")
     ns = ap.parse_args(args)
-    try:
-        n_panels = int(ns.panels)
-    except ValueError:
-        n_panels = -1
-    if n_panels < 0:
-        raise IppbenchError(f"--panels must be an integer >= 0, got {ns.panels!r}")
+    n_panels = non_negative_int("--panels", ns.panels)
     first = ns.paths[0]
     out = ns.out or (first if first.is_dir() else first.parent) / "report"
     done = build_report(ns.paths, out, n_panels,
