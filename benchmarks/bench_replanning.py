@@ -38,14 +38,15 @@ def mission_config(feature: str, grid_size: int = 32) -> MissionConfig:
 
 
 def plan_times(planner_name: str, cfg: MissionConfig, n_missions: int,
-               max_steps: int | None = None, **params) -> np.ndarray:
+               max_steps: int | None = None, formulation: str = "ours",
+               **params) -> np.ndarray:
     """Wall-clock seconds of every ``plan()`` call over ``n_missions`` missions."""
     times = []
     for i in range(n_missions):
         mission = build_mission(cfg, ProtocolConfig(), 0, i)
         ctx = mission.reset(seed=i)
         planner = registry.make(planner_name, **params)
-        planner.reset(mission.spec, make_formulation("ours", mission.spec),
+        planner.reset(mission.spec, make_formulation(formulation, mission.spec),
                       np.random.default_rng(i))
         steps = 0
         while not mission.done and (max_steps is None or steps < max_steps):

@@ -30,7 +30,8 @@ from ippbench.errors import IppbenchError, unknown_name_error
 #: Mission names listed first (the synthetic missions), then any other in sorted order.
 MISSION_ORDER = ("continuous", "discrete")
 #: The paper's names of the built-in planners under their default labels.
-PLANNER_NAMES = {"rl_ours": "RL-Ours", "rl_base_c": "RL-Base-C", "rl_base_d": "RL-Base-D",
+PLANNER_NAMES = {"rl_ours": "RL-Ours", "rl_ours_residual": "RL-Ours-Residual",
+                 "rl_base_c": "RL-Base-C", "rl_base_d": "RL-Base-D",
                  "mcts": "MCTS", "cmaes": "CMA-ES", "greedy": "Greedy",
                  "coverage": "Coverage"}
 #: How tables and figures display a formulation (config value -> shown name); ``ours`` is

@@ -43,7 +43,8 @@ FEATURE_METRICS = {"continuous": ("ii", "unc", "mll", "rmse"),
 METRIC_TEX = {"ii": r"II$\uparrow$", "unc": r"Unc.$\downarrow$", "mll": r"MLL$\downarrow$",
               "rmse": r"RMSE$\downarrow$", "miou": r"mIoU$\uparrow$", "f1": r"F1$\uparrow$"}
 PLANNER_TEX = PLANNER_NAMES
-PLANNER_ORDER = ("rl_ours", "rl_base_c", "rl_base_d", "mcts", "cmaes", "greedy", "coverage")
+PLANNER_ORDER = ("rl_ours", "rl_ours_residual", "rl_base_c", "rl_base_d", "mcts", "cmaes",
+                 "greedy", "coverage")
 #: Table III's order (the paper's): the online planners, then any other by label.
 TABLE3_ORDER = ("greedy", "mcts", "cmaes")
 #: Table III's formulation rows (as results record them): the map-specific baseline, eq. 6
@@ -420,6 +421,10 @@ PAIRED_COMPARISONS = (
     (("greedy", "ours"), ("coverage", "ours")), (("greedy", "prev"), ("coverage", "prev")),
     (("rl_ours", "ours"), ("greedy", "ours")), (("rl_ours", "ours"), ("rl_base_c", "prev")),
     (("rl_ours", "ours"), ("rl_base_d", "prev")),
+    # the learned policy against the search planners it replaces at inference
+    (("rl_ours", "ours"), ("greedy", "prev")), (("rl_ours", "ours"), ("mcts", "prev")),
+    # the named variant that searches one step at inference, against the pure policy
+    (("rl_ours_residual", "ours"), ("rl_ours", "ours")),
     (("greedy", "ours"), ("greedy", "prev")), (("mcts", "ours"), ("mcts", "prev")),
     (("cmaes", "ours"), ("cmaes", "prev")),
     # ours ≥ prev with eq. 6's reward normalised by the prior (Table III's third row)

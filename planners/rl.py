@@ -1,9 +1,18 @@
 """Learned planners: PPO policies trained with :mod:`ippbench.planners.ppo` (paper §IV-C).
 
-* ``rl_ours``: the unified state of formulation ``ours``, trained on mixed continuous and
-  discrete missions with Varying hyperparameters and conditioned on ``(l_GP, f_th)``.
-* ``rl_base_c`` / ``rl_base_d``: the paper's baselines, on the prev-C / prev-D states and
-  rewards, trained on Static missions of their own feature type only.
+* ``rl_ours``: the paper's method, a pure policy on the unified state of formulation
+  ``ours`` (``p_I``, ``H``, pose, budget and ``(l_GP, f_th)``), trained on mixed continuous
+  and discrete missions with Varying hyperparameters. ``plan()`` is the state encoding and
+  one network forward pass: no look-ahead, no belief simulation.
+* ``rl_base_c`` / ``rl_base_d``: the paper's baselines, pure policies on the prev-C / prev-D
+  states and rewards, trained the same way on Static missions of their own feature type.
+* ``rl_ours_residual``: a named variant, not the paper's method: a residual policy over the
+  greedy teacher, whose observation adds every action's one-step look-ahead score
+  (:func:`~ippbench.observations.teacher_scores`, one belief simulation per valid action at
+  every step) and whose logits start as a multiple of them.
+
+The pure policies are trained by imitation of a search planner (DAgger,
+:mod:`ippbench.planners.ppo.imitation`) followed by PPO fine-tuning (``docs/training.md``).
 
 ``plan(ctx)`` builds the observation with :func:`ippbench.observations.build_observation` (the
 function the training env uses), runs the policy network, masks invalid actions and takes
@@ -101,6 +110,9 @@ class RLPlanner(Planner):
     stochastic = False
     needs_checkpoint = True
     extras = ("rl",)  # torch for the policy network
+    #: Whether the policy observes the teacher scores (a residual policy); a pure policy
+    #: refuses a residual checkpoint and the other way round.
+    residual = False
 
     @dataclass
     class Params:
@@ -163,7 +175,7 @@ class RLPlanner(Planner):
         meta, net = load_policy(path)
         sig = meta["observation_signature"]
         expected = observation_signature(spec, formulation.name, sig["obs_size"],
-                                         sig["pose_channel"], bool(sig.get("teacher_scores")))
+                                         sig["pose_channel"], self.residual)
         check_signature(meta, expected, spec.feature, self.name, path)
         import torch
 
@@ -209,10 +221,21 @@ class RLPlanner(Planner):
 
 
 class RLOursPlanner(RLPlanner):
-    """PPO on the unified state (formulation ``ours``), both feature types."""
+    """The pure policy on the unified state (formulation ``ours``), both feature types."""
 
     name = "rl_ours"
-    version = 2
+    version = 3
+    feature_types = frozenset({"continuous", "discrete"})
+    formulations = frozenset({"ours"})
+
+
+class RLOursResidualPlanner(RLPlanner):
+    """The residual policy over greedy's one-step scores on the unified state (a variant
+    that searches one step at inference; not the paper's method)."""
+
+    name = "rl_ours_residual"
+    version = 1
+    residual = True
     feature_types = frozenset({"continuous", "discrete"})
     formulations = frozenset({"ours"})
 

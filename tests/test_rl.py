@@ -46,11 +46,14 @@ def tiny_config(tmp: Path, planner: str = "rl_ours", **kw) -> TrainConfig:
 def random_checkpoint(path: Path, planner: str, obs_size: int = 8, seed: int = 0,
                       **override) -> Path:
     """An untrained policy file for ``planner`` (fast fixture for loading and conformance)."""
+    from ippbench.planners.ppo.train import RESIDUAL_PLANNERS
+
     form, _, features = TRAINING_DISTRIBUTIONS[planner]
     spec = small_mission(features[0]).spec
-    sig = {**observation_signature(spec, form, obs_size, True), **override}
+    residual = planner in RESIDUAL_PLANNERS
+    sig = {**observation_signature(spec, form, obs_size, True, residual), **override}
     net = network_config(len(sig["channels"]), obs_size, sig["vector_dim"], sig["n_actions"],
-                         [4, 8], 16, 8, [16])
+                         [4, 8], 16, 8, [16], teacher_scores=residual)
     torch.manual_seed(seed)
     state = PolicyNet(net).state_dict()
     return save_checkpoint(path, planner=planner, feature_types=features,
@@ -348,6 +351,50 @@ def test_base_c_refuses_discrete_and_ours_refuses_prev(rl_checkpoints):
                       np.random.default_rng(0))
 
 
+def test_pure_and_residual_policies_refuse_each_others_checkpoints(tmp_path):
+    """rl_ours is the pure policy: a residual checkpoint (teacher scores in its input) is
+    refused, and the residual variant refuses a pure one."""
+    pure = random_checkpoint(tmp_path / "pure.pt", "rl_ours")
+    residual = random_checkpoint(tmp_path / "residual.pt", "rl_ours_residual")
+    import torch as th
+
+    data = th.load(residual, weights_only=True)
+    data["planner"] = "rl_ours"  # a residual policy relabelled as rl_ours
+    th.save(data, tmp_path / "relabelled.pt")
+    with pytest.raises(IppbenchError, match="teacher_scores: checkpoint True, mission None"):
+        reset_planner("rl_ours", tmp_path / "relabelled.pt")
+    data = th.load(pure, weights_only=True)
+    data["planner"] = "rl_ours_residual"
+    th.save(data, tmp_path / "relabelled2.pt")
+    with pytest.raises(IppbenchError, match="teacher_scores: checkpoint None, mission True"):
+        reset_planner("rl_ours_residual", tmp_path / "relabelled2.pt")
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_pure_policy_plans_without_any_look_ahead(rl_checkpoints, monkeypatch, feature):
+    """rl_ours's plan() is the state encoding and one forward pass: with every belief
+    simulation disabled it still plans, while the residual variant (one look-ahead per
+    valid move) cannot."""
+    from ippbench.maps.categorical import CategoricalBelief
+    from ippbench.maps.gaussian import GaussianBelief, GaussianView
+
+    pure, _ = reset_planner("rl_ours", rl_checkpoints["rl_ours"], feature=feature)
+    residual, mission = reset_planner("rl_ours_residual", rl_checkpoints["rl_ours_residual"],
+                                      feature=feature)
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("belief look-ahead at inference")
+
+    for cls in (GaussianBelief, GaussianView, CategoricalBelief):
+        for name in ("simulate", "simulate_many", "simulate_paths"):
+            if hasattr(cls, name):
+                monkeypatch.setattr(cls, name, forbidden)
+    ctx = mission.context()
+    assert ctx.valid_mask[pure.plan(ctx)]
+    with pytest.raises(AssertionError, match="look-ahead"):
+        residual.plan(ctx)
+
+
 # --- inference -------------------------------------------------------------------------------
 def test_same_seed_same_actions_and_sampling(rl_checkpoints):
     path = str(rl_checkpoints["rl_ours"])
@@ -386,6 +433,12 @@ class _RLConformance(PlannerConformance):
 
 class TestRLOurs(_RLConformance):
     planner_name = "rl_ours"
+    formulations: ClassVar[tuple[str, ...]] = ("ours",)
+    planner_params: ClassVar[dict[str, Any]] = {}
+
+
+class TestRLOursResidual(_RLConformance):
+    planner_name = "rl_ours_residual"
     formulations: ClassVar[tuple[str, ...]] = ("ours",)
     planner_params: ClassVar[dict[str, Any]] = {}
 
@@ -495,9 +548,9 @@ def test_training_curve_is_drawn_beside_the_policy(tmp_path):
 # --- residual policies over the greedy teacher (teacher_scores) -------------------------------
 @pytest.fixture(scope="session")
 def trained_residual(tmp_path_factory) -> Path:
-    """A tiny real training run of a residual rl_base_d (teacher scores in the observation)."""
+    """A tiny real training run of the residual variant (teacher scores in the observation)."""
     out = tmp_path_factory.mktemp("train_residual")
-    return train(tiny_config(out, planner="rl_base_d", teacher_scores=True))
+    return train(tiny_config(out, planner="rl_ours_residual", teacher_scores=True))
 
 
 def test_teacher_scores_are_greedys_ranking():
@@ -525,13 +578,13 @@ def test_untrained_residual_policy_plays_the_teachers_moves(tmp_path):
     from ippbench.observations import teacher_scores
     from ippbench.planners.ppo.train import export_policy, make_vec_env, new_model
 
-    cfg = tiny_config(tmp_path, planner="rl_base_d", teacher_scores=True)
+    cfg = tiny_config(tmp_path, planner="rl_ours_residual", teacher_scores=True)
     model = new_model(cfg, make_vec_env(cfg, n_envs=1))
-    path = export_policy(model, cfg, tmp_path / "rl_base_d.pt", training={})
-    planner = registry.make("rl_base_d", checkpoint=str(path))
+    path = export_policy(model, cfg, tmp_path / "rl_ours_residual.pt", training={})
+    planner = registry.make("rl_ours_residual", checkpoint=str(path))
     mission = small_mission("discrete")
     ctx = mission.reset(seed=3)
-    form = make_formulation("prev", mission.spec)
+    form = make_formulation("ours", mission.spec)
     planner.reset(mission.spec, form, np.random.default_rng(0))
     steps = 0
     while not mission.done:
@@ -548,7 +601,7 @@ def test_residual_env_passes_gymnasiums_checker():
 
     from ippbench.planners.ppo.train import make_env
 
-    env = make_env(tiny_config(Path("unused"), planner="rl_ours", teacher_scores=True))
+    env = make_env(tiny_config(Path("unused"), planner="rl_ours_residual", teacher_scores=True))
     assert env.observation_space["scores"].shape == (env.action_space.n,)
     check_env(env, skip_render_check=True)
     obs, _ = env.reset(seed=0)
@@ -558,13 +611,13 @@ def test_residual_env_passes_gymnasiums_checker():
 def test_residual_sb3_policy_and_plain_policy_agree(trained_residual):
     data = load_checkpoint(trained_residual)
     assert data["network"]["teacher_scores"] and data["observation_signature"]["teacher_scores"]
-    cfg = tiny_config(trained_residual.parent, planner="rl_base_d", teacher_scores=True)
+    cfg = tiny_config(trained_residual.parent, planner="rl_ours_residual", teacher_scores=True)
     assert_exported_policy_acts_like_sb3(trained_residual, cfg, steps=30)
 
 
 @pytest.mark.parametrize("feature", ["continuous", "discrete"])
 def test_residual_policy_sees_the_teacher_scores_it_was_trained_with(feature):
-    """The shipped residual rl_ours was trained under ``ours`` normalised by H_0; its
+    """The shipped rl_ours_residual was trained under ``ours`` normalised by H_0; its
     ``scores`` input comes from that formulation under either run formulation, so it acts
     the same under both, while the two formulations' own scores differ once the map has
     learned something (H_t < H_0)."""
@@ -581,7 +634,7 @@ def test_residual_policy_sees_the_teacher_scores_it_was_trained_with(feature):
     assert not np.allclose(teacher_scores(ctx, step), teacher_scores(ctx, prior), atol=1e-4)
     logp = {}
     for name, form in (("step", step), ("prior", prior)):
-        planner = registry.make("rl_ours")
+        planner = registry.make("rl_ours_residual")
         planner.reset(mission.spec, form, np.random.default_rng(0))
         assert planner._teacher.normalise == "prior"
         logp[name] = planner.action_log_probs(ctx)

@@ -1,7 +1,8 @@
 # Table I of the paper: every planner on the simulated missions (continuous and discrete,
 # Static and Varying mission hyperparameters). As in the paper, the online search planners
 # (and coverage, which ignores the belief) use the map-specific formulation (prev-C / prev-D),
-# the learned RL-Ours the unified one, and RL-Base-C/D their own feature type.
+# the learned RL-Ours the unified one, and RL-Base-C/D their own feature type. The residual
+# variant (RL-Ours-Residual: greedy's one-step scores in its input) is its own row.
 #   ippbench reproduce table1 [--quick]
 title: "Table I: planners on simulated missions"
 tables: [table1]
@@ -10,7 +11,7 @@ runs:
     formulation: prev
     mission: continuous,discrete
     protocol: static,varying
-  - planner: rl_ours
+  - planner: rl_ours,rl_ours_residual
     formulation: ours
     mission: continuous,discrete
     protocol: static,varying

@@ -11,7 +11,7 @@
 title: "Table II: real terrain"
 tables: [table2]
 runs:
-  - planner: rl_ours
+  - planner: rl_ours,rl_ours_residual
     formulation: ours
     mission: ndvi_raleigh,dem_jacksboro,landcover_raleigh,soil_meuse
     protocol: static

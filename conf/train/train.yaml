@@ -48,6 +48,15 @@ keep_best: false         # export the held-out-eval-best policy instead of the l
 resume: false
 progress: true
 torch_threads: 1        # 2 only on an otherwise idle machine (see TrainConfig)
+# imitation stage before PPO (DAgger of a search planner; planners/ppo/imitation.py)
+imitation_teacher: null # null: PPO from scratch | mcts | greedy (under the planner's formulation)
+imitation_iterations: 4 # iteration i flies the teacher's move with probability 0.5^i
+imitation_episodes: 100 # training missions per iteration
+imitation_epochs: 8     # passes over all rows collected so far, after each iteration
+imitation_batch_size: 256
+imitation_learning_rate: 0.001
+imitation_workers: 2    # processes collecting episodes (the policy does not depend on it)
+value_warmup_steps: 0   # first PPO steps that train only the value head (actor frozen)
 
 hydra:
   run:

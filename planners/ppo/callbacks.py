@@ -6,8 +6,10 @@ event is "this policy scored the best held-out II so far", and :class:`SaveBestP
 the child it triggers. SB3's ``EvalCallback`` itself does not fit: it selects by mean
 episode *return*, while a policy is selected here by the paper's metric, the information
 integral, on held-out training-distribution missions (:func:`evaluate`), and it evaluates in
-the middle of a rollout, while here the policy is exported after the PPO update that ends
-a rollout (the policy a ``total_timesteps`` run ends with).
+the middle of a rollout, while here the policy is exported after the PPO update of a
+rollout (the policy a ``total_timesteps`` run ends with). SB3 calls ``on_rollout_end``
+*before* that update, so evaluations and resume saves happen at the start of the next
+rollout (``on_rollout_start``, after the update), and once more when training ends.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ class TrainingRecord:
 class HeldOutEvaluation(EventCallback):
     """Export the policy, evaluate it on held-out missions and record it.
 
-    At the end of the first rollout past each multiple of ``every_steps`` env steps (and
+    After the update of the first rollout past each multiple of ``every_steps`` env steps (and
     once more by :meth:`evaluate_now` when training ends elsewhere): export the actor to
     ``checkpoint`` (``export``), evaluate it (``evaluate``, returning ``{"ii": …, …}``),
     append the row to the :class:`TrainingRecord`, export again with the row, call
@@ -66,8 +68,11 @@ class HeldOutEvaluation(EventCallback):
                  evaluate: Callable[[], dict[str, float]] | None,
                  after_eval: Callable[[Any, dict[str, Any]], None],
                  callback_on_new_best: BaseCallback | None = None, label: str = "",
-                 verbose: bool = True) -> None:
+                 verbose: bool = True, env_steps_before: int = 0) -> None:
         super().__init__(callback_on_new_best)
+        #: env steps flown before PPO (the imitation stage), so that a row's ``env_steps``
+        #: counts the whole training's experience
+        self.env_steps_before = int(env_steps_before)
         self.every_steps = int(every_steps)
         self.record = record
         self._export, self._evaluate, self._after = export, evaluate, after_eval
@@ -81,7 +86,7 @@ class HeldOutEvaluation(EventCallback):
     def _next_multiple(self, n: int) -> int:
         return (int(n) // self.every_steps + 1) * self.every_steps
 
-    def _on_rollout_end(self) -> None:
+    def _on_rollout_start(self) -> None:
         n = self.model.num_timesteps
         if n >= self.next_eval:
             self.evaluate_now()
@@ -93,7 +98,8 @@ class HeldOutEvaluation(EventCallback):
         n = int(model.num_timesteps)
         self._export(model, rec.training(n))
         scores = self._evaluate() if self._evaluate is not None else {}
-        row = {"num_timesteps": n, "wall_time_s": round(rec.elapsed_s(), 3), **scores}
+        row = {"stage": "ppo", "num_timesteps": n, "env_steps": self.env_steps_before + n,
+               "wall_time_s": round(rec.elapsed_s(), 3), **scores}
         rec.evals.append(row)
         self._export(model, rec.training(n))  # again, now with this evaluation
         self._after(model, row)
@@ -122,7 +128,7 @@ class SaveBestPolicy(BaseCallback):
 
 
 class ResumeSaves(BaseCallback):
-    """Save ``resume.zip`` (policy, optimiser, step count) at the end of the first rollout
+    """Save ``resume.zip`` (policy, optimiser, step count) after the update of the first rollout
     past ``every_steps`` env steps since the last save, so a killed run loses at most that
     much. Evaluations save through :meth:`save_now` (which restarts the count); list this
     callback after the evaluation, so a rollout that evaluated does not save twice."""
@@ -142,7 +148,7 @@ class ResumeSaves(BaseCallback):
     def _on_step(self) -> bool:
         return True
 
-    def _on_rollout_end(self) -> None:
+    def _on_rollout_start(self) -> None:
         if self.every_steps and self.model.num_timesteps >= self.next_save:
             self.save_now(self.model)
 
@@ -167,3 +173,42 @@ class ProgressBar(BaseCallback):
 
     def _on_training_end(self) -> None:
         self.bar.close()
+
+
+class ValueWarmup(BaseCallback):
+    """Freeze the actor (encoder, policy head, action layer) for the first ``steps`` env
+    steps of PPO, so that the value head learns the returns of an imitation policy before
+    PPO's advantages, computed with it, move that policy (a fresh value head's advantages
+    are noise, and the first updates would otherwise undo what imitation taught)."""
+
+    def __init__(self, steps: int) -> None:
+        super().__init__()
+        self.steps = int(steps)
+        self.frozen = False
+
+    def _actor_parameters(self):
+        p = self.model.policy
+        for module in (p.features_extractor, p.mlp_extractor.policy_net, p.action_net):
+            yield from module.parameters()
+
+    def _set_frozen(self, frozen: bool) -> None:
+        for param in self._actor_parameters():
+            param.requires_grad_(not frozen)
+        self.frozen = frozen
+
+    def _on_training_start(self) -> None:
+        if self.model.num_timesteps < self.steps:
+            self._set_frozen(True)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_rollout_end(self) -> None:
+        # called after a rollout and before the update that uses it: that update still
+        # trains the value head alone if the rollout ended within the warm-up
+        if self.frozen and self.model.num_timesteps > self.steps:
+            self._set_frozen(False)
+
+    def _on_training_end(self) -> None:
+        if self.frozen:
+            self._set_frozen(False)

@@ -33,7 +33,8 @@ def plot_training_curve(run_yaml: Path, out: Path | None = None) -> Path:
     evals = training.get("eval") or []
     out = Path(run_yaml).with_suffix(".png") if out is None else Path(out)
     fig, ax = plt.subplots(figsize=(5.0, 3.2), dpi=120)
-    steps = [e["num_timesteps"] for e in evals]
+    # env steps of the whole training: imitation rows, then PPO steps after them
+    steps = [e.get("env_steps", e["num_timesteps"]) for e in evals]
     per_feature = [k for k in ("ii_continuous", "ii_discrete")
                    if any(e.get(k) is not None for e in evals)]
     for key, style, label in (("ii", "-o", "all held-out missions"),
@@ -42,10 +43,14 @@ def plot_training_curve(run_yaml: Path, out: Path | None = None) -> Path:
         if key == "ii" or (len(per_feature) > 1 and key in per_feature):
             ys = [float("nan") if e.get(key) is None else float(e[key]) for e in evals]
             ax.plot(steps, ys, style, ms=3, label=label)
+    ppo = [x for x, e in zip(steps, evals, strict=True) if e.get("stage", "ppo") == "ppo"]
+    if len(ppo) < len(steps) and ppo:  # an imitation stage came first
+        ax.axvspan(min(steps), min(ppo), color="0.92", label="imitation (DAgger)")
     chosen = training.get("selected")
     if chosen:
-        ax.axvline(chosen["num_timesteps"], color="grey", lw=0.8,
-                   label=f"selected ({chosen['num_timesteps']:,} steps)")
+        at = chosen.get("env_steps", chosen["num_timesteps"])
+        ax.axvline(at, color="grey", lw=0.8,
+                   label=f"selected ({chosen.get('stage', 'ppo')}, {at:,} steps)")
     ax.xaxis.set_major_formatter(lambda x, _: f"{x / 1000:.0f}k")
     ax.set_xlabel("env steps")
     ax.set_ylabel("held-out II (mean)")

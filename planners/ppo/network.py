@@ -193,3 +193,15 @@ def actor_state_dict(sb3_policy) -> dict[str, torch.Tensor]:
         for k, v in module.state_dict().items():
             out[f"{prefix}.{k}"] = v.detach().clone().cpu()
     return out
+
+
+def load_actor_state(sb3_policy, state_dict: dict[str, torch.Tensor]) -> None:
+    """Copy a :class:`PolicyNet` state (an imitation policy's) into the actor of an SB3
+    ``MaskableActorCriticPolicy`` built with the same network config: the inverse of
+    :func:`actor_state_dict`. The value head keeps its fresh initialisation."""
+    parts = {"encoder": sb3_policy.features_extractor.encoder,
+             "pi": sb3_policy.mlp_extractor.policy_net, "action_net": sb3_policy.action_net}
+    for prefix, module in parts.items():
+        sub = {k[len(prefix) + 1:]: v for k, v in state_dict.items()
+               if k.startswith(prefix + ".")}
+        module.load_state_dict(sub, strict=True)

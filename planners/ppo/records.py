@@ -33,8 +33,9 @@ def copy_checkpoint(src: Path, dst: Path) -> None:
 
 def write_eval_row(path: Path, row: dict[str, Any]) -> None:
     new = not path.is_file()
-    fields = ["num_timesteps", "wall_time_s", "ii", "ii_continuous", "ii_discrete",
-              "n_unscored"]
+    fields = ["stage", "iteration", "num_timesteps", "env_steps", "wall_time_s", "ii",
+              "ii_continuous", "ii_discrete", "n_unscored", "train_agreement",
+              "flown_agreement"]
     with open(path, "a", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
         if new:
@@ -153,7 +154,10 @@ def select_best(ckpt: Path, out_dir: Path, config: dict[str, Any], record) -> No
     last = evals[-1]
     write_run_yaml(ckpt, config, {"num_timesteps": last["num_timesteps"],
                                "wall_time_s": last["wall_time_s"], "eval": evals,
-                               "selected": {"num_timesteps": chosen["num_timesteps"],
+                               "selected": {**{k: chosen[k] for k in
+                                               ("stage", "iteration", "env_steps")
+                                               if k in chosen},
+                                            "num_timesteps": chosen["num_timesteps"],
                                             "ii": chosen["ii"],
                                             "rule": "highest held-out eval II"}})
 

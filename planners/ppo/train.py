@@ -86,7 +86,12 @@ TRAINING_DISTRIBUTIONS: dict[str, tuple[str, list[tuple[str, str]], list[str]]] 
                 ["continuous", "discrete"]),
     "rl_base_c": ("prev", [("continuous", "static")], ["continuous"]),
     "rl_base_d": ("prev", [("discrete", "static")], ["discrete"]),
+    "rl_ours_residual": ("ours", [("continuous", "varying"), ("discrete", "varying")],
+                         ["continuous", "discrete"]),
 }
+#: Planners whose observation holds the teacher scores (residual policies); every other
+#: learned planner is a pure policy and must be trained without them.
+RESIDUAL_PLANNERS = frozenset({"rl_ours_residual"})
 #: Offset of the held-out evaluation root seed.
 EVAL_SEED_OFFSET = 10_000
 
@@ -144,6 +149,18 @@ class TrainConfig:
     progress: bool = True  # tqdm progress bar on stderr
     torch_threads: int = 1  # torch intra-op threads; 2 is ~1.5x faster on an idle 2-core box
     # but ~100x slower (OpenMP spin-waits) when another process keeps both cores busy
+    # imitation stage (DAgger of a search planner, ippbench.planners.ppo.imitation) before
+    # PPO: None skips it; "mcts" / "greedy" under the planner's own formulation
+    imitation_teacher: str | None = None
+    imitation_iterations: int = 4  # DAgger iterations (iteration i flies the teacher w.p. 0.5^i)
+    imitation_episodes: int = 100  # training missions collected per iteration
+    imitation_epochs: int = 8  # passes over the aggregated rows after each iteration
+    imitation_batch_size: int = 256  # minibatch of the supervised fit
+    imitation_learning_rate: float = 1e-3  # Adam step size of the supervised fit
+    imitation_workers: int = 2  # processes collecting episodes (the result does not depend on it)
+    # PPO env steps at its start during which only the value head learns (the actor stays
+    # the imitation policy until the advantages mean something); 0: none
+    value_warmup_steps: int = 0
 
 
 def check_config(cfg: TrainConfig) -> None:
@@ -153,8 +170,34 @@ def check_config(cfg: TrainConfig) -> None:
     for name in ("total_timesteps", "n_envs", "n_steps", "batch_size", "n_epochs", "obs_size",
                  "eval_every_steps", "torch_threads", "cnn_features", "vector_features"):
         v = getattr(cfg, name)
-        if int(v) != v or v < 1:
-            raise IppbenchError(f"train.{name} must be an integer >= 1, got {v!r}")
+        # with an imitation stage, PPO may be skipped (total_timesteps = 0)
+        lowest = 0 if name == "total_timesteps" and cfg.imitation_teacher is not None else 1
+        if int(v) != v or v < lowest:
+            raise IppbenchError(f"train.{name} must be an integer >= {lowest}, got {v!r}")
+    if bool(cfg.teacher_scores) != (cfg.planner in RESIDUAL_PLANNERS):
+        raise IppbenchError(
+            f"train.teacher_scores={cfg.teacher_scores!r} does not fit planner {cfg.planner!r}: "
+            f"only {sorted(RESIDUAL_PLANNERS)} observe the teacher scores (set true for them, "
+            "false for the pure policies)")
+    if cfg.imitation_teacher is not None:
+        from ippbench.planners.ppo.imitation import TEACHERS
+
+        if cfg.imitation_teacher not in TEACHERS:
+            raise unknown_name_error("imitation teacher", cfg.imitation_teacher, TEACHERS)
+        if cfg.planner in RESIDUAL_PLANNERS:
+            raise IppbenchError(f"train.imitation_teacher is for pure policies; "
+                                f"{cfg.planner!r} already starts as its teacher")
+        for name in ("imitation_iterations", "imitation_episodes", "imitation_epochs",
+                     "imitation_batch_size", "imitation_workers"):
+            v = getattr(cfg, name)
+            if int(v) != v or v < 1:
+                raise IppbenchError(f"train.{name} must be an integer >= 1, got {v!r}")
+        lr = cfg.imitation_learning_rate
+        if not (math.isfinite(lr) and lr > 0):
+            raise IppbenchError(f"train.imitation_learning_rate must be > 0, got {lr!r}")
+    if int(cfg.value_warmup_steps) != cfg.value_warmup_steps or cfg.value_warmup_steps < 0:
+        raise IppbenchError(f"train.value_warmup_steps must be an integer >= 0, got "
+                            f"{cfg.value_warmup_steps!r}")
     if cfg.n_eval_missions < 0:
         raise IppbenchError(f"train.n_eval_missions must be >= 0, got {cfg.n_eval_missions!r}")
     if int(cfg.resume_every_steps) != cfg.resume_every_steps or cfg.resume_every_steps < 0:
@@ -294,7 +337,16 @@ def export_policy(model, cfg: TrainConfig, path: Path, training: dict[str, Any])
 
 
 def evaluate(checkpoint: Path, cfg: TrainConfig) -> dict[str, float]:
-    """Mean information integral of the policy in ``checkpoint`` on held-out missions.
+    """Mean information integral of the policy in ``checkpoint`` on held-out missions
+    (:func:`held_out_ii`)."""
+    from ippbench.registry import registry
+
+    return held_out_ii(registry.make(cfg.planner, checkpoint=str(checkpoint)), cfg)
+
+
+def held_out_ii(planner, cfg: TrainConfig) -> dict[str, float]:
+    """Mean information integral of ``planner`` on the held-out missions of ``cfg``
+    (a learned policy's, or a teacher's for comparison).
 
     Mission ``i`` is mission ``i // n_sources`` of source ``i % n_sources`` under root seed
     ``10_000 + seed``; each runs with the mission's own belief via ``run_episode``. A
@@ -304,13 +356,11 @@ def evaluate(checkpoint: Path, cfg: TrainConfig) -> dict[str, float]:
     """
     from ippbench.episode import run_episode
     from ippbench.formulations import make_formulation
-    from ippbench.registry import registry
     from ippbench.seeding import mission_seed
 
     root = EVAL_SEED_OFFSET + int(cfg.seed)
     sampler = training_sampler(cfg.planner, root)
     form = TRAINING_DISTRIBUTIONS[cfg.planner][0]
-    planner = registry.make(cfg.planner, checkpoint=str(checkpoint))
     per: dict[str, list[float]] = {}
     for i in range(cfg.n_eval_missions):
         mission = sampler(i)
@@ -402,6 +452,37 @@ def sb3_logger(log_dir: Path):
     return configure(str(log_dir), formats)
 
 
+def imitation_stage(cfg: TrainConfig, out_dir: Path, model, record, resuming: bool,
+                    best_file: Path, evaluate_path, on_row) -> tuple[int, Path | None]:
+    """Run (or, on resume, find) the DAgger stage and start ``model``'s actor from its best
+    policy; returns the env steps it flew (its rows), for the PPO rows' ``env_steps``, and
+    that policy's file (None when PPO resumes).
+
+    A fresh training clears ``out_dir/imitation``; ``resume=true`` before PPO started
+    continues the DAgger iterations from their files. The imitation-best policy becomes the
+    keep-best candidate PPO has to beat (``best_file``), so the selection is over both
+    stages on the same held-out missions.
+    """
+    from ippbench.planners.ppo.checkpoint import load_checkpoint
+    from ippbench.planners.ppo.imitation import imitate
+    from ippbench.planners.ppo.network import load_actor_state
+    from ippbench.planners.ppo.records import copy_checkpoint
+
+    folder = out_dir / "imitation"
+    if resuming:  # PPO had started: the imitation rows are in the record already
+        rows = [r for r in record.evals if r.get("stage") == "imitation"]
+        return (int(rows[-1]["rows"]) if rows else 0), None
+    if not cfg.resume:
+        shutil.rmtree(folder, ignore_errors=True)
+    sig = model.get_env().get_attr("signature", indices=[0])[0]
+    policy = imitate(cfg, out_dir, sig, evaluate_path, record, on_row)
+    load_actor_state(model.policy, load_checkpoint(policy)["state_dict"])
+    if cfg.keep_best and (folder / "best.pt").is_file():
+        copy_checkpoint(folder / "best.pt", best_file)
+    rows = [r for r in record.evals if r.get("stage") == "imitation"]
+    return (int(rows[-1]["rows"]) if rows else 0), policy
+
+
 def train(cfg: TrainConfig) -> Path:
     """Train ``cfg.planner`` and return the path of its exported checkpoint."""
     import torch
@@ -413,6 +494,7 @@ def train(cfg: TrainConfig) -> Path:
         ResumeSaves,
         SaveBestPolicy,
         TrainingRecord,
+        ValueWarmup,
     )
 
     # 1. settings, folders, and what an earlier training left there
@@ -443,6 +525,20 @@ def train(cfg: TrainConfig) -> Path:
             record = TrainingRecord()
             model.set_logger(sb3_logger(out_dir))
 
+        # 2b. imitation stage (DAgger), whose policy PPO starts from; skipped when PPO
+        # resumes (it ran before the first resume save)
+        imitation_steps, imitation_policy = 0, None
+        if cfg.imitation_teacher is not None:
+            def imitation_row(row: dict[str, Any]) -> None:
+                write_eval_row(out_dir / "eval.csv", row)
+                write_run_yaml(ckpt, config, record.training(0))
+
+            imitation_steps, imitation_policy = imitation_stage(
+                cfg, out_dir, model, record, resuming, best_file,
+                (lambda path: evaluate(path, cfg)) if cfg.n_eval_missions else None,
+                imitation_row)
+            torch.set_num_threads(cfg.torch_threads)  # evaluation pinned one thread
+
         # 3. callbacks: held-out evaluation (+ keep-best), resume saves, progress bar
         resume_saves = ResumeSaves(cfg.resume_every_steps,
                                    lambda m: save_resume_file(m, resume_file))
@@ -462,8 +558,11 @@ def train(cfg: TrainConfig) -> Path:
             export=lambda m, training: export_policy(m, cfg, ckpt, training),
             evaluate=held_out_ii if cfg.n_eval_missions else None, after_eval=after_eval,
             callback_on_new_best=SaveBestPolicy(lambda: copy_checkpoint(ckpt, best_file))
-            if cfg.keep_best else None, label=cfg.planner, verbose=cfg.progress)
+            if cfg.keep_best else None, label=cfg.planner, verbose=cfg.progress,
+            env_steps_before=imitation_steps)
         callbacks = [evaluation, resume_saves]
+        if cfg.value_warmup_steps:
+            callbacks.insert(0, ValueWarmup(cfg.value_warmup_steps))
         if cfg.progress:
             callbacks.append(ProgressBar(cfg.total_timesteps, f"train {cfg.planner}"))
 
@@ -473,7 +572,12 @@ def train(cfg: TrainConfig) -> Path:
             model.learn(total_timesteps=remaining, callback=CallbackList(callbacks),
                         reset_num_timesteps=not (resuming and model.num_timesteps > 0))
         last = record.evals[-1]["num_timesteps"] if record.evals else -1
-        if last != model.num_timesteps:
+        if imitation_policy is not None and int(cfg.total_timesteps) == 0:
+            # imitation only: its last policy is the exported one (keep-best may swap it)
+            copy_checkpoint(out_dir / "imitation" / f"policy-{cfg.imitation_iterations - 1}.pt",
+                            ckpt)
+            write_run_yaml(ckpt, config, record.training(0))
+        elif last != model.num_timesteps:
             evaluation.init_callback(model)  # a no-op run never initialised it
             evaluation.evaluate_now()
         if cfg.keep_best:
