@@ -70,10 +70,11 @@ COMMANDS: dict[str, Command] = {
     "tables": Command("ippbench.commands:tables", "tables PATH... [--out DIR]",
                       "LaTeX fragments shaped like the paper's Tables I and III, and a\n"
                       "markdown comparison with the paper's reference numbers"),
-    "reproduce": Command("ippbench.reproduce:reproduce",
+    "reproduce": Command("ippbench.bench:reproduce",
                          "reproduce table1|table2|table3 [--quick] [--out DIR] [OVERRIDES]",
                          "run one table of the paper (resumable) and write its .tex,\n"
-                         "comparison, paired differences and figures"),
+                         "comparison, paired differences and figures; with planner=NAME\n"
+                         "run only NAME against the table's reference rows"),
     "data": Command("ippbench.commands:data", "data list|fetch NAME|prior NAME|PATH",
                     "the catalogue of real rasters; fetch downloads one into the\n"
                     "cache ($IPPBENCH_DATA, default ~/.cache/ippbench/data); prior\n"

@@ -325,9 +325,10 @@ def write_readme(exp: Experiment, out: Path, argv: list[str], quick: bool, wall_
     return path
 
 
-def reproduce(args: list[str]) -> None:
-    """``ippbench reproduce NAME [--quick] [--out DIR] [--render-only] [overrides…]``."""
-    from ippbench.results import load_episodes
+def parser() -> argparse.ArgumentParser:
+    """The arguments of ``ippbench reproduce`` (also those of a planner's run against a
+    table's reference rows, :mod:`ippbench.bench`); a parse error is one
+    :class:`IppbenchError`."""
     from ippbench.shell import verbosity_parent
 
     ap = argparse.ArgumentParser(prog="ippbench reproduce",
@@ -339,22 +340,66 @@ def reproduce(args: list[str]) -> None:
                     help="output folder (default: ./reproduce; results in <out>/results)")
     ap.add_argument("--render-only", action="store_true",
                     help="do not run anything; render from the results already there")
+    ap.add_argument("--export-reference", action="store_true",
+                    help="do not run anything; write the table's finished results in "
+                         "<out>/results as its reference rows (into --reference)")
+    ap.add_argument("--reference", type=Path, default=None, metavar="DIR",
+                    help="the folder of the tables' reference rows (default: the ones "
+                         "shipped in the package, ippbench/data/reference)")
     ap.add_argument("overrides", nargs="*", help="Hydra overrides for every sweep")
 
     def error(message: str) -> NoReturn:
         raise IppbenchError(f"reproduce: {message} (usage: ippbench reproduce "
-                            f"{'|'.join(experiment_names())} [--quick] [--out DIR] "
-                            "[overrides...])")
+                            f"{'|'.join(experiment_names())} [planner=NAME] [--quick] "
+                            "[--out DIR] [overrides...])")
 
     ap.error = error  # type: ignore[method-assign]
-    ns = ap.parse_intermixed_args(args)  # options and overrides in any order
+    return ap
+
+
+def export_reference(exp: Experiment, episodes: pd.DataFrame, runs: list[Path],
+                     quick: bool, root: Path | None, argv: list[str]) -> list[Path]:
+    """Write ``episodes`` (the experiment's selected, complete results) and their steps,
+    read from the run directories of ``runs``, as the experiment's reference rows
+    (:func:`ippbench.reference.write_reference`, a folder named after the experiment)."""
+    from ippbench import reference
+    from ippbench.provenance import code_version
+
+    steps = pd.concat([pd.read_parquet(f.parent / "steps.parquet",
+                                       columns=list(reference.STEP_COLUMNS)) for f in runs],
+                      ignore_index=True)
+    ran = []
+    for f in runs:  # the code that ran the rows, as each run directory recorded it
+        prov = json.loads((f.parent / "provenance.json").read_text())
+        ran.append({"ippbench": prov.get("ippbench"), **(prov.get("git") or {})})
+    made_by = {"command": "ippbench reproduce " + " ".join(argv), "exported_by": code_version(),
+               "results_code": [dict(t) for t in sorted({tuple(sorted(r.items(), key=str))
+                                                         for r in ran}, key=str)]}
+    prof = exp.profile(quick)
+    return reference.write_reference(
+        exp.name, episodes, steps, {"seeds": prof.seeds, "n_missions": prof.n_missions},
+        reference.default_root() if root is None else root, made_by)
+
+
+def reproduce(args: list[str]) -> None:
+    """``ippbench reproduce NAME [--quick] [--out DIR] [--render-only | --export-reference]
+    [overrides…]``."""
+    from ippbench.results import load_episodes
+
+    ns = parser().parse_intermixed_args(args)  # options and overrides in any order
     exp = load_experiment(ns.name)
     bad = [o for o in ns.overrides if "=" not in o]
     if bad:
         raise IppbenchError(f"reproduce: {bad[0]!r} is not a Hydra override (KEY=VALUE)")
+    if ns.export_reference and ns.render_only:
+        raise IppbenchError("reproduce: --export-reference runs nothing and renders nothing; "
+                            "leave out --render-only")
+    if ns.export_reference and ns.overrides:
+        raise IppbenchError(f"reproduce: --export-reference runs nothing, so an override "
+                            f"({ns.overrides[0]!r}) changes nothing; leave it out")
     results = (ns.out / "results").resolve()
     t0 = time.perf_counter()
-    if not ns.render_only:
+    if not ns.render_only and not ns.export_reference:
         fetch_rasters(exp)
         failed = []
         for run, cmd in zip(exp.runs, sweep_commands(exp, ns.quick, results, ns.overrides),
@@ -375,6 +420,11 @@ def reproduce(args: list[str]) -> None:
         raise IppbenchError(f"reproduce {exp.name}: results are incomplete "
                             f"({len(gaps)} job(s), e.g. {gaps[0]}); run without "
                             "--render-only to complete them")
+    if ns.export_reference:
+        for p in export_reference(exp, episodes, run_files(results, episodes), ns.quick,
+                                  ns.reference, args):
+            print(p)
+        return
     out = ns.out / exp.name
     files = render(exp, episodes, run_files(results, episodes), out,
                    exp.profile(ns.quick).seeds[0])

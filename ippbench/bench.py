@@ -1,0 +1,379 @@
+"""``ippbench reproduce TABLE planner=NAME``: one planner against a table's reference rows.
+
+The command runs only ``NAME`` (any registered planner, a plugin's included, with its
+``planner.params.*``, ``planner.label`` and ``formulation`` overrides) on the missions of
+the table's reference rows (:mod:`ippbench.reference`): the same root seeds, missions per
+cell (those of the profile, full or ``--quick``) and mission cells, the cells of the feature
+types the planner flies. It then renders the table with ``NAME`` as an extra row (marked
+``†``), and the paired differences of ``NAME`` against every reference variant of each cell
+(:func:`ippbench.comparisons.compare`: mean of per-mission differences ×100, 95 % bootstrap
+intervals stratified by root seed, IQM, P(A better), flags below 10 pairs or for one seed)
+into ``<out>/<table>-<label>/``.
+
+The formulation is ``formulation=…`` where given; otherwise each formulation variant the
+table's online (not learned) planners fly: ``prev`` in Tables I and II, as the search
+baselines there; ``prev``, ``ours`` and ``ours`` normalised by ``H_0`` in Table III, whose
+rows compare them. A variant the planner does not serve is left out.
+
+Before anything runs, every job is composed and validated as ``ippbench run`` would
+(:func:`ippbench.runner.validate_run`): an unknown planner, bad overrides, a planner that
+flies none of the table's feature types or not the formulation asked for, a label of a
+reference row, and missions whose hash differs from the reference rows' (another mission
+config, a ``mission.*`` override, another raster) are each one line, and nothing is
+written. The runs go into ``<out>/results`` like ``reproduce``'s and resume like them; a
+planner whose code changed since runs under a new identity (:mod:`ippbench.identity`), and
+only rows of the code installed now are compared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+
+from ippbench import reference
+from ippbench import reproduce as rp
+from ippbench.comparisons import Comparison, Side, compare, formulation_name
+from ippbench.errors import IppbenchError, unknown_name_error
+
+#: Override keys that make the user's variant (one value each).
+VARIANT_KEYS = ("planner", "planner.label", "formulation")
+VARIANT_PREFIXES = ("planner.params.", "formulation.")
+#: Override keys the reference rows fix.
+FIXED_KEYS = ("mission", "protocol", "seed", "n_missions", "results_dir")
+#: The metric of the paired differences (the paper's headline metric).
+METRIC = "ii"
+
+
+def reproduce(args: list[str]) -> None:
+    """``ippbench reproduce``: with a ``planner=NAME`` override, :func:`bench`; else the
+    table itself (:func:`ippbench.reproduce.reproduce`)."""
+    ns = rp.parser().parse_intermixed_args(args)
+    if any(o.split("=", 1)[0] == "planner" for o in ns.overrides):
+        bench(ns, args)
+    else:
+        rp.reproduce(args)
+
+
+def split_overrides(table: str, overrides: list[str]) -> tuple[dict[str, str], list[str]]:
+    """``(variant, extra)``: the user's variant overrides (key -> value) and the overrides
+    passed to every job as they are (``hydra/launcher=…``, ``mission.*``: the latter change
+    the missions, which the mission-hash check then refuses).
+
+    Raises:
+        IppbenchError: A key the reference rows fix, a comma list (a sweep: one variant per
+            command), or an override without ``=``.
+    """
+    variant, extra = {}, []
+    for o in overrides:
+        if "=" not in o:
+            raise IppbenchError(f"reproduce: {o!r} is not a Hydra override (KEY=VALUE)")
+        key, value = o.split("=", 1)
+        if key.lstrip("+~") in FIXED_KEYS:
+            raise IppbenchError(f"reproduce {table} planner=…: {o!r} cannot be set: the "
+                                "reference rows fix the missions, protocols, seeds and "
+                                "missions per cell (--quick picks the smaller profile)")
+        if key in VARIANT_KEYS or key.startswith(VARIANT_PREFIXES):
+            if "," in value and not value.startswith(("[", "{")):
+                raise IppbenchError(f"reproduce {table} planner=…: {o!r} is a sweep; "
+                                    "benchmark one variant per command")
+            variant[key] = value
+        else:
+            extra.append(o)
+    return variant, extra
+
+
+def table_formulations(exp: rp.Experiment) -> list[dict[str, str]]:
+    """The formulation variants (``formulation`` and ``formulation.*`` overrides) of the
+    experiment's jobs whose planner is not a learned one, in job order."""
+    from ippbench.registry import registry
+
+    out: list[dict[str, str]] = []
+    for job in rp.jobs(exp):
+        if registry.get(job["planner"]).needs_checkpoint:
+            continue
+        form = {k: v for k, v in job.items()
+                if k == "formulation" or k.startswith("formulation.")}
+        if form not in out:
+            out.append(form)
+    return out
+
+
+def planner_formulations(cls: type, exp: rp.Experiment, variant: dict[str, str]
+                         ) -> list[dict[str, str]]:
+    """The formulation variants to run (module docstring).
+
+    Raises:
+        IppbenchError: A ``formulation=`` the planner does not serve.
+    """
+    own = {k: v for k, v in variant.items() if k.startswith("formulation.")}
+    served = cls.formulations
+    if "formulation" in variant:
+        name = variant["formulation"]
+        if served is not None and name not in served:
+            raise IppbenchError(f"planner {cls.name!r} serves formulation "
+                                f"{'/'.join(sorted(served))} only, not {name!r}")
+        return [{"formulation": name, **own}]
+    forms = [{**f, **own} for f in table_formulations(exp)
+             if served is None or f.get("formulation", "ours") in served]
+    return forms or [{"formulation": sorted(served)[0], **own}]
+
+
+def precheck(name: str, variant: dict[str, str], forms: list[dict[str, str]],
+             cells: list[dict[str, str]], prof: rp.Profile, extra: list[str]) -> dict:
+    """Compose and validate every job as ``ippbench run`` would; return the identity
+    columns of the first (``label``, ``planner_code``, ``mission_hash`` …) with
+    ``mission_hashes``, ``(mission, protocol) -> mission_hash`` of every cell.
+
+    Raises:
+        IppbenchError: The first job that cannot be composed or validated, named.
+    """
+    from ippbench.commands import register_configs
+    from ippbench.errors import hydra_error_message
+    from ippbench.resources import conf_dir
+    from ippbench.runner import validate_run
+    from ippbench.shell import is_config_error
+    from ippbench.sweep import compose_job
+
+    register_configs()
+    own = [f"{k}={v}" for k, v in variant.items() if not k.startswith("formulation")]
+    first, hashes = None, {}
+    for form in forms:
+        for c in cells:
+            job = [*own, *(f"{k}={v}" for k, v in form.items()), f"mission={c['mission']}",
+                   f"protocol={c['protocol']}", f"seed={prof.seeds[0]}",
+                   f"n_missions={prof.n_missions}", *extra]
+            where = (f"{c['mission']}/{c['protocol']} "
+                     + " ".join(f"{k}={v}" for k, v in form.items()))
+            try:
+                obj, _ = compose_job(job, conf_dir())
+                keys = validate_run(obj).keys
+            except Exception as exc:
+                if not is_config_error(exc) and not isinstance(exc, IppbenchError):
+                    raise
+                msg = str(exc) if isinstance(exc, IppbenchError) else hydra_error_message(exc)
+                raise IppbenchError(f"planner={name} cannot run {where}: {msg}") from None
+            hashes[(c["mission"], c["protocol"])] = keys["mission_hash"]
+            first = first or keys
+    return {**first, "mission_hashes": hashes}
+
+
+def sweep_runs(name: str, variant: dict[str, str], forms: list[dict[str, str]],
+               cells: list[dict[str, str]]) -> list[dict[str, str]]:
+    """The sweeps (as an experiment's ``runs``): one per formulation variant and protocol,
+    over that protocol's missions."""
+    own = {k: v for k, v in variant.items() if not k.startswith("formulation")}
+    runs = []
+    for form in forms:
+        for protocol in dict.fromkeys(c["protocol"] for c in cells):
+            missions = [c["mission"] for c in cells if c["protocol"] == protocol]
+            runs.append({**own, **form, "mission": ",".join(missions), "protocol": protocol})
+    return runs
+
+
+def paired(episodes: pd.DataFrame, mine: pd.DataFrame, ref: pd.DataFrame
+           ) -> tuple[str, pd.DataFrame]:
+    """Paired differences of every variant of ``mine`` against every reference variant of
+    each cell: ``paired.md`` (:func:`ippbench.tables.paired_markdown`, one table over all
+    cells) and its numbers as one row per comparison and cell."""
+    from ippbench.tables import paired_markdown
+
+    parts, rows = [], []
+    for (mission, protocol), cell_ref in ref.groupby(["mission", "protocol"], sort=False):
+        cell_mine = mine[(mine["mission"] == mission) & (mine["protocol"] == protocol)]
+        if not len(cell_mine):
+            continue
+        comps = [Comparison(Side(a, fa), Side(b, fb))
+                 for a, fa in cell_mine[["label", "formulation"]].drop_duplicates()
+                 .itertuples(index=False)
+                 for b, fb in cell_ref[["label", "formulation"]].drop_duplicates()
+                 .itertuples(index=False)]
+        cell = episodes[(episodes["mission"] == mission) & (episodes["protocol"] == protocol)]
+        parts.append(paired_markdown(cell, METRIC, comps))
+        rows += compare(cell, comps, METRIC)[0]
+    lines, notes = [], []
+    for i, part in enumerate(parts):  # one header, every cell's rows, the notes last
+        body, _, rest = part.partition("\n\n")
+        lines += body.splitlines()[0 if i == 0 else 2:]
+        notes += [ln for ln in rest.splitlines() if ln.startswith("- ")]
+    text = "\n".join(lines) + "\n" + ("\nNot compared:\n" + "\n".join(notes) + "\n"
+                                      if notes else "")
+    return text, pd.DataFrame(rows)
+
+
+def curve_steps(steps: pd.DataFrame, episodes: pd.DataFrame) -> pd.DataFrame:
+    """``steps`` of the missions of ``episodes`` with the columns the Unc. curves read
+    (:data:`ippbench.figures.curves.STEP_COLUMNS`)."""
+    from ippbench.figures.curves import STEP_COLUMNS
+
+    keys = ["config_hash", "mission_index"]
+    st = steps.drop(columns=[c for c in ("planner", "budget_s") if c in steps])
+    st = st.merge(episodes[[*keys, "planner", "budget_s"]], on=keys, how="inner")
+    return st[list(STEP_COLUMNS)]
+
+
+def figures(episodes: pd.DataFrame, steps: pd.DataFrame, comps: list[Comparison],
+            out: Path) -> list[Path]:
+    """The Unc. curves of every cell (reference variants and the user's) and the forest
+    plot of the paired differences, as PNG and PDF."""
+    from ippbench.comparisons import cells_in
+    from ippbench.figures.curves import cell_curves, plot_unc_curves
+    from ippbench.figures.forest import forest_rows, plot_forest
+    from ippbench.figures.output import file_stem, save_figure
+
+    written = []
+    for mission, protocol in cells_in(episodes):
+        cell = steps[(steps["mission"] == mission) & (steps["protocol"] == protocol)]
+        written += save_figure(plot_unc_curves(cell_curves(cell), f"{mission} / {protocol}"),
+                               out, file_stem("unc_curves", mission, protocol))
+    rows = forest_rows(episodes, METRIC, comps)
+    if rows:
+        written += save_figure(plot_forest(rows, METRIC), out, file_stem("forest", METRIC))
+    return written
+
+
+def bench(ns: argparse.Namespace, argv: list[str]) -> None:
+    """Run ``planner=NAME`` on a table's reference missions and render it beside them
+    (module docstring)."""
+    from ippbench.atomic import atomic_write_bytes
+    from ippbench.figures.output import file_stem
+    from ippbench.registry import registry
+    from ippbench.results import load_episodes
+    from ippbench.tables import render_table
+
+    exp = rp.load_experiment(ns.name)
+    if ns.export_reference:
+        raise IppbenchError("reproduce: --export-reference exports the table's own results; "
+                            "it takes no planner=")
+    variant, extra = split_overrides(exp.name, ns.overrides)
+    name = variant["planner"]
+    if name not in registry.names():
+        raise unknown_name_error("planner", name, registry.names())
+    cls = registry.get(name)
+    ref = reference.load_reference(exp.name, ns.reference)
+    prof = exp.profile(ns.quick)
+    ref_eps, ref_steps = ref.covering(prof.seeds, prof.n_missions)
+    cells = [c for c in ref.cells() if c["feature"] in cls.feature_types]
+    if not cells:
+        raise IppbenchError(f"planner {name!r} flies {'/'.join(sorted(cls.feature_types))} "
+                            f"missions only; the cells of {exp.name} are "
+                            f"{', '.join(c['mission'] + '/' + c['protocol'] for c in ref.cells())}")
+    forms = planner_formulations(cls, exp, variant)
+    runs = sweep_runs(name, variant, forms, cells)
+    if not ns.render_only:  # a raster mission's file, fetched (or verified) first
+        rp.fetch_rasters(rp.Experiment(name=exp.name, title=exp.title, tables=exp.tables,
+                                       runs=runs))
+    keys = precheck(name, variant, forms, cells, prof, extra)
+    label = keys["label"]
+    if label in set(ref_eps["label"]):
+        raise IppbenchError(f"label {label!r} names a reference row of {exp.name}; give "
+                            f"your run a label of its own: planner.label=NAME")
+    reference.check_missions(ref, keys["mission_hashes"])
+    note_versions(ref)
+    left_out = [c for c in ref.cells() if c not in cells]
+    mine_exp = rp.Experiment(name=f"{exp.name}-{label}", title=exp.title, tables=exp.tables,
+                             runs=runs, full=prof, quick=prof)
+    results = (ns.out / "results").resolve()
+    t0 = time.perf_counter()
+    if not ns.render_only:
+        for run, cmd in zip(mine_exp.runs, rp.sweep_commands(mine_exp, False, results, extra),
+                            strict=True):
+            print("ippbench reproduce: " + " ".join(cmd[3:]), file=sys.stderr, flush=True)
+            if subprocess.run(cmd, check=False).returncode != 0:
+                raise IppbenchError(f"reproduce {exp.name} planner={name}: the sweep "
+                                    f"{' '.join(f'{k}={v}' for k, v in run.items())} did not "
+                                    "finish; see the messages above; re-running the same "
+                                    "command completes what is missing")
+    wall_s = time.perf_counter() - t0
+    if not results.is_dir():
+        raise IppbenchError(f"reproduce: no results under {str(results)!r} to render; run "
+                            "without --render-only")
+    everything = load_episodes([results])
+    mine = rp.select(everything, mine_exp, False)
+    mine = mine[mine["planner_code"] == keys["planner_code"]].reset_index(drop=True)
+    gaps = rp.missing_cells(mine, mine_exp, False)
+    if gaps:
+        raise IppbenchError(f"reproduce {exp.name} planner={name}: results are incomplete "
+                            f"({len(gaps)} job(s), e.g. {gaps[0]}); run without "
+                            "--render-only to complete them")
+    ran = {(c["mission"], c["protocol"]) for c in cells}
+    in_cells = [(m, p) in ran for m, p in zip(ref_eps["mission"], ref_eps["protocol"],
+                                              strict=True)]
+    ref_eps = ref_eps[in_cells].reset_index(drop=True)
+    episodes = pd.concat([ref_eps, mine[list(reference.EPISODE_COLUMNS)]], ignore_index=True)
+    out = ns.out / file_stem(exp.name, label)
+    files = {f"{t}.tex": render_table(t, episodes) for t in exp.tables}
+    text, numbers = paired(episodes, mine, ref_eps)
+    files["paired.md"] = text
+    files["paired.csv"] = numbers.to_csv(index=False)
+    paths = []
+    for fname, body in files.items():
+        atomic_write_bytes(out / fname, body.encode())
+        paths.append(out / fname)
+    run_steps = pd.concat([pd.read_parquet(f.parent / "steps.parquet",
+                                           columns=list(reference.STEP_COLUMNS))
+                           for f in rp.run_files(results, mine)], ignore_index=True)
+    steps = pd.concat([curve_steps(ref_steps, ref_eps), curve_steps(run_steps, mine)],
+                      ignore_index=True)
+    comps = [Comparison(Side(r["a_label"], r["a_formulation"]),
+                        Side(r["b_label"], r["b_formulation"]))
+             for r in numbers.drop_duplicates(["a", "b"]).to_dict("records")] \
+        if len(numbers) else []
+    paths += figures(episodes, steps, comps, out / "figures")
+    paths.append(write_readme(exp, ref, out, argv, prof, ns.quick, mine, wall_s, left_out,
+                              paths))
+    for p in paths:
+        print(p)
+    print(f"ippbench reproduce: {exp.name}: {len(mine)} episodes of {label} compared with "
+          f"{len(ref_eps)} reference episodes; this invocation ran for {wall_s / 60:.1f} min",
+          file=sys.stderr)
+
+
+def note_versions(ref: reference.ReferenceRows) -> None:
+    """A note on stderr where the reference rows were run by another ippbench version: the
+    mission hashes compare the mission configs, not the code that builds the missions."""
+    from ippbench import __version__
+
+    theirs = sorted({str(c.get("ippbench")) for c in
+                     ref.manifest.get("made_by", {}).get("results_code", [])})
+    if theirs and theirs != [__version__]:
+        print(f"ippbench reproduce: note: the reference rows of {ref.table} were run by "
+              f"ippbench {', '.join(theirs)}, this is {__version__}; if the missions' code "
+              f"changed between them, {reference.regenerate_hint(ref.table)}",
+              file=sys.stderr)
+
+
+def write_readme(exp: rp.Experiment, ref: reference.ReferenceRows, out: Path,
+                 argv: list[str], prof: rp.Profile, quick: bool, mine: pd.DataFrame,
+                 wall_s: float, left_out: list[dict], files: list[Path]) -> Path:
+    """``README.md``: the command, the code, the reference rows compared with, the runs and
+    their wall time, the files."""
+    import json
+
+    from ippbench.atomic import atomic_write_bytes
+    from ippbench.provenance import code_version
+
+    variants = ", ".join(f"{lab} ({formulation_name(f)})" for lab, f in
+                         mine[["label", "formulation"]].drop_duplicates().itertuples(index=False))
+    made = ref.manifest.get("made_by", {})
+    lines = [f"# {exp.title}: {variants} against the reference rows", "", "Produced by", "",
+             "```bash", "ippbench reproduce " + " ".join(argv), "```", "",
+             f"- code: {json.dumps(code_version())}",
+             f"- planner code: {mine['planner_code'].iloc[0]}",
+             f"- profile: {'quick' if quick else 'full'}: root seeds {prof.seeds}, "
+             f"{prof.n_missions} missions per seed and cell ({len(mine)} episodes of yours)",
+             f"- reference rows: {ref.folder} (made by `{made.get('command', '?')}`, code "
+             f"{json.dumps(made.get('results_code', '?'))})",
+             f"- wall time of this invocation: {wall_s / 60:.1f} min (runs finished by an "
+             "earlier invocation are reused, not re-timed)"]
+    if left_out:
+        lines.append("- cells left out (a feature type the planner does not fly): " +
+                     ", ".join(f"{c['mission']}/{c['protocol']}" for c in left_out))
+    lines += ["", "Files:", ""] + [f"- `{p.relative_to(out)}`" for p in files]
+    path = out / "README.md"
+    atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
+    return path
