@@ -127,7 +127,8 @@ def precheck(name: str, variant: dict[str, str], forms: list[dict[str, str]],
              cells: list[dict[str, str]], prof: rp.Profile, extra: list[str]) -> dict:
     """Compose and validate every job as ``ippbench run`` would; return the identity
     columns of the first (``label``, ``planner_code``, ``mission_hash`` …) with
-    ``mission_hashes``, ``(mission, protocol) -> mission_hash`` of every cell.
+    ``mission_hashes``, ``(mission, protocol) -> mission_hash`` of every cell, and
+    ``config_hashes``, the run identity of every job (of root seed ``prof.seeds[0]``).
 
     Raises:
         IppbenchError: The first job that cannot be composed or validated, named.
@@ -141,7 +142,7 @@ def precheck(name: str, variant: dict[str, str], forms: list[dict[str, str]],
 
     register_configs()
     own = [f"{k}={v}" for k, v in variant.items() if not k.startswith("formulation")]
-    first, hashes = None, {}
+    first, hashes, configs = None, {}, set()
     for form in forms:
         for c in cells:
             job = [*own, *(f"{k}={v}" for k, v in form.items()), f"mission={c['mission']}",
@@ -158,8 +159,9 @@ def precheck(name: str, variant: dict[str, str], forms: list[dict[str, str]],
                 msg = str(exc) if isinstance(exc, IppbenchError) else hydra_error_message(exc)
                 raise IppbenchError(f"planner={name} cannot run {where}: {msg}") from None
             hashes[(c["mission"], c["protocol"])] = keys["mission_hash"]
+            configs.add(keys["config_hash"])
             first = first or keys
-    return {**first, "mission_hashes": hashes}
+    return {**first, "mission_hashes": hashes, "config_hashes": configs}
 
 
 def sweep_runs(name: str, variant: dict[str, str], forms: list[dict[str, str]],
@@ -273,6 +275,13 @@ def bench(ns: argparse.Namespace, argv: list[str]) -> None:
         raise IppbenchError(f"label {label!r} names a reference row of {exp.name}; give "
                             f"your run a label of its own: planner.label=NAME")
     reference.check_missions(ref, keys["mission_hashes"])
+    same = ref_eps[ref_eps["config_hash"].isin(keys["config_hashes"])]
+    if len(same):  # a copy of a reference run would pair with itself (and relabel it)
+        r = same.iloc[0]
+        raise IppbenchError(f"planner={name} with these parameters and this code is the "
+                            f"reference variant {r['label']} ({r['formulation']}) of "
+                            f"{exp.name} itself (run identity {r['config_hash']}); change a "
+                            "planner.params.* value or the formulation")
     note_versions(ref)
     left_out = [c for c in ref.cells() if c not in cells]
     mine_exp = rp.Experiment(name=f"{exp.name}-{label}", title=exp.title, tables=exp.tables,

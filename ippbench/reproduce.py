@@ -20,6 +20,10 @@ run) can share one results folder, and results gathered from several machines me
 
 Extra arguments are Hydra overrides passed to every sweep, e.g. ``hydra/launcher=
 submitit_slurm`` for a cluster, or ``hydra.launcher.n_jobs=2``.
+
+``--export-reference`` runs and renders nothing: it writes the selected (complete) episodes
+and their steps as the experiment's reference rows (:mod:`ippbench.reference`), which
+``ippbench reproduce NAME planner=…`` (:mod:`ippbench.bench`) compares a planner with.
 """
 
 from __future__ import annotations

@@ -241,6 +241,8 @@ def test_bad_input_is_one_line_and_writes_nothing(tiny, capsys, tmp_path):
         (["planner=gredy"], "unknown planner 'gredy'", None),
         (["planner=greedy"], "label 'greedy' names a reference row of tiny", None),
         (["planner=greedy", "planner.label=x", "seed=7"], "'seed=7' cannot be set", None),
+        (["planner=greedy", "planner.label=x"], "is the reference variant greedy (prev) of "
+                                                "tiny itself", None),
         (["planner=greedy", "planner.label=x", "planner.params.per_cost=true,false"],
          "is a sweep", None),
         (["planner=greedy", "planner.label=x", "planner.params.nope=1"],
