@@ -31,6 +31,7 @@ import argparse
 import subprocess
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import pandas as pd
@@ -238,14 +239,45 @@ def figures(episodes: pd.DataFrame, steps: pd.DataFrame, comps: list[Comparison]
     return written
 
 
-def bench(ns: argparse.Namespace, argv: list[str]) -> None:
-    """Run ``planner=NAME`` on a table's reference missions and render it beside them
-    (module docstring)."""
-    from ippbench.atomic import atomic_write_bytes
-    from ippbench.figures.output import file_stem
+@dataclass(frozen=True)
+class Plan:
+    """A validated ``planner=NAME`` run against a table (:func:`make_plan`).
+
+    Attributes:
+        exp: The table's experiment.
+        ref: Its reference rows; ``ref_episodes``, ``ref_steps``: those of the profile and
+            of the cells the planner runs.
+        prof: The profile run (root seeds, missions per cell).
+        mine: The user's sweeps, as an experiment (selects the user's rows by identity).
+        keys: :func:`precheck`'s identity of the user's variant.
+        extra: Overrides passed to every job.
+        left_out: Cells of a feature type the planner does not fly.
+    """
+
+    exp: rp.Experiment
+    ref: reference.ReferenceRows
+    ref_episodes: pd.DataFrame
+    ref_steps: pd.DataFrame
+    prof: rp.Profile
+    mine: rp.Experiment
+    keys: dict
+    extra: list[str]
+    left_out: list[dict]
+
+    @property
+    def label(self) -> str:
+        return self.keys["label"]
+
+
+def make_plan(ns: argparse.Namespace) -> Plan:
+    """Every check of the command (module docstring), before anything is run or written
+    (a catalogued raster the missions fly is fetched into the data cache first, unless
+    ``--render-only``).
+
+    Raises:
+        IppbenchError: The first problem found, in one line.
+    """
     from ippbench.registry import registry
-    from ippbench.results import load_episodes
-    from ippbench.tables import render_table
 
     exp = rp.load_experiment(ns.name)
     if ns.export_reference:
@@ -270,10 +302,9 @@ def bench(ns: argparse.Namespace, argv: list[str]) -> None:
         rp.fetch_rasters(rp.Experiment(name=exp.name, title=exp.title, tables=exp.tables,
                                        runs=runs))
     keys = precheck(name, variant, forms, cells, prof, extra)
-    label = keys["label"]
-    if label in set(ref_eps["label"]):
-        raise IppbenchError(f"label {label!r} names a reference row of {exp.name}; give "
-                            f"your run a label of its own: planner.label=NAME")
+    if keys["label"] in set(ref_eps["label"]):
+        raise IppbenchError(f"label {keys['label']!r} names a reference row of {exp.name}; "
+                            "give your run a label of its own: planner.label=NAME")
     reference.check_missions(ref, keys["mission_hashes"])
     same = ref_eps[ref_eps["config_hash"].isin(keys["config_hashes"])]
     if len(same):  # a copy of a reference run would pair with itself (and relabel it)
@@ -282,41 +313,66 @@ def bench(ns: argparse.Namespace, argv: list[str]) -> None:
                             f"reference variant {r['label']} ({r['formulation']}) of "
                             f"{exp.name} itself (run identity {r['config_hash']}); change a "
                             "planner.params.* value or the formulation")
-    note_versions(ref)
-    left_out = [c for c in ref.cells() if c not in cells]
-    mine_exp = rp.Experiment(name=f"{exp.name}-{label}", title=exp.title, tables=exp.tables,
-                             runs=runs, full=prof, quick=prof)
-    results = (ns.out / "results").resolve()
-    t0 = time.perf_counter()
-    if not ns.render_only:
-        for run, cmd in zip(mine_exp.runs, rp.sweep_commands(mine_exp, False, results, extra),
-                            strict=True):
-            print("ippbench reproduce: " + " ".join(cmd[3:]), file=sys.stderr, flush=True)
-            if subprocess.run(cmd, check=False).returncode != 0:
-                raise IppbenchError(f"reproduce {exp.name} planner={name}: the sweep "
-                                    f"{' '.join(f'{k}={v}' for k, v in run.items())} did not "
-                                    "finish; see the messages above; re-running the same "
-                                    "command completes what is missing")
-    wall_s = time.perf_counter() - t0
+    ran = {(c["mission"], c["protocol"]) for c in cells}
+
+    def in_cells(df: pd.DataFrame) -> pd.DataFrame:
+        keep = [(m, p) in ran for m, p in zip(df["mission"], df["protocol"], strict=True)]
+        return df[keep].reset_index(drop=True)
+
+    mine = rp.Experiment(name=f"{exp.name}-{keys['label']}", title=exp.title,
+                         tables=exp.tables, runs=runs, full=prof, quick=prof)
+    return Plan(exp, ref, in_cells(ref_eps), in_cells(ref_steps), prof, mine, keys, extra,
+                [c for c in ref.cells() if c not in cells])
+
+
+def run_sweeps(plan: Plan, results: Path) -> None:
+    """The user's sweeps, each ``ippbench run -m`` (:func:`ippbench.reproduce.
+    sweep_commands`) into ``results``.
+
+    Raises:
+        IppbenchError: A sweep that did not finish.
+    """
+    cmds = rp.sweep_commands(plan.mine, False, results, plan.extra)
+    for run, cmd in zip(plan.mine.runs, cmds, strict=True):
+        print("ippbench reproduce: " + " ".join(cmd[3:]), file=sys.stderr, flush=True)
+        if subprocess.run(cmd, check=False).returncode != 0:
+            raise IppbenchError(f"reproduce {plan.exp.name} planner={run['planner']}: the "
+                                f"sweep {' '.join(f'{k}={v}' for k, v in run.items())} did "
+                                "not finish; see the messages above; re-running the same "
+                                "command completes what is missing")
+
+
+def my_rows(plan: Plan, results: Path) -> pd.DataFrame:
+    """The user's episode rows under ``results``: the variant's, of the code installed now.
+
+    Raises:
+        IppbenchError: No results there, or a job with missions missing.
+    """
+    from ippbench.results import load_episodes
+
     if not results.is_dir():
         raise IppbenchError(f"reproduce: no results under {str(results)!r} to render; run "
                             "without --render-only")
-    everything = load_episodes([results])
-    mine = rp.select(everything, mine_exp, False)
-    mine = mine[mine["planner_code"] == keys["planner_code"]].reset_index(drop=True)
-    gaps = rp.missing_cells(mine, mine_exp, False)
+    mine = rp.select(load_episodes([results]), plan.mine, False)
+    mine = mine[mine["planner_code"] == plan.keys["planner_code"]].reset_index(drop=True)
+    gaps = rp.missing_cells(mine, plan.mine, False)
     if gaps:
-        raise IppbenchError(f"reproduce {exp.name} planner={name}: results are incomplete "
+        raise IppbenchError(f"reproduce {plan.exp.name} planner=…: results are incomplete "
                             f"({len(gaps)} job(s), e.g. {gaps[0]}); run without "
                             "--render-only to complete them")
-    ran = {(c["mission"], c["protocol"]) for c in cells}
-    in_cells = [(m, p) in ran for m, p in zip(ref_eps["mission"], ref_eps["protocol"],
-                                              strict=True)]
-    ref_eps = ref_eps[in_cells].reset_index(drop=True)
-    episodes = pd.concat([ref_eps, mine[list(reference.EPISODE_COLUMNS)]], ignore_index=True)
-    out = ns.out / file_stem(exp.name, label)
-    files = {f"{t}.tex": render_table(t, episodes) for t in exp.tables}
-    text, numbers = paired(episodes, mine, ref_eps)
+    return mine
+
+
+def render(plan: Plan, mine: pd.DataFrame, results: Path, out: Path) -> list[Path]:
+    """The table(s) over the reference rows and ``mine``, ``paired.md``, ``paired.csv`` and
+    the figures, into ``out``."""
+    from ippbench.atomic import atomic_write_bytes
+    from ippbench.tables import render_table
+
+    episodes = pd.concat([plan.ref_episodes, mine[list(reference.EPISODE_COLUMNS)]],
+                         ignore_index=True)
+    files = {f"{t}.tex": render_table(t, episodes) for t in plan.exp.tables}
+    text, numbers = paired(episodes, mine, plan.ref_episodes)
     files["paired.md"] = text
     files["paired.csv"] = numbers.to_csv(index=False)
     paths = []
@@ -326,20 +382,36 @@ def bench(ns: argparse.Namespace, argv: list[str]) -> None:
     run_steps = pd.concat([pd.read_parquet(f.parent / "steps.parquet",
                                            columns=list(reference.STEP_COLUMNS))
                            for f in rp.run_files(results, mine)], ignore_index=True)
-    steps = pd.concat([curve_steps(ref_steps, ref_eps), curve_steps(run_steps, mine)],
-                      ignore_index=True)
+    steps = pd.concat([curve_steps(plan.ref_steps, plan.ref_episodes),
+                       curve_steps(run_steps, mine)], ignore_index=True)
     comps = [Comparison(Side(r["a_label"], r["a_formulation"]),
                         Side(r["b_label"], r["b_formulation"]))
              for r in numbers.drop_duplicates(["a", "b"]).to_dict("records")] \
         if len(numbers) else []
-    paths += figures(episodes, steps, comps, out / "figures")
-    paths.append(write_readme(exp, ref, out, argv, prof, ns.quick, mine, wall_s, left_out,
-                              paths))
+    return paths + figures(episodes, steps, comps, out / "figures")
+
+
+def bench(ns: argparse.Namespace, argv: list[str]) -> None:
+    """Run ``planner=NAME`` on a table's reference missions and render it beside them
+    (module docstring); print the files written."""
+    from ippbench.figures.output import file_stem
+
+    plan = make_plan(ns)
+    note_versions(plan.ref)
+    results = (ns.out / "results").resolve()
+    t0 = time.perf_counter()
+    if not ns.render_only:
+        run_sweeps(plan, results)
+    wall_s = time.perf_counter() - t0
+    mine = my_rows(plan, results)
+    out = ns.out / file_stem(plan.exp.name, plan.label)
+    paths = render(plan, mine, results, out)
+    paths.append(write_readme(plan, out, argv, ns.quick, mine, wall_s, paths))
     for p in paths:
         print(p)
-    print(f"ippbench reproduce: {exp.name}: {len(mine)} episodes of {label} compared with "
-          f"{len(ref_eps)} reference episodes; this invocation ran for {wall_s / 60:.1f} min",
-          file=sys.stderr)
+    print(f"ippbench reproduce: {plan.exp.name}: {len(mine)} episodes of {plan.label} "
+          f"compared with {len(plan.ref_episodes)} reference episodes; this invocation ran "
+          f"for {wall_s / 60:.1f} min", file=sys.stderr)
 
 
 def note_versions(ref: reference.ReferenceRows) -> None:
@@ -356,9 +428,8 @@ def note_versions(ref: reference.ReferenceRows) -> None:
               file=sys.stderr)
 
 
-def write_readme(exp: rp.Experiment, ref: reference.ReferenceRows, out: Path,
-                 argv: list[str], prof: rp.Profile, quick: bool, mine: pd.DataFrame,
-                 wall_s: float, left_out: list[dict], files: list[Path]) -> Path:
+def write_readme(plan: Plan, out: Path, argv: list[str], quick: bool, mine: pd.DataFrame,
+                 wall_s: float, files: list[Path]) -> Path:
     """``README.md``: the command, the code, the reference rows compared with, the runs and
     their wall time, the files."""
     import json
@@ -368,20 +439,22 @@ def write_readme(exp: rp.Experiment, ref: reference.ReferenceRows, out: Path,
 
     variants = ", ".join(f"{lab} ({formulation_name(f)})" for lab, f in
                          mine[["label", "formulation"]].drop_duplicates().itertuples(index=False))
-    made = ref.manifest.get("made_by", {})
-    lines = [f"# {exp.title}: {variants} against the reference rows", "", "Produced by", "",
-             "```bash", "ippbench reproduce " + " ".join(argv), "```", "",
+    made = plan.ref.manifest.get("made_by", {})
+    prof = plan.prof
+    lines = [f"# {plan.exp.title}: {variants} against the reference rows", "",
+             "Produced by", "", "```bash", "ippbench reproduce " + " ".join(argv), "```", "",
              f"- code: {json.dumps(code_version())}",
              f"- planner code: {mine['planner_code'].iloc[0]}",
              f"- profile: {'quick' if quick else 'full'}: root seeds {prof.seeds}, "
              f"{prof.n_missions} missions per seed and cell ({len(mine)} episodes of yours)",
-             f"- reference rows: {ref.folder} (made by `{made.get('command', '?')}`, code "
-             f"{json.dumps(made.get('results_code', '?'))})",
+             f"- reference rows: {plan.ref.folder} (made by `{made.get('command', '?')}`, "
+             f"run by {json.dumps(made.get('results_code', '?'))}; "
+             f"{len(plan.ref_episodes)} episodes compared)",
              f"- wall time of this invocation: {wall_s / 60:.1f} min (runs finished by an "
              "earlier invocation are reused, not re-timed)"]
-    if left_out:
+    if plan.left_out:
         lines.append("- cells left out (a feature type the planner does not fly): " +
-                     ", ".join(f"{c['mission']}/{c['protocol']}" for c in left_out))
+                     ", ".join(f"{c['mission']}/{c['protocol']}" for c in plan.left_out))
     lines += ["", "Files:", ""] + [f"- `{p.relative_to(out)}`" for p in files]
     path = out / "README.md"
     atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
