@@ -287,7 +287,12 @@ def make_plan(ns: argparse.Namespace) -> Plan:
     name = variant["planner"]
     if name not in registry.names():
         raise unknown_name_error("planner", name, registry.names())
-    cls = registry.get(name)
+    cls, entry = registry.get(name), registry.entry(name)
+    if entry.distribution is None and not ns.render_only:
+        raise IppbenchError(f"planner {name!r} is registered in this process only (by "
+                            f"{entry.source}); the table's sweeps run as `ippbench run` "
+                            "processes, which find a planner through its package's entry "
+                            "point: install the package (docs/planners.md)")
     ref = reference.load_reference(exp.name, ns.reference)
     prof = exp.profile(ns.quick)
     ref_eps, ref_steps = ref.covering(prof.seeds, prof.n_missions)

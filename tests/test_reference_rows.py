@@ -10,8 +10,8 @@ other missions and bad input are each one line with nothing written.
 
 The plugin is made importable for the sweeps' subprocesses as pip would install it
 (the package folder and a ``.dist-info`` with its entry point on ``PYTHONPATH``), and
-registered in this process as the registry would find it (the same distribution name and
-version, so both sides compute one code identity). About 30 s.
+registered in this process as the registry reads that entry point (the same distribution
+name and version, so both sides compute one code identity). About 30 s.
 """
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ import pytest
 from ippbench import reference
 from ippbench import reproduce as rp
 from ippbench.errors import IppbenchError
-from ippbench.registry import registry
+from ippbench.planners.greedy import GreedyPlanner
+from ippbench.registry import PlannerEntry, registry
 
 from cli_helpers import SMALL, assert_user_error, cli
 
@@ -39,6 +40,13 @@ pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 #: The sweeps run in this process's launcher, one job after another (no worker pool).
 LAUNCH = [*SMALL[1:], "hydra/launcher=basic"]
 PLUGIN, DIST = "bench_probe", "ippbench-bench-probe"
+LOCAL = "bench_local_only"
+
+
+class LocalPlanner(GreedyPlanner):
+    """A planner only this process knows (``register()``, no entry point)."""
+
+    name = LOCAL
 TINY = ("title: tiny\ntables: [table1]\nruns:\n"
         "  - {planner: 'coverage,greedy', formulation: prev, mission: 'continuous,discrete',"
         " protocol: static}\n"
@@ -67,8 +75,6 @@ def tiny(tmp_path_factory):
     """The tiny experiment's results, their reference rows and the installed plugin."""
     from hydra.core.config_store import ConfigStore
 
-    from ippbench import registry as registry_module
-
     store, before = ConfigStore.instance().repo, set(ConfigStore.instance().repo)
     tmp = tmp_path_factory.mktemp("reference")
     (tmp / "conf" / "experiment").mkdir(parents=True)
@@ -79,8 +85,11 @@ def tiny(tmp_path_factory):
     site = str(planner_py.parents[1])
     mp.setenv("PYTHONPATH", os.pathsep.join(filter(None, [site, os.environ.get("PYTHONPATH")])))
     mp.syspath_prepend(site)
-    registry_module._top_level_distributions.cache_clear()
-    registry.register(PLUGIN, f"{PLUGIN}.planner:BenchProbePlanner", source="a test")
+    # what the registry reads from the entry point when the package is installed before
+    # the process starts; a planner registered in this process only is another case
+    registry._entries[PLUGIN] = PlannerEntry(PLUGIN, f"{PLUGIN}.planner:BenchProbePlanner",
+                                             f"entry point of {DIST}", (DIST, "0.1.0"))
+    registry.register(LOCAL, LocalPlanner, source="register() in a test")
     out, ref = tmp / "out", tmp / "ref"
     exp = rp.load_experiment("tiny")
     for cmd in rp.sweep_commands(exp, True, (out / "results").resolve(), LAUNCH):
@@ -89,8 +98,8 @@ def tiny(tmp_path_factory):
                   "--reference", str(ref)])
     yield {"tmp": tmp, "out": out, "ref": ref, "planner_py": planner_py}
     registry._entries.pop(PLUGIN, None)
+    registry._entries.pop(LOCAL, None)
     mp.undo()
-    registry_module._top_level_distributions.cache_clear()
     for key in set(store) - before - {"hydra"}:
         del store[key]
 
@@ -253,6 +262,7 @@ def test_bad_input_is_one_line_and_writes_nothing(tiny, capsys, tmp_path):
                                 "continuous/static", only_continuous),
         (["planner=greedy", "planner.label=x", "--export-reference"], "takes no planner=",
          None),
+        ([f"planner={LOCAL}"], f"planner {LOCAL!r} is registered in this process only", None),
     ]:
         code, _, err = bench(capsys, tiny, *args, out=out, ref=where)
         assert_user_error(code, err, message)
