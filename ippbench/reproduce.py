@@ -376,7 +376,12 @@ def export_reference(exp: Experiment, episodes: pd.DataFrame, runs: list[Path],
     for f in runs:  # the code that ran the rows, as each run directory recorded it
         prov = json.loads((f.parent / "provenance.json").read_text())
         ran.append({"ippbench": prov.get("ippbench"), **(prov.get("git") or {})})
-    made_by = {"command": "ippbench reproduce " + " ".join(argv), "exported_by": code_version(),
+    exported_by = code_version()
+    if exported_by["git"].get("dirty") or any(r.get("dirty") for r in ran):
+        print("ippbench reproduce: note: the source tree that exported or ran these rows has "
+              "uncommitted changes (the manifest records it); shipped rows come from a clean "
+              "clone", file=sys.stderr)
+    made_by = {"command": "ippbench reproduce " + " ".join(argv), "exported_by": exported_by,
                "results_code": [dict(t) for t in sorted({tuple(sorted(r.items(), key=str))
                                                          for r in ran}, key=str)]}
     prof = exp.profile(quick)
