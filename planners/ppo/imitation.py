@@ -43,12 +43,11 @@ from typing import Any
 import numpy as np
 
 from ippbench.errors import IppbenchError
+from ippbench.planners.ppo.settings import TEACHERS  # noqa: F401 - the accepted teachers
 from ippbench.threads import one_blas_thread
 
 log = logging.getLogger(__name__)
 
-#: Teachers the imitation stage accepts (registered search planners).
-TEACHERS = ("mcts", "greedy")
 #: Share of teacher moves flown in iteration ``i`` is ``BETA_DECAY ** i``.
 BETA_DECAY = 0.5
 #: Logit given to invalid actions in the loss (finite, so that no NaN reaches a gradient).
@@ -121,7 +120,7 @@ def collect(cfg_dict: dict[str, Any], iteration: int, episodes: list[int],
     from ippbench.formulations import make_formulation
     from ippbench.observations import build_observation
     from ippbench.planners.ppo.network import PolicyNet
-    from ippbench.planners.ppo.train import (
+    from ippbench.planners.ppo.settings import (
         TRAINING_DISTRIBUTIONS,
         TrainConfig,
         training_formulation,
@@ -176,7 +175,7 @@ def collect_parallel(cfg, iteration: int, network, state_dict, workers: int) -> 
     (joblib); the rows come back in episode order whatever the split."""
     from joblib import Parallel, delayed
 
-    from ippbench.planners.ppo.train import config_dict
+    from ippbench.planners.ppo.settings import config_dict
 
     n = int(cfg.imitation_episodes)
     chunks = [list(range(k, min(n, k + 4))) for k in range(0, n, 4)]
@@ -229,7 +228,7 @@ def imitate(cfg, out_dir: Path, signature: dict[str, Any], evaluate, record,
     """Run (or resume) the DAgger iterations of ``cfg`` in ``out_dir/imitation``.
 
     Args:
-        cfg: The :class:`~ippbench.planners.ppo.train.TrainConfig`.
+        cfg: The :class:`~ippbench.planners.ppo.settings.TrainConfig`.
         out_dir: The training folder.
         signature: The training env's observation signature.
         evaluate: ``evaluate(path) -> {"ii": …}`` on the held-out missions, or None.
@@ -248,7 +247,7 @@ def imitate(cfg, out_dir: Path, signature: dict[str, Any], evaluate, record,
     from ippbench.planners.ppo.checkpoint import load_checkpoint, save_checkpoint
     from ippbench.planners.ppo.network import PolicyNet
     from ippbench.planners.ppo.records import copy_checkpoint
-    from ippbench.planners.ppo.train import TRAINING_DISTRIBUTIONS, config_dict
+    from ippbench.planners.ppo.settings import TRAINING_DISTRIBUTIONS, config_dict
 
     folder = out_dir / "imitation"
     folder.mkdir(parents=True, exist_ok=True)
