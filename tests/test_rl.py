@@ -155,8 +155,8 @@ def test_keep_best_exports_the_evaluation_best_policy(tmp_path, monkeypatch):
     assert data["training"]["num_timesteps"] == 256
     assert data["tensor_sha256"] == load_checkpoint(tmp_path / "best" / path.name)["tensor_sha256"]
     record = OmegaConf.to_container(OmegaConf.load(path.with_suffix(".yaml")))["training"]
-    assert record["selected"] == {"num_timesteps": 256, "ii": 0.5,
-                                  "rule": "highest held-out eval II"}
+    assert record["selected"] == {"stage": "ppo", "env_steps": 256, "num_timesteps": 256,
+                                  "ii": 0.5, "rule": "highest held-out eval II"}
     assert [e["num_timesteps"] for e in record["eval"]] == [128, 256, 384]  # ran to the end
 
 
@@ -238,7 +238,8 @@ def test_shipped_policies_record_a_config_that_rebuilds():
         cfg = config_from_record(yaml.safe_load(meta.read_text())["train_config"])
         check_config(cfg)
         assert cfg.planner == name
-        want = MIXED_DISCRETE_WEIGHT if name == "rl_ours" else 1.0
+        mixed = len(TRAINING_DISTRIBUTIONS[name][2]) > 1  # rl_ours, rl_ours_residual
+        want = MIXED_DISCRETE_WEIGHT if mixed else 1.0
         assert discrete_reward_weight(cfg) == want
     with pytest.raises(IppbenchError, match=r"retired options \{'warmstart_steps': 100\}"):
         config_from_record({"planner": "rl_ours", "warmstart_steps": 100})

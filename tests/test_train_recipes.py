@@ -16,7 +16,7 @@ from ippbench.resources import conf_dir, package_path
 
 #: Where and how a training ran, not what it trains.
 RUN_KEYS = {"out_dir", "export_dir", "resume", "progress", "torch_threads",
-            "resume_every_steps"}
+            "resume_every_steps", "imitation_workers"}
 
 
 def composed(recipe: str) -> dict:
@@ -26,7 +26,7 @@ def composed(recipe: str) -> dict:
     return dataclasses.asdict(OmegaConf.to_object(cfg))
 
 
-@pytest.mark.parametrize("name", ["rl_ours", "rl_base_c", "rl_base_d"])
+@pytest.mark.parametrize("name", ["rl_ours", "rl_base_c", "rl_base_d", "rl_ours_residual"])
 def test_recipe_reproduces_the_shipped_training_config(name):
     shipped = yaml.safe_load((package_path("ippbench.planners") / "checkpoints" / f"{name}.yaml")
                              .read_text())["train_config"]

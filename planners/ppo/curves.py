@@ -43,9 +43,9 @@ def plot_training_curve(run_yaml: Path, out: Path | None = None) -> Path:
         if key == "ii" or (len(per_feature) > 1 and key in per_feature):
             ys = [float("nan") if e.get(key) is None else float(e[key]) for e in evals]
             ax.plot(steps, ys, style, ms=3, label=label)
-    ppo = [x for x, e in zip(steps, evals, strict=True) if e.get("stage", "ppo") == "ppo"]
-    if len(ppo) < len(steps) and ppo:  # an imitation stage came first
-        ax.axvspan(min(steps), min(ppo), color="0.92", label="imitation (DAgger)")
+    imitation = [x for x, e in zip(steps, evals, strict=True) if e.get("stage") == "imitation"]
+    if imitation:  # the env steps the imitation stage flew (its rows)
+        ax.axvspan(0, max(imitation), color="0.92", label="imitation (DAgger)")
     chosen = training.get("selected")
     if chosen:
         at = chosen.get("env_steps", chosen["num_timesteps"])
