@@ -46,7 +46,7 @@ def test_hydra_apps_list_only_their_own_groups(capsys):
     assert "n_missions: 100" in out  # the composed config
     _, out, _ = cli(capsys, "train", "--help")
     groups = out.split("config groups (GROUP=OPTION):")[1].split("\n\n")[0]
-    assert groups.strip() == "recipe: rl_base_c, rl_base_d, rl_ours"
+    assert groups.strip() == "recipe: rl_base_c, rl_base_d, rl_ours, rl_ours_residual"
     assert "total_timesteps:" in out
 
 
