@@ -106,7 +106,8 @@ def test_installed_commands_run_from_an_empty_directory(installed):
     res = _run([ippbench, "planners"], empty, env)
     assert res.returncode == 0, res.stderr
     names = [line.split()[0] for line in res.stdout.splitlines()[1:]]
-    assert names == ["cmaes", "coverage", "greedy", "mcts", "rl_base_c", "rl_base_d", "rl_ours"]
+    assert names == ["cmaes", "coverage", "greedy", "mcts", "rl_base_c", "rl_base_d", "rl_ours",
+                     "rl_ours_residual"]
 
     res = _run([ippbench, "run", "n_missions=2", "progress=false"], empty, env)
     assert res.returncode == 0, res.stderr

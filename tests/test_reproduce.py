@@ -33,14 +33,16 @@ def test_shipped_experiments_name_runnable_jobs(name):
         load_protocol_config(job["protocol"])
         assert mission.feature in cls.feature_types, job
         if cls.needs_checkpoint:  # a learned policy serves its own formulation only
-            assert job["formulation"] == ("ours" if job["planner"] == "rl_ours" else "prev")
+            assert job["formulation"] == (next(iter(cls.formulations)))
+            assert len(cls.formulations) == 1
 
 
 def test_table1_jobs_are_the_papers_cells():
-    """4 search planners x 2 features x 2 protocols + rl_ours (4 cells) + the baselines
-    on their own feature (2 cells each) = 16 + 4 + 4 = 24 jobs per seed."""
+    """4 search planners x 2 features x 2 protocols + rl_ours and rl_ours_residual (4 cells
+    each) + the baselines on their own feature (2 cells each) = 16 + 8 + 4 = 28 jobs per
+    seed."""
     jobs = rp.jobs(rp.load_experiment("table1"))
-    assert len(jobs) == 24
+    assert len(jobs) == 28
     assert {(j["planner"], j["formulation"]) for j in jobs if j["planner"] == "greedy"} == \
         {("greedy", "prev")}
 
