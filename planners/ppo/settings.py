@@ -43,7 +43,8 @@ EVAL_SEED_OFFSET = 10_000
 class TrainConfig:
     """Every knob of a training run (also the schema of ``conf/train/train.yaml``)."""
 
-    planner: str = "rl_ours"  # rl_ours | rl_base_c | rl_base_d: fixes formulation + missions
+    planner: str = "rl_ours"  # rl_ours | rl_base_c | rl_base_d | rl_ours_residual: fixes
+    # the formulation and the training missions
     total_timesteps: int = 200_000  # env steps in total (a resumed run counts earlier ones)
     n_envs: int = 8  # parallel envs in one DummyVecEnv (SubprocVecEnv is slower on 2 cores)
     n_steps: int = 128  # rollout length per env and PPO iteration
@@ -58,10 +59,9 @@ class TrainConfig:
     max_grad_norm: float = 0.5  # gradient clipping
     obs_size: int = 16  # observation grid side (the 32×32 map is average-pooled to it)
     pose_channel: bool = True  # add a one-hot UAV-position channel to the grid
-    # residual policy over the greedy teacher: the observation gains every action's one-step
-    # score and the logits start as a multiple of it (ippbench.planners.ppo.network), so
-    # PPO starts from greedy's moves and learns a correction (a plain policy stays below
-    # greedy on discrete missions: docs/training.md)
+    # residual policy over the greedy teacher (rl_ours_residual only, a named variant): the
+    # observation gains every action's one-step score and the logits start as a multiple
+    # of it (ippbench.planners.ppo.network), so PPO starts from greedy's moves
     teacher_scores: bool = False
     reward_scale: float | None = None  # None: 10 / n_cells (ippbench.gym_env)
     discrete_reward_weight: float | None = None  # extra factor on discrete missions' rewards;
@@ -73,8 +73,8 @@ class TrainConfig:
     vector_features: int = 64  # linear layer over the state vector
     head_units: list[int] = field(default_factory=lambda: [64])  # policy / value MLP heads
     # MLP head activation: relu | tanh. The IMPALA features are non-negative with a large
-    # common offset, so tanh heads start saturated; the shipped rl_ours nevertheless uses
-    # tanh (its recipe says so), the baselines relu
+    # common offset, so tanh heads start saturated; rl_ours_residual nevertheless uses tanh
+    # (its recipe says so), the pure policies relu
     activation: str = "relu"
     beta: float = 1.0  # prev-C confidence factor (formulation prev only)
     undecided_margin: float = 0.05  # prev-D undecided band (formulation prev only)
