@@ -43,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from ippbench.errors import IppbenchError
-from ippbench.planners.ppo.settings import TEACHERS  # noqa: F401 - the accepted teachers
+from ippbench.planners.ppo.settings import network_of
 from ippbench.threads import one_blas_thread
 
 log = logging.getLogger(__name__)
@@ -211,16 +211,6 @@ def fit(net, data: Batch, cfg, generator) -> dict[str, float]:
             correct += float((logits.argmax(1) == label[idx]).sum())
     net.eval()
     return {"loss": loss_sum / n, "train_agreement": correct / n}
-
-
-def network_of(cfg, signature: dict[str, Any]) -> dict[str, Any]:
-    """The :func:`~ippbench.planners.ppo.network.network_config` of ``cfg`` for
-    ``signature``."""
-    from ippbench.planners.ppo.network import network_config
-
-    return network_config(len(signature["channels"]), int(signature["obs_size"]),
-                          signature["vector_dim"], signature["n_actions"], cfg.cnn_channels,
-                          cfg.cnn_features, cfg.vector_features, cfg.head_units, cfg.activation)
 
 
 def imitate(cfg, out_dir: Path, signature: dict[str, Any], evaluate, record,

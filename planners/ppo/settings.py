@@ -223,3 +223,14 @@ def training_sampler(planner: str, root_seed: int) -> MissionSampler:
     if planner not in TRAINING_DISTRIBUTIONS:
         raise unknown_name_error("trainable planner", planner, TRAINING_DISTRIBUTIONS)
     return MissionSampler.from_names(TRAINING_DISTRIBUTIONS[planner][1], root_seed)
+
+
+def network_of(cfg: TrainConfig, signature: dict[str, Any]) -> dict[str, Any]:
+    """The :func:`~ippbench.planners.ppo.network.network_config` of ``cfg``'s network for
+    observation ``signature`` (with the teacher-score input where the signature has it)."""
+    from ippbench.planners.ppo.network import network_config
+
+    return network_config(len(signature["channels"]), int(signature["obs_size"]),
+                          signature["vector_dim"], signature["n_actions"], cfg.cnn_channels,
+                          cfg.cnn_features, cfg.vector_features, cfg.head_units, cfg.activation,
+                          teacher_scores=bool(signature.get("teacher_scores")))

@@ -88,6 +88,7 @@ from ippbench.planners.ppo.settings import (  # noqa: F401 - re-exported
     config_dict,
     config_from_record,
     discrete_reward_weight,
+    network_of,
     training_formulation,
     training_sampler,
 )
@@ -133,16 +134,12 @@ def preserved_global_rng():
 def export_policy(model, cfg: TrainConfig, path: Path, training: dict[str, Any]) -> Path:
     """Write the actor of ``model`` as an ``ippbench-policy-v1`` checkpoint."""
     from ippbench.planners.ppo.checkpoint import save_checkpoint
-    from ippbench.planners.ppo.network import actor_state_dict, network_config
+    from ippbench.planners.ppo.network import actor_state_dict
 
     sig = model.get_env().get_attr("signature", indices=[0])[0]
-    net = network_config(len(sig["channels"]), int(sig["obs_size"]), sig["vector_dim"],
-                         sig["n_actions"], cfg.cnn_channels, cfg.cnn_features,
-                         cfg.vector_features, cfg.head_units, cfg.activation,
-                         teacher_scores=bool(sig.get("teacher_scores")))
     return save_checkpoint(path, planner=cfg.planner,
                            feature_types=TRAINING_DISTRIBUTIONS[cfg.planner][2],
-                           observation_signature=sig, network=net,
+                           observation_signature=sig, network=network_of(cfg, sig),
                            state_dict=actor_state_dict(model.policy), train_config=config_dict(cfg),
                            training=training)
 
