@@ -129,9 +129,22 @@ class Formulation:
         pos = np.asarray(position_m, float) / self.spec.grid.side_m
         return np.array([pos[0], pos[1], budget_left_s / self.spec.budget_s, *extra])
 
-    def _grid(self, *channels: np.ndarray) -> np.ndarray:
+    def _grid(self, *channels: np.ndarray, nothing_to_learn: tuple[int, ...] = ()) -> np.ndarray:
+        """The channels (each ``(n,)``) stacked as ``(C, G, G)``.
+
+        The channels indexed by ``nothing_to_learn`` (uncertainty, interest) are 0 on the
+        mission's no-data cells (:attr:`~ippbench.mission.MissionSpec.observable`): no sensor
+        measures there and the reward ignores them, so the state says there is nothing left
+        to learn there. Left at the prior's values, a no-data region (62 % of
+        ``soil_meuse``) looks like the most uncertain part of the map to a policy, which
+        was only ever trained on fully observable fields.
+        """
         g = self.spec.grid.size
-        return np.stack([np.asarray(c, float).reshape(g, g) for c in channels])
+        grid = np.stack([np.asarray(c, float).reshape(g, g) for c in channels])
+        observable = getattr(self.spec, "observable", None)
+        if observable is not None and nothing_to_learn:
+            grid[list(nothing_to_learn)] *= np.asarray(observable, float).reshape(g, g)
+        return grid
 
 
 class OursFormulation(Formulation):
@@ -187,7 +200,8 @@ class OursFormulation(Formulation):
 
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
         self.check_belief(belief)
-        grid = self._grid(belief.interest_probability(), belief.uncertainty(self.state_measure))
+        grid = self._grid(belief.interest_probability(), belief.uncertainty(self.state_measure),
+                          nothing_to_learn=(0, 1))
         return PlanningState(grid, self._vector(position_m, budget_left_s, self.hyper_vector()))
 
 
@@ -231,9 +245,11 @@ class PrevFormulation(Formulation):
     def state(self, belief, position_m: np.ndarray, budget_left_s: float) -> PlanningState:
         self.check_belief(belief)
         if self.spec.feature == "continuous":
-            grid = self._grid(belief.mean, belief.variance)
+            grid = self._grid(belief.mean, belief.variance, nothing_to_learn=(1,))
         else:
-            grid = self._grid(*belief.probs.T, belief.uncertainty("entropy"))
+            k = self.spec.n_classes
+            grid = self._grid(*belief.probs.T, belief.uncertainty("entropy"),
+                              nothing_to_learn=(k,))
         return PlanningState(grid, self._vector(position_m, budget_left_s, ()))
 
 

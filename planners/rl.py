@@ -106,7 +106,8 @@ def teacher_formulation(meta: dict[str, Any], spec: MissionSpec, run_formulation
 class RLPlanner(Planner):
     """Base of the PPO planners; subclasses set the name and capabilities."""
 
-    version = 1
+    # 2: the state shows no-data cells as having nothing left to learn (formulations._grid)
+    version = 2
     stochastic = False
     needs_checkpoint = True
     extras = ("rl",)  # torch for the policy network
@@ -224,7 +225,7 @@ class RLOursPlanner(RLPlanner):
     """The pure policy on the unified state (formulation ``ours``), both feature types."""
 
     name = "rl_ours"
-    version = 3
+    version = 4
     feature_types = frozenset({"continuous", "discrete"})
     formulations = frozenset({"ours"})
 
@@ -234,7 +235,7 @@ class RLOursResidualPlanner(RLPlanner):
     that searches one step at inference; not the paper's method)."""
 
     name = "rl_ours_residual"
-    version = 1
+    version = 2
     residual = True
     feature_types = frozenset({"continuous", "discrete"})
     formulations = frozenset({"ours"})

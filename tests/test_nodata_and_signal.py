@@ -61,6 +61,36 @@ def test_no_data_half_is_never_measured_nor_rewarded(feature):
 
 
 @pytest.mark.parametrize("feature", ["continuous", "discrete"])
+@pytest.mark.parametrize("name", ["ours", "prev"])
+def test_policy_state_shows_nothing_to_learn_on_no_data(feature, name):
+    """A policy's state: uncertainty (and, under ours, interest) 0 on no-data cells, the
+    belief's own values elsewhere; on a fully observable mission, the belief's values."""
+    mission = half_masked(feature)
+    observable = mission.spec.observable
+    mission.reset(seed=3)
+    belief = mission.belief
+    g = mission.spec.grid.size
+    if name == "ours":
+        raw = [belief.interest_probability(),
+               belief.uncertainty("variance" if feature == "continuous" else "entropy")]
+        zeroed = [0, 1]
+    elif feature == "continuous":
+        raw, zeroed = [belief.mean, belief.variance], [1]
+    else:
+        raw = [*belief.probs.T, belief.uncertainty("entropy")]
+        zeroed = [len(raw) - 1]
+    assert np.all(raw[zeroed[-1]][~observable] > 0)  # the prior's uncertainty is there
+    pos = np.zeros(2)  # the pose enters the vector only
+    masked = make_formulation(name, mission.spec).state(belief, pos, 100.0).grid
+    full_spec = replace(mission.spec, observable=None)
+    full = make_formulation(name, full_spec).state(belief, pos, 100.0).grid
+    for c, channel in enumerate(raw):
+        np.testing.assert_array_equal(full[c], channel.reshape(g, g))
+        want = np.where(observable, channel, 0.0) if c in zeroed else channel
+        np.testing.assert_array_equal(masked[c], want.reshape(g, g))
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
 def test_a_move_over_no_data_only_measures_nothing_and_is_worth_nothing(feature):
     mission = half_masked(feature)
     g, lat = mission.spec.grid.size, mission.spec.lattice
