@@ -211,16 +211,23 @@ class CMAESPlanner(Planner):
         cache: dict[bytes, float] = {}
         best_v = float(self.scored_values(ctx, decoded, cache)[0])
         side = self.spec.grid.side_m
+        # cma's box bounds are its coordinate-wise transformation from the sampled genotype
+        # to the phenotype; cma applies it to one solution at a time in Python, which cost
+        # about a tenth of plan(). cma runs on genotypes here and the same transformation
+        # maps the whole population at once (same samples, same phenotypes, same actions).
+        bounds = cma.transformations.BoxConstraintsLinQuadTransformation([[0.0, side]])
+        x0 = bounds.inverse(init.ravel())
         opts = {"popsize": int(self.params.popsize), "maxiter": int(self.params.max_iter),
-                "bounds": [0.0, side], "seed": np.nan, "verbose": -9, "verb_log": 0,
+                "seed": np.nan, "verbose": -9, "verb_log": 0,
                 "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6,
                 "randn": lambda lam, n: self.rng.standard_normal((lam, n))}
         saved = np.random.get_state()  # noqa: NPY002 - guard: cma must not leave a trace
         try:
-            es = cma.CMAEvolutionStrategy(init.ravel(), float(self.params.sigma0_m), opts)
+            es = cma.CMAEvolutionStrategy(x0, float(self.params.sigma0_m), opts)
             while not es.stop():
                 xs = es.ask()
-                decoded, first = self.decode(ctx, np.reshape(xs, (len(xs), -1, 2)))
+                phenotypes = box_transform(np.array(xs), 0.0, side)
+                decoded, first = self.decode(ctx, phenotypes.reshape(len(xs), -1, 2))
                 values = self.scored_values(ctx, decoded, cache)
                 es.tell(xs, (-values).tolist())
                 i = int(np.argmax(values))
@@ -230,3 +237,40 @@ class CMAESPlanner(Planner):
             np.random.set_state(saved)  # noqa: NPY002
         self.last_path_m, self.last_value = best_x, best_v  # for inspection and tests
         return best_a
+
+
+def box_transform(genotypes: np.ndarray, lb: float, ub: float) -> np.ndarray:
+    """cma's box-constraint transformation (``BoxConstraintsLinQuadTransformation``, the one
+    its ``bounds`` option applies) of a whole population at once.
+
+    The identity inside ``[lb + a, ub - a]``, quadratic in the margins of width ``a`` and
+    periodic (mirrored) outside, so every phenotype lies in ``[lb, ub]``. The same
+    operations in the same order as cma's per-solution code, so the values are equal bit
+    for bit (tested against cma).
+
+    Args:
+        genotypes: Shape ``(λ, N)``.
+        lb, ub: The bounds of every coordinate (metres here), ``lb < ub``.
+
+    Returns:
+        The phenotypes, a new array of shape ``(λ, N)``.
+    """
+    from cma.transformations import linquad_margin_width
+
+    y = np.array(genotypes, dtype=float)
+    al = min((ub - lb) / 2, linquad_margin_width(lb))
+    au = min((ub - lb) / 2, linquad_margin_width(ub))
+    far = (y < lb - 2 * al - (ub - lb) / 2.0) | (y > ub + 2 * au + (ub - lb) / 2.0)
+    if far.any():  # shift by whole periods into the invertible domain
+        r = 2 * (ub - lb + al + au)
+        s = lb - 2 * al - (ub - lb) / 2.0
+        y[far] -= r * ((y[far] - s) // r)
+    idx = y > ub + au  # mirror at the margins
+    y[idx] -= 2 * (y[idx] - ub - au)
+    idx = y < lb - al
+    y[idx] += 2 * (lb - al - y[idx])
+    idx = y < lb + al  # the quadratic margins
+    y[idx] = lb + (y[idx] - (lb - al)) ** 2 / 4 / al
+    idx = y > ub - au
+    y[idx] = ub - (y[idx] - (ub + au)) ** 2 / 4 / au
+    return y

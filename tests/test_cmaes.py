@@ -148,3 +148,26 @@ def test_scored_values_runs_the_look_ahead_once_per_distinct_path(monkeypatch):
     assert scored == [len({row.tobytes() for row in batch})]
     planner.scored_values(ctx, decoded[[3, 2]], cache)  # all seen: no look-ahead at all
     assert scored == [4]
+
+
+@pytest.mark.parametrize("side", [160.0, 100.0, 0.5])
+def test_population_box_transform_equals_cmas_own_bit_for_bit(side):
+    """The planner maps the whole population with cma's box transformation at once; every
+    value equals cma's per-solution result, inside, in the margins and far outside."""
+    import cma
+
+    from planners.cmaes import box_transform
+
+    rng = np.random.default_rng(0)
+    genotypes = rng.normal(side / 2, side * 3, size=(400, 8))
+    genotypes[0] = [0.0, side, side / 2, -1e-300, side + 1e-12, -10 * side, 10 * side,
+                    side / 40]
+    cma_tf = cma.transformations.BoxConstraintsLinQuadTransformation([[0.0, side]])
+    want = np.array([cma_tf(g.copy()) for g in genotypes])
+    got = box_transform(genotypes, 0.0, side)
+    np.testing.assert_array_equal(got, want)
+    assert got.min() >= 0.0 and got.max() <= side
+    # the start: the inverse of a point in the bounds maps back onto it
+    start = rng.uniform(0.0, side, size=8)
+    np.testing.assert_allclose(box_transform(np.array([cma_tf.inverse(start)]), 0.0, side)[0],
+                               start, rtol=0, atol=1e-9 * side)
