@@ -246,6 +246,15 @@ class PlanningContext:
         return self.sensor.lattice_sites(self.spec.lattice, self.spec.actions, (int(i), int(j)),
                                          int(action), carry)
 
+    def sites_of(self, actions, origin: tuple[int, int] | np.ndarray | None = None,
+                 carry_m: float | None = None) -> list[Sites]:
+        """:meth:`sites` of every action in ``actions`` (indices), in order, from one origin
+        at one carry, computed together (``Sensor.lattice_moves_sites``)."""
+        i, j = self.position if origin is None else origin
+        carry = self.carry_m if carry_m is None else carry_m
+        return self.sensor.lattice_moves_sites(self.spec.lattice, self.spec.actions,
+                                               (int(i), int(j)), actions, carry)
+
     def carry_after(self, action, carry_m: float | None = None):
         """The carry after flying ``action`` (an index, or an array of them) with
         ``carry_m`` (default: :attr:`carry_m`)."""

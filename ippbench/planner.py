@@ -130,7 +130,7 @@ def one_step_batch(ctx: PlanningContext, actions: np.ndarray, origin=None,
     """The sites of each action in ``actions`` as a batch of one-segment paths (one path per
     action, in order), for ``simulate_paths``; ``origin`` and ``carry_m`` as in
     :func:`one_step_scores`."""
-    sites = [ctx.sites(int(a), origin, carry_m) for a in actions]
+    sites = ctx.sites_of(actions, origin, carry_m)
     path = np.repeat(np.arange(len(sites)), [len(s) for s in sites])
     return PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64), len(sites), 1)
 

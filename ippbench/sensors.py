@@ -228,6 +228,36 @@ class Sensor:
                 self._moves[key] = hit
         return hit
 
+    def lattice_moves_sites(self, lattice, actions, ij: tuple[int, int], moves,
+                            carry_m: float = 0.0) -> list[Sites]:
+        """:meth:`lattice_sites` of several moves (action indices ``moves``) from one point
+        ``ij`` at one carry, in order.
+
+        A look-ahead scores every valid move from a point at the carry it reached there,
+        which is rarely 0 and rarely seen before, so the moves not yet known are computed
+        in one :meth:`segments_sites` call instead of one :meth:`sites` call each (the same
+        values: both follow the capture rule term by term).
+        """
+        carry = round(float(carry_m), 9)
+        out = [self._moves.get((ij[0], ij[1], int(a), carry)) for a in moves]
+        missing = [k for k, hit in enumerate(out) if hit is None]
+        if len(missing) > 1 and carry != 0.0:
+            acts = np.asarray(moves, np.int64)[missing]
+            start = np.array(ij)
+            to_m = lattice.position_m(start + actions.moves[acts])
+            sites, seg = self.segments_sites(np.broadcast_to(lattice.position_m(start),
+                                                             to_m.shape),
+                                             to_m, np.full(len(acts), carry))
+            table = _SegmentTable(sites, seg, len(acts))
+            for s, (k, a) in enumerate(zip(missing, acts, strict=True)):
+                out[k] = table.segment(s)
+                if len(self._moves) < 262144:
+                    self._moves[(ij[0], ij[1], int(a), carry)] = out[k]
+        else:
+            for k in missing:
+                out[k] = self.lattice_sites(lattice, actions, ij, int(moves[k]), carry)
+        return out
+
     def geometry(self) -> tuple:
         """Everything :meth:`sites` depends on (the key of the shared lattice tables)."""
         g = self.grid

@@ -250,7 +250,7 @@ class MCTSPlanner(Planner):
                 r = self._one_step_rewards(ctx, node)
                 views = [None] * len(node.valid)
             else:
-                sites = [ctx.sites(int(a), node.position, node.carry_m) for a in node.valid]
+                sites = ctx.sites_of(node.valid, node.position, node.carry_m)
                 views = node.view.simulate_many(sites)
                 r = self.formulation.rewards(node.view, views)
             value = self._value(r, node.valid, node.budget_left_s)

@@ -326,6 +326,37 @@ def test_lattice_sites_equal_sites_of_the_move(make):
             np.testing.assert_array_equal(got.noise_var, want.noise_var)
 
 
+@pytest.mark.parametrize("make", [
+    lambda obs: PointSensor(Grid(50.0, 32), "continuous", spacing_m=1.25, noise_std=0.05,
+                            observable=obs),
+    lambda obs: CameraSensor(Grid(50.0, 32), "discrete", spacing_m=5.0, altitude_m=10.0,
+                             fov_deg=60.0, noise_std=0.1, flip_prob=None, n_classes=3,
+                             observable=obs),
+])
+@pytest.mark.parametrize("masked", [False, True])
+def test_moves_from_one_point_together_equal_sites_of_each_move(make, masked):
+    """lattice_moves_sites (every move from a point at one carry, batched) gives what
+    lattice_sites (sites() of the move, or the carry-0 table) gives for each move, at
+    carries 0 and not, with and without no-data cells,
+    before and after its cache holds them."""
+    from ippbench.geometry import ActionSet, Lattice
+
+    obs = (np.arange(32 * 32) % 32 >= 10) if masked else None
+    lattice, actions = Lattice(50.0, 5.0), ActionSet(2.0)
+    moves = np.arange(actions.n_actions)
+    for carry in (0.0, 0.3, 1.0, 4.0 / 3.0):
+        sensor, reference = make(obs), make(obs)
+        for i, j in [(0, 0), (3, 7), (9, 9), (5, 0)]:
+            valid = moves[lattice.contains(np.array([i, j]) + actions.moves)]
+            for _ in range(2):  # computed, then from the cache
+                got = sensor.lattice_moves_sites(lattice, actions, (i, j), valid, carry)
+                assert len(got) == len(valid)
+                for a, g in zip(valid, got, strict=True):
+                    want = reference.lattice_sites(lattice, actions, (i, j), int(a), carry)
+                    for name in ("cells", "xy", "frac", "noise_var"):
+                        np.testing.assert_array_equal(getattr(g, name), getattr(want, name))
+
+
 def test_point_sensor_refuses_discrete():
     with pytest.raises(IppbenchError, match="camera"):
         PointSensor(Grid(20.0, 10), "discrete", spacing_m=2.0, noise_std=0.1)
