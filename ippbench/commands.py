@@ -247,19 +247,22 @@ def list_planners() -> str:
     gets a line saying why, so one broken plugin shows up without hiding the others)."""
     from ippbench.registry import registry
 
-    lines = [f"{'name':<12} {'id':<14} {'features':<22} {'stochastic':<10} {'checkpoint':<10} "
-             f"{'extras':<12} source"]
+    header = ("name", "id", "features", "stochastic", "checkpoint", "extras", "source")
+    rows, broken = [], []
     for name in registry.names():
         entry = registry.entry(name)
         try:
             cls = registry.get(name)
         except IppbenchError as exc:
-            lines.append(f"{name:<12} (cannot load: {exc})")
+            broken.append(f"{name} (cannot load: {exc})")
             continue
-        lines.append(f"{name:<12} {name + '-v' + str(cls.version):<14} "
-                     f"{'/'.join(sorted(cls.feature_types)):<22} {cls.stochastic!s:<10} "
-                     f"{cls.needs_checkpoint!s:<10} "
-                     f"{extras_status(tuple(getattr(cls, 'extras', ()))):<12} {entry.source}")
+        rows.append((name, f"{name}-v{cls.version}", "/".join(sorted(cls.feature_types)),
+                     str(cls.stochastic), str(cls.needs_checkpoint),
+                     extras_status(tuple(getattr(cls, "extras", ()))), entry.source))
+    # columns as wide as their longest entry, so a long plugin name keeps them aligned
+    widths = [max(len(r[i]) for r in [header, *rows]) for i in range(len(header) - 1)]
+    lines = [" ".join([*(f"{v:<{w}}" for v, w in zip(r, widths, strict=False)), r[-1]])
+             for r in [header, *rows]] + broken
     if any("missing" in line for line in lines[1:]):
         lines.append("a planner whose extras are missing needs them installed first, e.g. "
                      "pip install 'ippbench[rl]'")

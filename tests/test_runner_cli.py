@@ -180,6 +180,16 @@ def test_version_and_planners(capsys):
     code, out, _ = cli(capsys, "planners")
     assert code == 0
     assert "greedy" in out and "coverage" in out
+    # columns stay aligned past a long name (rl_ours_residual): every row's id, and its
+    # source, start where the header's do
+    lines = out.splitlines()
+    header = lines[0]
+    rows = [line for line in lines[1:] if "entry point" in line]
+    assert any(len(line.split()[0]) > 12 for line in rows)
+    for line in rows:
+        name, pid = line.split()[:2]
+        assert line.index(pid, len(name)) == header.index(" id ") + 1, line
+        assert line.index("entry point") == header.index("source"), line
 
 
 def test_broken_plugin_does_not_break_other_planners(capsys, tmp_path, monkeypatch):
