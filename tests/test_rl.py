@@ -640,3 +640,42 @@ def test_residual_policy_sees_the_teacher_scores_it_was_trained_with(feature):
         assert planner._teacher.normalise == "prior"
         logp[name] = planner.action_log_probs(ctx)
     np.testing.assert_array_equal(logp["step"], logp["prior"])
+
+
+def _module_call_reference(net, grid, vector, scores=None):
+    """The network of docs/training.md composed with ordinary module calls (``module(x)``),
+    the reference for PolicyNet's direct ``forward`` calls."""
+    x = grid
+    for stack in net.encoder.cnn:
+        x = stack.pool(stack.conv(x))
+        for block in (stack.res0, stack.res1):
+            x = x + block.conv1(torch.relu(block.conv0(torch.relu(x))))
+    x = torch.relu(x).flatten(1)
+    f = torch.cat([torch.relu(net.encoder.cnn_head(x)),
+                   torch.relu(net.encoder.vec_head(vector))], 1)
+    if scores is None:
+        return net.action_net(net.pi(f))
+    f = torch.cat([f, scores], 1)
+    return net.action_net(torch.cat([net.pi(f), scores], 1))
+
+
+@pytest.mark.parametrize("name", ["rl_ours", "rl_ours_residual", "rl_base_c", "rl_base_d"])
+def test_policy_forward_equals_the_network_composed_with_module_calls(name):
+    """PolicyNet's layers call each other's forward directly (less per-call overhead);
+    every shipped policy gives the logits of the same network composed with module calls,
+    bit for bit."""
+    from ippbench.planners.ppo.checkpoint import build_policy, load_checkpoint
+
+    net = build_policy(load_checkpoint(shipped_checkpoint(name)))
+    c = net.config
+    gen = torch.Generator().manual_seed(0)
+    for batch in (1, 7):
+        grid = torch.rand(batch, c["in_channels"], c["obs_size"], c["obs_size"],
+                          generator=gen) * 2
+        vector = torch.rand(batch, c["vector_dim"], generator=gen)
+        scores = torch.rand(batch, c["n_actions"], generator=gen) if net.n_scores else None
+        args = (grid, vector) if scores is None else (grid, vector, scores)
+        with torch.inference_mode():
+            got, want = net(*args), _module_call_reference(net, grid, vector, scores)
+        assert got.shape == (batch, c["n_actions"])
+        assert torch.equal(got, want)

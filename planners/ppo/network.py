@@ -53,6 +53,19 @@ def network_config(in_channels: int, obs_size: int, vector_dim: int, n_actions: 
             "activation": activation} | ({"teacher_scores": True} if teacher_scores else {})
 
 
+# Module calls: the network's layers call each other's ``forward`` directly, not through
+# ``module(x)``. A module call checks for hooks and wraps the call (several microseconds);
+# over the ~35 tiny layers of a batch-1 inference that was a third of plan() (1.2 -> 0.75 ms
+# per forward pass measured, same logits bit for bit). Nothing here registers hooks.
+
+
+def _sequential(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """``layers(x)`` without the module calls (see the comment above)."""
+    for layer in layers:
+        x = layer.forward(x)
+    return x
+
+
 class ResidualBlock(nn.Module):
     """``x + conv(relu(conv(relu(x))))`` with 3×3 convolutions keeping the channel count."""
 
@@ -62,7 +75,8 @@ class ResidualBlock(nn.Module):
         self.conv1 = nn.Conv2d(channels, channels, 3, padding=1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x + self.conv1(torch.relu(self.conv0(torch.relu(x))))
+        # .forward, not the module call (see the comment above _sequential)
+        return x + self.conv1.forward(torch.relu(self.conv0.forward(torch.relu(x))))
 
 
 class ImpalaStack(nn.Module):
@@ -76,7 +90,7 @@ class ImpalaStack(nn.Module):
         self.res1 = ResidualBlock(out_channels)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.res1(self.res0(self.pool(self.conv(x))))
+        return self.res1.forward(self.res0.forward(self.pool.forward(self.conv.forward(x))))
 
 
 class IPPEncoder(nn.Module):
@@ -95,8 +109,12 @@ class IPPEncoder(nn.Module):
         self.features_dim = cnn_features + vector_features
 
     def forward(self, grid: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
-        x = torch.relu(self.cnn(grid)).flatten(1)
-        return torch.cat([torch.relu(self.cnn_head(x)), torch.relu(self.vec_head(vector))], 1)
+        x = grid
+        for stack in self.cnn:
+            x = stack.forward(x)
+        x = torch.relu(x).flatten(1)
+        return torch.cat([torch.relu(self.cnn_head.forward(x)),
+                          torch.relu(self.vec_head.forward(vector))], 1)
 
 
 class IPPFeaturesExtractor(BaseFeaturesExtractor):
@@ -177,11 +195,11 @@ class PolicyNet(nn.Module):
 
     def forward(self, grid: torch.Tensor, vector: torch.Tensor,
                 scores: torch.Tensor | None = None) -> torch.Tensor:
-        f = self.encoder(grid, vector)
+        f = self.encoder.forward(grid, vector)
         if not self.n_scores:
-            return self.action_net(self.pi(f))
+            return self.action_net.forward(_sequential(self.pi, f))
         f = torch.cat([f, scores], 1)
-        return self.action_net(torch.cat([self.pi(f), scores], 1))
+        return self.action_net.forward(torch.cat([_sequential(self.pi, f), scores], 1))
 
 
 def actor_state_dict(sb3_policy) -> dict[str, torch.Tensor]:
