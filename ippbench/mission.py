@@ -60,6 +60,8 @@ class MissionSpec:
             cell. No-data cells of a raster are out of the mission: the sensor measures
             nothing there and no formulation rewards them (known before flight, as a survey
             area's outline is), besides never being scored.
+        action_costs_s, move_lengths_m: Every action's flight time (s) and segment length
+            (m), shape ``(A,)``, read-only; ``cheapest_move_s`` their smallest cost. Derived.
     """
 
     feature: str
@@ -83,6 +85,8 @@ class MissionSpec:
     terrain: str = ""
     observable: np.ndarray | None = field(default=None, repr=False, compare=False)
     action_costs_s: np.ndarray = field(init=False, repr=False, compare=False)
+    move_lengths_m: np.ndarray = field(init=False, repr=False, compare=False)
+    cheapest_move_s: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.feature not in FEATURES:
@@ -116,18 +120,17 @@ class MissionSpec:
                                     f"got {obs.shape}")
             obs.flags.writeable = False
             object.__setattr__(self, "observable", obs)
+        # per-action tables, fixed for the mission (look-aheads read them per simulated move)
         costs = move_costs(self.lattice, self.actions, self.kinematics)
-        costs.flags.writeable = False
-        object.__setattr__(self, "action_costs_s", costs)
+        lengths = np.hypot(*self.actions.moves.T) * self.lattice.spacing_m
+        for name, table in (("action_costs_s", costs), ("move_lengths_m", lengths)):
+            table.flags.writeable = False
+            object.__setattr__(self, name, table)
+        object.__setattr__(self, "cheapest_move_s", float(costs.min()))
 
     @property
     def n_actions(self) -> int:
         return self.actions.n_actions
-
-    @property
-    def move_lengths_m(self) -> np.ndarray:
-        """Length of every action's segment in metres, shape ``(A,)``."""
-        return np.hypot(*self.actions.moves.T) * self.lattice.spacing_m
 
     @property
     def f_th_encoded(self) -> float:
@@ -172,7 +175,7 @@ class MissionSpec:
         """``valid_mask(ij, budget_left_s).any()`` for every ``ij``: a one-step move, the
         cheapest there is, stays on a lattice of two or more points a side from anywhere on
         it, so only the budget decides, not the position."""
-        return self.lattice.n >= 2 and bool(self.fits_budget(self.action_costs_s.min(),
+        return self.lattice.n >= 2 and bool(self.fits_budget(self.cheapest_move_s,
                                                              budget_left_s))
 
     def make_sensor(self) -> Sensor:

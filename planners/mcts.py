@@ -102,7 +102,7 @@ class Node:
     view: object
     position: np.ndarray
     budget_left_s: float
-    valid: np.ndarray  # valid action indices here
+    valid: np.ndarray  # valid action indices here (none listed at the horizon: unused)
     n: int = 0
     w: float = 0.0
     best: float = -math.inf  # highest return of any simulation through this node
@@ -121,6 +121,10 @@ class Node:
         """Mean return (``backup="mean"``) or best return found (``"max"``)."""
         return self.best if backup == "max" and self.n else self.q
 
+
+#: The moves listed at a node at the horizon (never read; see MCTSPlanner._child).
+_NO_MOVES = np.zeros(0, np.int64)
+_NO_MOVES.flags.writeable = False
 
 #: The deepest search horizon accepted: far beyond any mission's steps (a default mission
 #: takes at most 38), where a rollout ends at the budget anyway.
@@ -260,10 +264,17 @@ class MCTSPlanner(Planner):
         return node.scores
 
     def _child(self, node: Node, a: int, view, reward: float) -> Node:
-        child = self._node(view, self.spec.destination(node.position, a),
-                           node.budget_left_s - float(self.spec.action_costs_s[a]),
-                           float(self._ctx.carry_after(a, node.carry_m)))
-        child.reward, child.depth = reward, node.depth + 1
+        position = self.spec.destination(node.position, a)
+        budget = node.budget_left_s - float(self.spec.action_costs_s[a])
+        depth = node.depth + 1
+        if depth >= int(self.params.depth):
+            # a node at the horizon is never expanded or rolled out from, so its moves and
+            # carry are never read: skipping them saves most child creations at depth 2
+            child = Node(view, position, budget, _NO_MOVES, carry_m=math.nan)
+        else:
+            child = self._node(view, position, budget,
+                               float(self._ctx.carry_after(a, node.carry_m)))
+        child.reward, child.depth = reward, depth
         node.children[a] = child
         return child
 
