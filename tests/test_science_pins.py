@@ -202,6 +202,144 @@ def test_mcts_discounted_known_answer(discounted_instance):
     assert mcts.plan(ctx) == opt
 
 
+# --- MCTS under the integral objective: greedy expansion, look-ahead, terminal value -------
+OPPORTUNITY = 0.25
+
+
+@pytest.fixture(scope="module")
+def integral_instance():
+    """A tiny continuous mission with 8 moves (4 of 4 m, 4 diagonals of 5.66 m, so the
+    moves' costs differ and a point sensor of 2 m spacing leaves a carry after a diagonal),
+    found by searching the first 20: one greedy rollout per root move scores a different best
+    first move when rollouts rank moves by reward rate (the rule) than by step value."""
+    cfg = small_mission_config("continuous", grid_size=10, budget_s=60.0)
+    cfg.move_radius_steps = 1.5
+    index = 18
+    mission = build_mission(cfg, ProtocolConfig(), 0, index)
+    ctx = mission.reset(seed=index)
+    for a in (0, 1):  # a little history, so the belief is not uniform
+        if ctx.valid_mask[a]:
+            mission.step(a)
+            ctx = mission.context()
+    return ctx, make_formulation("ours", mission.spec)
+
+
+def _look(ctx, formulation, view, pos, carry, budget, b0):
+    """Every valid move from ``pos``: its view, integral step value ``r (b − c/2) / b₀``
+    and reward rate ``r / c``, from sites computed in metres (``Sensor.sites``)."""
+    spec, lat = ctx.spec, ctx.spec.lattice
+    out = {}
+    for a in np.flatnonzero(spec.valid_mask(pos, budget)):
+        sites = ctx.sensor.sites(lat.position_m(pos),
+                                 lat.position_m(np.asarray(pos) + spec.actions.moves[a]), carry)
+        nxt = view.simulate(sites)
+        r, c = formulation.reward(view, nxt), spec.action_costs_s[a]
+        out[int(a)] = (nxt, r * (budget - c / 2) / b0, r / c)
+    return out
+
+
+def _greedy_rollout_returns(ctx, formulation, depth: int, key: int) -> dict[int, float]:
+    """Brute force: per root move, its value plus ``depth − 1`` greedy moves (ranked by
+    ``_look``'s entry ``key``: 2 the reward rate, 1 the step value), plus the terminal
+    ``ρ b² / (2 b₀)`` (ρ = OPPORTUNITY × the best root rate) when a move still fits."""
+    spec, b0 = ctx.spec, ctx.budget_left_s
+    root = _look(ctx, formulation, ctx.belief, np.asarray(ctx.position), ctx.carry_m, b0, b0)
+    rho = OPPORTUNITY * max(max(x[2] for x in root.values()), 0.0)
+    out = {}
+    for a, (view, total, _) in root.items():
+        pos = spec.destination(ctx.position, a)
+        budget = b0 - spec.action_costs_s[a]
+        carry = float(ctx.carry_after(a, ctx.carry_m))
+        for _ in range(depth - 1):
+            s = _look(ctx, formulation, view, pos, carry, budget, b0)
+            best = max(s, key=lambda m: s[m][key])  # the first best, as max() over a dict
+            view, v, _ = s[best]
+            total += v
+            carry = float(ctx.carry_after(best, carry))
+            budget -= spec.action_costs_s[best]
+            pos = spec.destination(pos, best)
+        if spec.valid_mask(pos, budget).any():
+            total += rho * budget ** 2 / (2 * b0)
+        out[a] = total
+    return out
+
+
+def test_mcts_integral_greedy_expansion_known_answer(integral_instance):
+    """Depth 3, ``integral``, greedy expansion and rollouts, one simulation per root move
+    (each root child is expanded once, best reward rate first, and rolled out greedily two
+    moves): the chosen move is the best of the brute-forced greedy rollout returns."""
+    ctx, formulation = integral_instance
+    by_rate = _greedy_rollout_returns(ctx, formulation, 3, key=2)
+    by_value = _greedy_rollout_returns(ctx, formulation, 3, key=1)
+    opt = max(by_rate, key=by_rate.get)
+    assert opt != max(by_value, key=by_value.get)  # the instance separates the two rankings
+    assert by_rate[opt] > 1.02 * max(v for a, v in by_rate.items() if a != opt)
+    mcts = registry.make("mcts", n_simulations=int(ctx.valid_mask.sum()), depth=3, gamma=1.0,
+                         pw_k=100.0, epsilon_expand=0.0, epsilon_rollout=0.0,
+                         objective="integral", opportunity=OPPORTUNITY, backup="max")
+    mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
+    assert mcts.plan(ctx) == opt
+
+
+def _planner_at_root(ctx, formulation, objective: str, depth: int = 3):
+    mcts = registry.make("mcts", depth=depth, objective=objective, opportunity=OPPORTUNITY)
+    mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
+    mcts._ctx, mcts._b0, mcts._rho = ctx, float(ctx.budget_left_s), 0.0
+    return mcts
+
+
+def test_mcts_look_ahead_from_a_deeper_node(integral_instance):
+    """``_edge`` and ``_scores`` of a node one diagonal away from the root (another pose,
+    a carry of 5.657 − 4 = 1.657 m, less budget) look ahead from that node, with its carry
+    and its budget: the same numbers as ``_look`` from the node by hand."""
+    ctx, formulation = integral_instance
+    spec = ctx.spec
+    diag = next(a for a in np.flatnonzero(ctx.valid_mask)
+                if abs(spec.actions.moves[a]).sum() == 2)
+    pos = spec.destination(ctx.position, diag)
+    carry = float(ctx.carry_after(diag, ctx.carry_m))
+    assert carry == pytest.approx(4 * math.sqrt(2) - 4)  # two samples at 2 and 4 m
+    budget = ctx.budget_left_s - spec.action_costs_s[diag]
+    b0 = ctx.budget_left_s
+    want = _look(ctx, formulation, ctx.belief, pos, carry, budget, b0)
+    wrong = _look(ctx, formulation, ctx.belief, np.asarray(ctx.position), carry, budget, b0)
+    assert all(abs(want[a][2] - wrong[a][2]) > 1e-6 for a in want if a in wrong)
+    for depth in (3, 2):  # a node above the horizon's parent, and its parent (no views)
+        mcts = _planner_at_root(ctx, formulation, "integral", depth)
+        node = mcts._node(ctx.belief, pos, budget, carry)
+        node.depth = 1
+        np.testing.assert_array_equal(node.valid, sorted(want))
+        scores = mcts._scores(ctx, node)
+        assert sorted(scores) == sorted(want)
+        for a, (_, value, rate) in scores.items():
+            assert value == pytest.approx(want[a][1], rel=1e-9), (depth, a)
+            assert rate == pytest.approx(want[a][2], rel=1e-9), (depth, a)
+        if depth == 3:
+            for a in want:
+                view, value = mcts._edge(ctx, node, a)
+                assert value == pytest.approx(want[a][1], rel=1e-9), a
+                assert formulation.reward(ctx.belief, view) == pytest.approx(
+                    formulation.reward(ctx.belief, want[a][0]), rel=1e-9)
+
+
+def test_mcts_terminal_value_by_hand(integral_instance):
+    """The value of the budget left at the horizon: ``ρ b² / (2 b₀)`` under ``integral``
+    while a move fits, zero when none fits (the mission would end there), zero always under
+    ``rate``."""
+    ctx, formulation = integral_instance
+    cheapest = float(ctx.spec.action_costs_s.min())
+    mcts = _planner_at_root(ctx, formulation, "integral")
+    mcts._b0, mcts._rho = 50.0, 0.3
+    assert mcts._terminal(20.0) == pytest.approx(0.3 * 400.0 / 100.0)  # 1.2
+    assert mcts._terminal(cheapest) == pytest.approx(0.3 * cheapest ** 2 / 100.0)
+    assert mcts._terminal(0.999 * cheapest) == 0.0
+    assert mcts._terminal(0.0) == 0.0
+    rate = _planner_at_root(ctx, formulation, "rate")
+    rate._b0, rate._rho = 50.0, 0.3
+    for budget in (20.0, cheapest, 0.999 * cheapest, 0.0):
+        assert rate._terminal(budget) == 0.0
+
+
 # --- prev: defaults and prev-C's approximate ROI ----------------------------------------------
 def test_prev_defaults_equal_the_config_schema_and_yaml():
     spec = small_mission("continuous").spec
