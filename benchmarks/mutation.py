@@ -35,6 +35,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tomllib
 from collections import Counter
 from pathlib import Path
 
@@ -64,7 +65,7 @@ TESTS = [
     "tests/test_path_lookahead.py", "tests/test_planner_conformance.py",
     "tests/test_interesting_classes.py", "tests/test_terrains.py",
     "tests/test_conformance_catches_bugs.py", "tests/test_nodata_and_signal.py",
-    "tests/test_coverage_lanes.py", "tests/test_mcts_tables.py",
+    "tests/test_coverage_lanes.py", "tests/test_mcts_tables.py", "tests/test_sensor_pins.py",
 ]
 
 
@@ -95,6 +96,11 @@ def write_config(only: list[str], tests: list[str]) -> None:
         "",
     ])
     (STAGE / "pyproject.toml").write_text(pyproject + section)
+
+
+def staged_only() -> list[str]:
+    """The ``only_mutate`` globs of the staged ``pyproject.toml`` (the last fresh run's)."""
+    return tomllib.loads((STAGE / "pyproject.toml").read_text())["tool"]["mutmut"]["only_mutate"]
 
 
 def mutmut(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -173,8 +179,14 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(STAGE / "tests")
         shutil.copytree(REPO / "tests", STAGE / "tests",
                         ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        # the staged files to mutate, and the test files as given now (a test file added to
+        # TESTS changes mutmut's test selection, which resets every verdict)
+        write_config(staged_only(), args.tests)
         if survivors:
             mutmut("run", "--max-children", str(args.max_children), *survivors, check=False)
+            # mutmut (3.10) also resets the verdicts of every function an edited test file
+            # covered; a plain run re-tests those (and nothing else)
+            mutmut("run", "--max-children", str(args.max_children), check=False)
     elif not args.report_only:
         STAGE.mkdir(parents=True, exist_ok=True)
         shutil.rmtree(STAGE / "mutants", ignore_errors=True)  # always a fresh run
