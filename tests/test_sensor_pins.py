@@ -14,7 +14,7 @@ import pytest
 from ippbench import sensors as sensors_module
 from ippbench.errors import IppbenchError
 from ippbench.geometry import ActionSet, Grid, Lattice
-from ippbench.sensors import CameraSensor, PointSensor, Sites
+from ippbench.sensors import CameraSensor, PointSensor, Sites, carry_after
 
 pytestmark = pytest.mark.unit
 
@@ -190,3 +190,36 @@ def test_a_process_holds_at_most_sixteen_lattice_tables():
         np.testing.assert_allclose(sites.noise_var, (0.01 * (k + 1)) ** 2, rtol=1e-12)
     keys = [(s.geometry(), LATTICE, actions) for s in sensors]
     assert list(sensors_module._LATTICE_TABLES) == keys[1:]
+
+
+# --- the capture rule, batched and by default -------------------------------------------------
+def test_carry_after_defaults_to_a_capture_just_taken():
+    # 4.4 m at 2 m spacing from a capture: captures at 2 and 4 m, 0.4 m carried
+    assert carry_after(4.4, 2.0) == pytest.approx(0.4, abs=1e-12)
+    assert carry_after(4.0, 2.0) == 0.0
+    assert _point().carry_after(1.5) == pytest.approx(1.5, abs=1e-12)
+
+
+@pytest.mark.parametrize("d", [10.0 + 0.5e-9, 10.0 - 0.5e-9])
+def test_segments_sites_take_a_capture_due_within_the_tolerance_at_the_end(d):
+    # 5 m spacing, a segment 10 m ± 0.5 nm long: captures at 5 m and at its end (the one due
+    # at 10 m is within CAPTURE_TOLERANCE_M = 1 nm of it), fractions 5/d and exactly 1
+    sensor = PointSensor(Grid(40.0, 8), "continuous", spacing_m=5.0, noise_std=0.1)
+    a, b = np.array([[2.5, 2.5]]), np.array([[2.5 + d, 2.5]])
+    sites, seg = sensor.segments_sites(a, b)
+    np.testing.assert_array_equal(seg, [0, 0])
+    np.testing.assert_array_equal(sites.frac, [5.0 / d, 1.0])
+    np.testing.assert_array_equal(sites.xy[-1] * 40.0, b[0])
+    one = sensor.sites(a[0], b[0])
+    np.testing.assert_array_equal(one.frac, sites.frac)
+
+
+def test_sites_concat_keeps_every_field_in_order():
+    first = Sites(np.array([3, 4]), np.array([[0.1, 0.2], [0.3, 0.4]]), np.array([0.01, 0.02]),
+                  np.array([0.5, 1.0]))
+    second = Sites(np.array([9]), np.array([[0.9, 0.8]]), np.array([0.03]), np.array([0.25]))
+    both = Sites.concat([first, second])
+    np.testing.assert_array_equal(both.cells, [3, 4, 9])
+    np.testing.assert_array_equal(both.xy, [[0.1, 0.2], [0.3, 0.4], [0.9, 0.8]])
+    np.testing.assert_array_equal(both.noise_var, [0.01, 0.02, 0.03])
+    np.testing.assert_array_equal(both.frac, [0.5, 1.0, 0.25])
