@@ -21,6 +21,8 @@ It is not part of the default test run (it takes hours on two shared cores). Usa
     python benchmarks/mutation.py --report-only        # re-read the last run's results
     python benchmarks/mutation.py --resume             # continue an interrupted run
     python benchmarks/mutation.py --rerun-survivors    # after adding tests: the survivors again
+    python benchmarks/mutation.py --stage build/mutation-check --only ippbench/sensors.py \
+        --tests tests/test_sensor_pins.py --mutants NAME ...   # some mutants, some tests, apart
 
 The summary (killed / survived / timeout / no tests per file, the survivors, the kill rate
 over non-equivalent mutants) is printed and written to ``build/mutation/summary.json``.
@@ -166,11 +168,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resume", action="store_true",
                     help="continue an interrupted run (mutants not yet checked)")
     ap.add_argument("--mutants", nargs="+", default=[], metavar="PATTERN",
-                    help="with --resume: only the mutants matching these globs (a subset)")
+                    help="only the mutants matching these globs or names (a subset)")
+    ap.add_argument("--stage", default=None, metavar="DIR",
+                    help="staging folder, relative to the repository (default build/mutation); "
+                         "another one keeps a second run's mutants and results apart")
     ap.add_argument("--rerun-survivors", action="store_true",
-                    help="copy the tests again and re-run only the last run's survivors "
-                         "(after adding tests; the sources must be unchanged)")
+                    help="copy the tests again and re-run the last run's survivors, then "
+                         "whatever mutmut reset (every verdict when --tests differs from the "
+                         "run's; a function's when an edited test file covered it); the "
+                         "sources must be unchanged")
     args = ap.parse_args(argv)
+    global STAGE
+    if args.stage:
+        STAGE = REPO / args.stage
     if args.resume:
         write_config(args.only, args.tests)
         mutmut("run", "--max-children", str(args.max_children), *args.mutants, check=False)
@@ -191,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
         STAGE.mkdir(parents=True, exist_ok=True)
         shutil.rmtree(STAGE / "mutants", ignore_errors=True)  # always a fresh run
         stage(args.only, args.tests)
-        mutmut("run", "--max-children", str(args.max_children), check=False)
+        mutmut("run", "--max-children", str(args.max_children), *args.mutants, check=False)
     summary = summarise()
     (STAGE / "summary.json").write_text(json.dumps(summary, indent=1, ensure_ascii=False))
     print(json.dumps(summary, indent=1, ensure_ascii=False))

@@ -223,3 +223,49 @@ def test_sites_concat_keeps_every_field_in_order():
     np.testing.assert_array_equal(both.xy, [[0.1, 0.2], [0.3, 0.4], [0.9, 0.8]])
     np.testing.assert_array_equal(both.noise_var, [0.01, 0.02, 0.03])
     np.testing.assert_array_equal(both.frac, [0.5, 1.0, 0.25])
+
+
+# --- sites are frozen copies; no-data cells are measured nowhere -------------------------------
+def test_sites_are_read_only_copies_with_arrival_fractions_by_default():
+    cells, xy, var = np.array([1, 2, 5]), np.zeros((3, 2)), np.full(3, 0.01)
+    s = Sites(cells, xy, var)
+    np.testing.assert_array_equal(s.frac, [1.0, 1.0, 1.0])  # no fractions: all at arrival
+    cells[0], var[0] = 99, 7.0  # the caller's arrays stay the caller's
+    np.testing.assert_array_equal(s.cells, [1, 2, 5])
+    np.testing.assert_array_equal(s.noise_var, 0.01)
+    for a in (s.cells, s.xy, s.noise_var, s.frac):
+        assert not a.flags.writeable
+        with pytest.raises(ValueError):
+            a[0] = 0
+    # read-only arrays (a table's slices) are shared, not copied
+    t = Sites(s.cells, s.xy, s.noise_var, s.frac)
+    assert t.cells is s.cells and t.frac is s.frac
+    assert len(t) == 3
+
+
+def test_no_data_cells_yield_no_sites_and_their_own_lattice_tables():
+    # a 10 × 10 grid of 2 m cells whose left half (columns 0–4, x < 10 m) has no data
+    grid = Grid(20.0, 10)
+    observable = np.tile(np.arange(10) >= 5, 10)
+    masked = PointSensor(grid, "continuous", spacing_m=2.0, noise_std=0.1,
+                         observable=observable)
+    full = PointSensor(grid, "continuous", spacing_m=2.0, noise_std=0.1,
+                       observable=np.ones(100, bool))
+    assert full.observable is None  # every cell observable: nothing to drop
+    np.testing.assert_array_equal(masked.observable, observable)
+    # (6, 6) -> (14, 6) m: samples at x = 8, 10, 12, 14 m, cells 34, 35, 36, 37; the one at
+    # 8 m (column 4) lies over no data
+    s = masked.sites(np.array([6.0, 6.0]), np.array([14.0, 6.0]))
+    np.testing.assert_array_equal(s.cells, [35, 36, 37])
+    np.testing.assert_allclose(s.frac, [0.5, 0.75, 1.0], rtol=0, atol=1e-15)
+    assert len(full.sites(np.array([6.0, 6.0]), np.array([14.0, 6.0]))) == 4
+    # lattice moves: the masked sensor's table is its own (point (1, 1) at (6, 6) m, move
+    # +x to (10, 6) m: samples at 8 m (no data) and 10 m (cell 35))
+    actions = ActionSet(1.0)
+    for sensor, want in [(full, [34, 35]), (masked, [35]), (full, [34, 35])]:
+        np.testing.assert_array_equal(sensor.lattice_sites(LATTICE, actions, (1, 1), 0).cells,
+                                      want)
+    # another mask, another table: the right half without data
+    other = PointSensor(grid, "continuous", spacing_m=2.0, noise_std=0.1,
+                        observable=~observable)
+    np.testing.assert_array_equal(other.lattice_sites(LATTICE, actions, (1, 1), 0).cells, [34])
