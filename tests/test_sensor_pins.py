@@ -269,3 +269,21 @@ def test_no_data_cells_yield_no_sites_and_their_own_lattice_tables():
     other = PointSensor(grid, "continuous", spacing_m=2.0, noise_std=0.1,
                         observable=~observable)
     np.testing.assert_array_equal(other.lattice_sites(LATTICE, actions, (1, 1), 0).cells, [34])
+
+
+def test_short_segments_and_nearby_starts_by_hand():
+    # a 0.5 m segment flown 1.5 m after a sample (2 m spacing): one sample, at its end
+    sensor = _point()
+    a, b = np.array([[6.0, 6.0], [6.0, 6.0]]), np.array([[6.5, 6.0], [6.0, 6.8]])
+    sites, seg = sensor.segments_sites(a, b, np.array([1.5, 1.6]))
+    np.testing.assert_array_equal(seg, [0, 1])
+    # the second: 0.8 m flown 1.6 m after a sample, the sample due 0.4 m along (frac 0.5)
+    np.testing.assert_allclose(sites.frac, [1.0, 0.5], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(sites.xy * 20.0, [[6.5, 6.0], [6.0, 6.4]], rtol=0, atol=1e-12)
+    # segments whose starts differ by less than a metre are different segments: to x = 10 m,
+    # 7.8 m from x = 2.2 samples at 4.2, 6.2, 8.2 m, 7.6 m from x = 2.4 at 4.4, 6.4, 8.4 m
+    for x0 in (2.2, 2.4):
+        s = sensor.sites(np.array([x0, 2.0]), np.array([10.0, 2.0]))
+        np.testing.assert_allclose(s.xy[:, 0] * 20.0, x0 + np.array([2.0, 4.0, 6.0]),
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(s.cells, [12, 13, 14])
