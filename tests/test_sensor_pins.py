@@ -14,7 +14,7 @@ import pytest
 from ippbench import sensors as sensors_module
 from ippbench.errors import IppbenchError
 from ippbench.geometry import ActionSet, Grid, Lattice
-from ippbench.sensors import CameraSensor, PointSensor, Sites, carry_after
+from ippbench.sensors import CameraSensor, PointSensor, Sites, capture_distances, carry_after
 
 pytestmark = pytest.mark.unit
 
@@ -287,3 +287,20 @@ def test_short_segments_and_nearby_starts_by_hand():
         np.testing.assert_allclose(s.xy[:, 0] * 20.0, x0 + np.array([2.0, 4.0, 6.0]),
                                    rtol=0, atol=1e-12)
         np.testing.assert_array_equal(s.cells, [12, 13, 14])
+
+
+def test_sites_of_nearby_ends_and_of_other_carries_are_their_own():
+    # from (2, 2) m at 2 m spacing: to x = 10 m samples at 4, 6, 8, 10 m; to x = 10.3 m at
+    # 4, 6, 8, 10 m with 0.3 m carried; the same 8 m flown 0.3 m after a sample at 3.7, 5.7,
+    # 7.7, 9.7 m (0.3 m carried again), and at 4, 6, 8, 10 m again from a capture
+    sensor = _point()
+    start = np.array([2.0, 2.0])
+    for end_x, carry, want in [(10.0, 0.0, [4.0, 6.0, 8.0, 10.0]),
+                               (10.3, 0.0, [4.0, 6.0, 8.0, 10.0]),
+                               (10.0, 0.3, [3.7, 5.7, 7.7, 9.7]),
+                               (10.0, 0.0, [4.0, 6.0, 8.0, 10.0])]:
+        s = sensor.sites(start, np.array([end_x, 2.0]), carry)
+        np.testing.assert_allclose(s.xy[:, 0] * 20.0, want, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(s.frac, (np.array(want) - 2.0) / (end_x - 2.0), rtol=1e-12)
+    # the module rule's default carry is 0 (a capture just taken)
+    np.testing.assert_allclose(capture_distances(4.4, 2.0), [2.0, 4.0], rtol=0, atol=1e-15)
