@@ -265,6 +265,11 @@ def test_no_data_cells_yield_no_sites_and_their_own_lattice_tables():
     for sensor, want in [(full, [34, 35]), (masked, [35]), (full, [34, 35])]:
         np.testing.assert_array_equal(sensor.lattice_sites(LATTICE, actions, (1, 1), 0).cells,
                                       want)
+    # a 0/1 integer mask is the same mask
+    as_int = PointSensor(grid, "continuous", spacing_m=2.0, noise_std=0.1,
+                         observable=observable.astype(int))
+    np.testing.assert_array_equal(as_int.sites(np.array([6.0, 6.0]), np.array([14.0, 6.0])).cells,
+                                  [35, 36, 37])
     # another mask, another table: the right half without data
     other = PointSensor(grid, "continuous", spacing_m=2.0, noise_std=0.1,
                         observable=~observable)
