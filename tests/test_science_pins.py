@@ -279,6 +279,19 @@ def test_mcts_integral_greedy_expansion_known_answer(integral_instance):
                          objective="integral", opportunity=OPPORTUNITY, backup="max")
     mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
     assert mcts.plan(ctx) == opt
+    # one simulation: the only root child is the greedy expansion's, the best reward rate
+    # (on a 12-move mission where that is move 3 of valid moves up to 11)
+    mission = small_mission("continuous", index=1)
+    start = mission.reset(seed=1)
+    f = make_formulation("ours", mission.spec)
+    root = _look(start, f, start.belief, np.asarray(start.position), 0.0, start.budget_left_s,
+                 start.budget_left_s)
+    first = max(root, key=lambda a: root[a][2])
+    assert (first, max(root)) == (3, 11)
+    one = registry.make("mcts", n_simulations=1, depth=3, epsilon_expand=0.0,
+                        objective="integral", opportunity=OPPORTUNITY)
+    one.reset(mission.spec, f, np.random.default_rng(0))
+    assert one.plan(start) == first
 
 
 def _planner_at_root(ctx, formulation, objective: str, depth: int = 3):
@@ -320,6 +333,56 @@ def test_mcts_look_ahead_from_a_deeper_node(integral_instance):
                 assert value == pytest.approx(want[a][1], rel=1e-9), a
                 assert formulation.reward(ctx.belief, view) == pytest.approx(
                     formulation.reward(ctx.belief, want[a][0]), rel=1e-9)
+
+
+def test_mcts_child_and_greedy_rollout_by_hand(integral_instance):
+    """A child one diagonal away from a node 1 m after a sample: its pose, budget, carry
+    (1 + 5.657 − 3·2 m) and depth; greedy rollouts (ε_rollout = 0) from a node return the
+    moves' integral values plus the terminal ``ρ b² / (2 b₀)``, worked with ``_look`` from
+    each move's own pose and carry."""
+    ctx, formulation = integral_instance
+    spec, b0 = ctx.spec, ctx.budget_left_s
+    diag = next(a for a in np.flatnonzero(ctx.valid_mask)
+                if abs(spec.actions.moves[a]).sum() == 2)
+
+    def planner(depth: int):
+        mcts = registry.make("mcts", depth=depth, epsilon_rollout=0.0, objective="integral")
+        mcts.reset(spec, formulation, np.random.default_rng(0))
+        mcts._ctx, mcts._b0, mcts._rho = ctx, b0, 0.01
+        return mcts
+
+    def greedy(pos, carry, budget, steps: int) -> float:
+        view, total = ctx.belief, 0.0
+        for _ in range(steps):
+            s = _look(ctx, formulation, view, pos, carry, budget, b0)
+            best = max(s, key=lambda m: s[m][2])
+            view, v, _ = s[best]
+            total += v
+            carry = float(ctx.carry_after(best, carry))
+            budget -= spec.action_costs_s[best]
+            pos = spec.destination(pos, best)
+        return total + 0.01 * budget ** 2 / (2 * b0)
+
+    mcts = planner(3)
+    root = mcts._node(ctx.belief, np.asarray(ctx.position), b0, 1.0)
+    root.depth = 1
+    child = mcts._child(root, diag, ctx.belief, 0.5)
+    np.testing.assert_array_equal(child.position,
+                                  np.asarray(ctx.position) + spec.actions.moves[diag])
+    assert child.budget_left_s == pytest.approx(b0 - spec.action_costs_s[diag], abs=1e-12)
+    assert child.carry_m == pytest.approx(1 + 4 * math.sqrt(2) - 6) and ctx.carry_m == 0.0
+    assert (child.depth, child.reward, root.children[diag]) == (2, 0.5, child)
+    # from the child (depth 2 of 3): one greedy move to the horizon
+    assert mcts._rollout(ctx, child, 1) == pytest.approx(
+        greedy(child.position, child.carry_m, child.budget_left_s, 1), rel=1e-9)
+    # two moves from a node after move 1 (4 m, carry 0): the second greedy move starts
+    # 1.657 m after a sample (a diagonal first), which changes its value
+    pos, budget = spec.destination(ctx.position, 1), b0 - spec.action_costs_s[1]
+    start = planner(4)._node(ctx.belief, pos, budget, float(ctx.carry_after(1, 0.0)))
+    start.depth = 1
+    deep = planner(4)
+    assert deep._rollout(ctx, start, 2) == pytest.approx(greedy(pos, start.carry_m, budget, 2),
+                                                         rel=1e-9)
 
 
 def test_mcts_terminal_value_by_hand(integral_instance):
