@@ -345,23 +345,25 @@ def test_mcts_child_and_greedy_rollout_by_hand(integral_instance):
     diag = next(a for a in np.flatnonzero(ctx.valid_mask)
                 if abs(spec.actions.moves[a]).sum() == 2)
 
-    def planner(depth: int):
-        mcts = registry.make("mcts", depth=depth, epsilon_rollout=0.0, objective="integral")
+    def planner(depth: int, gamma: float = 1.0):
+        mcts = registry.make("mcts", depth=depth, epsilon_rollout=0.0, objective="integral",
+                             gamma=gamma)
         mcts.reset(spec, formulation, np.random.default_rng(0))
         mcts._ctx, mcts._b0, mcts._rho = ctx, b0, 0.01
         return mcts
 
-    def greedy(pos, carry, budget, steps: int) -> float:
+    def greedy(pos, carry, budget, steps: int, gamma: float = 1.0) -> float:
+        """Σ_t γ^t v_t + γ^steps ρ b² / (2 b₀) of ``steps`` greedy moves."""
         view, total = ctx.belief, 0.0
-        for _ in range(steps):
+        for t in range(steps):
             s = _look(ctx, formulation, view, pos, carry, budget, b0)
             best = max(s, key=lambda m: s[m][2])
             view, v, _ = s[best]
-            total += v
+            total += gamma ** t * v
             carry = float(ctx.carry_after(best, carry))
             budget -= spec.action_costs_s[best]
             pos = spec.destination(pos, best)
-        return total + 0.01 * budget ** 2 / (2 * b0)
+        return total + gamma ** steps * 0.01 * budget ** 2 / (2 * b0)
 
     mcts = planner(3)
     root = mcts._node(ctx.belief, np.asarray(ctx.position), b0, 1.0)
@@ -383,6 +385,10 @@ def test_mcts_child_and_greedy_rollout_by_hand(integral_instance):
     deep = planner(4)
     assert deep._rollout(ctx, start, 2) == pytest.approx(greedy(pos, start.carry_m, budget, 2),
                                                          rel=1e-9)
+    # discounted (γ = 0.5): v₀ + 0.5 v₁ + 0.25 × terminal
+    halved = planner(4, gamma=0.5)
+    assert halved._rollout(ctx, start, 2) == pytest.approx(
+        greedy(pos, start.carry_m, budget, 2, gamma=0.5), rel=1e-9)
 
 
 def test_mcts_terminal_value_by_hand(integral_instance):
