@@ -377,10 +377,10 @@ def test_mcts_child_and_greedy_rollout_by_hand(integral_instance):
     # from the child (depth 2 of 3): one greedy move to the horizon
     assert mcts._rollout(ctx, child, 1) == pytest.approx(
         greedy(child.position, child.carry_m, child.budget_left_s, 1), rel=1e-9)
-    # two moves from a node after move 1 (4 m, carry 0): the second greedy move starts
-    # 1.657 m after a sample (a diagonal first), which changes its value
+    # two moves from a node 1 m after a sample (ctx's carry is 0): a diagonal first leaves
+    # 0.657 m for the second greedy move, which changes its value against 0 or 1.657 m
     pos, budget = spec.destination(ctx.position, 1), b0 - spec.action_costs_s[1]
-    start = planner(4)._node(ctx.belief, pos, budget, float(ctx.carry_after(1, 0.0)))
+    start = planner(4)._node(ctx.belief, pos, budget, 1.0)
     start.depth = 1
     deep = planner(4)
     assert deep._rollout(ctx, start, 2) == pytest.approx(greedy(pos, start.carry_m, budget, 2),
