@@ -9,6 +9,7 @@ never taken from the function under test.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.resources
 import itertools
 import math
@@ -389,6 +390,53 @@ def test_mcts_child_and_greedy_rollout_by_hand(integral_instance):
     halved = planner(4, gamma=0.5)
     assert halved._rollout(ctx, start, 2) == pytest.approx(
         greedy(pos, start.carry_m, budget, 2, gamma=0.5), rel=1e-9)
+
+
+def _root(mcts, ctx):
+    """The root ``plan`` builds (``objective="rate"``: no ρ to set)."""
+    mcts._ctx, mcts._b0, mcts._rho = ctx, float(ctx.budget_left_s), 0.0
+    root = mcts._node(ctx.belief, np.asarray(ctx.position), ctx.budget_left_s, ctx.carry_m)
+    root.valid = np.flatnonzero(ctx.valid_mask)
+    return root
+
+
+def test_mcts_progressive_widening_by_hand(integral_instance):
+    """k = 1, α = 0.5: a root with N visits may have ceil(√N) children, so simulation i
+    (N = i − 1 before it) expands the root at i = 1, 3, 6 and 11 (N = 0, 2, 5, 10)."""
+    ctx, formulation = integral_instance
+    mcts = registry.make("mcts", depth=2, pw_k=1.0, pw_alpha=0.5, objective="rate")
+    mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
+    root = _root(mcts, ctx)
+    assert len(root.valid) >= 4
+    counts = []
+    for _ in range(11):
+        mcts._simulate(ctx, root)
+        counts.append(len(root.children))
+    assert counts == [1, 1, 2, 2, 2, 3, 3, 3, 3, 3, 4]
+    assert root.n == 11 and sum(k.n for k in root.children.values()) == 11
+
+
+def test_mcts_backup_where_no_move_fits_after_the_first():
+    """Budget for one move only: every child has no valid move, so a simulation through it
+    ends there with nothing more (tail 0) and is still counted: each child's best return is
+    its own edge reward, and the root has one visit per simulation."""
+    mission = small_mission("continuous", index=1)
+    ctx = mission.reset(seed=1)
+    costs = ctx.spec.action_costs_s
+    budget = 1.5 * costs.min()  # the cheapest moves fit once, never twice
+    ctx = dataclasses.replace(ctx, budget_left_s=budget,
+                              valid_mask=ctx.valid_mask & (costs <= budget))
+    mcts = registry.make("mcts", n_simulations=30, depth=2, pw_k=100.0, objective="rate",
+                         backup="max")
+    mcts.reset(ctx.spec, make_formulation("ours", mission.spec), np.random.default_rng(0))
+    root = _root(mcts, ctx)
+    assert len(root.valid) >= 2
+    for _ in range(30):
+        mcts._simulate(ctx, root)
+    assert root.n == 30 and sum(k.n for k in root.children.values()) == 30
+    for child in root.children.values():
+        assert len(child.valid) == 0
+        assert child.best == child.reward and child.q == pytest.approx(child.reward)
 
 
 def test_mcts_terminal_value_by_hand(integral_instance):
