@@ -21,6 +21,8 @@ It is not part of the default test run (it takes hours on two shared cores). Usa
     python benchmarks/mutation.py --report-only        # re-read the last run's results
     python benchmarks/mutation.py --resume             # continue an interrupted run
     python benchmarks/mutation.py --rerun-survivors    # after adding tests: the survivors again
+    python benchmarks/mutation.py --stage build/mutation-check --only ippbench/sensors.py \
+        --tests tests/test_sensor_pins.py --mutants NAME ...   # some mutants, some tests, apart
 
 The summary (killed / survived / timeout / no tests per file, the survivors, the kill rate
 over non-equivalent mutants) is printed and written to ``build/mutation/summary.json``.
@@ -35,6 +37,7 @@ import os
 import shutil
 import subprocess
 import sys
+import tomllib
 from collections import Counter
 from pathlib import Path
 
@@ -64,7 +67,7 @@ TESTS = [
     "tests/test_path_lookahead.py", "tests/test_planner_conformance.py",
     "tests/test_interesting_classes.py", "tests/test_terrains.py",
     "tests/test_conformance_catches_bugs.py", "tests/test_nodata_and_signal.py",
-    "tests/test_coverage_lanes.py", "tests/test_mcts_tables.py",
+    "tests/test_coverage_lanes.py", "tests/test_mcts_tables.py", "tests/test_sensor_pins.py",
 ]
 
 
@@ -95,6 +98,11 @@ def write_config(only: list[str], tests: list[str]) -> None:
         "",
     ])
     (STAGE / "pyproject.toml").write_text(pyproject + section)
+
+
+def staged_only() -> list[str]:
+    """The ``only_mutate`` globs of the staged ``pyproject.toml`` (the last fresh run's)."""
+    return tomllib.loads((STAGE / "pyproject.toml").read_text())["tool"]["mutmut"]["only_mutate"]
 
 
 def mutmut(*args: str, check: bool = True) -> subprocess.CompletedProcess:
@@ -160,11 +168,19 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--resume", action="store_true",
                     help="continue an interrupted run (mutants not yet checked)")
     ap.add_argument("--mutants", nargs="+", default=[], metavar="PATTERN",
-                    help="with --resume: only the mutants matching these globs (a subset)")
+                    help="only the mutants matching these globs or names (a subset)")
+    ap.add_argument("--stage", default=None, metavar="DIR",
+                    help="staging folder, relative to the repository (default build/mutation); "
+                         "another one keeps a second run's mutants and results apart")
     ap.add_argument("--rerun-survivors", action="store_true",
-                    help="copy the tests again and re-run only the last run's survivors "
-                         "(after adding tests; the sources must be unchanged)")
+                    help="copy the tests again and re-run the last run's survivors, then "
+                         "whatever mutmut reset (every verdict when --tests differs from the "
+                         "run's; a function's when an edited test file covered it); the "
+                         "sources must be unchanged")
     args = ap.parse_args(argv)
+    global STAGE
+    if args.stage:
+        STAGE = REPO / args.stage
     if args.resume:
         write_config(args.only, args.tests)
         mutmut("run", "--max-children", str(args.max_children), *args.mutants, check=False)
@@ -173,13 +189,19 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(STAGE / "tests")
         shutil.copytree(REPO / "tests", STAGE / "tests",
                         ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
+        # the staged files to mutate, and the test files as given now (a test file added to
+        # TESTS changes mutmut's test selection, which resets every verdict)
+        write_config(staged_only(), args.tests)
         if survivors:
             mutmut("run", "--max-children", str(args.max_children), *survivors, check=False)
+            # mutmut (3.10) also resets the verdicts of every function an edited test file
+            # covered; a plain run re-tests those (and nothing else)
+            mutmut("run", "--max-children", str(args.max_children), check=False)
     elif not args.report_only:
         STAGE.mkdir(parents=True, exist_ok=True)
         shutil.rmtree(STAGE / "mutants", ignore_errors=True)  # always a fresh run
         stage(args.only, args.tests)
-        mutmut("run", "--max-children", str(args.max_children), check=False)
+        mutmut("run", "--max-children", str(args.max_children), *args.mutants, check=False)
     summary = summarise()
     (STAGE / "summary.json").write_text(json.dumps(summary, indent=1, ensure_ascii=False))
     print(json.dumps(summary, indent=1, ensure_ascii=False))

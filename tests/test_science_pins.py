@@ -9,6 +9,7 @@ never taken from the function under test.
 
 from __future__ import annotations
 
+import dataclasses
 import importlib.resources
 import itertools
 import math
@@ -200,6 +201,260 @@ def test_mcts_discounted_known_answer(discounted_instance):
                          objective="rate", backup="max")
     mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
     assert mcts.plan(ctx) == opt
+
+
+# --- MCTS under the integral objective: greedy expansion, look-ahead, terminal value -------
+OPPORTUNITY = 0.25
+
+
+@pytest.fixture(scope="module")
+def integral_instance():
+    """A tiny continuous mission with 8 moves (4 of 4 m, 4 diagonals of 5.66 m, so the
+    moves' costs differ and a point sensor of 2 m spacing leaves a carry after a diagonal),
+    found by searching the first 20: one greedy rollout per root move scores a different best
+    first move when rollouts rank moves by reward rate (the rule) than by step value."""
+    cfg = small_mission_config("continuous", grid_size=10, budget_s=60.0)
+    cfg.move_radius_steps = 1.5
+    index = 18
+    mission = build_mission(cfg, ProtocolConfig(), 0, index)
+    ctx = mission.reset(seed=index)
+    for a in (0, 1):  # a little history, so the belief is not uniform
+        if ctx.valid_mask[a]:
+            mission.step(a)
+            ctx = mission.context()
+    return ctx, make_formulation("ours", mission.spec)
+
+
+def _look(ctx, formulation, view, pos, carry, budget, b0):
+    """Every valid move from ``pos``: its view, integral step value ``r (b − c/2) / b₀``
+    and reward rate ``r / c``, from sites computed in metres (``Sensor.sites``)."""
+    spec, lat = ctx.spec, ctx.spec.lattice
+    out = {}
+    for a in np.flatnonzero(spec.valid_mask(pos, budget)):
+        sites = ctx.sensor.sites(lat.position_m(pos),
+                                 lat.position_m(np.asarray(pos) + spec.actions.moves[a]), carry)
+        nxt = view.simulate(sites)
+        r, c = formulation.reward(view, nxt), spec.action_costs_s[a]
+        out[int(a)] = (nxt, r * (budget - c / 2) / b0, r / c)
+    return out
+
+
+def _greedy_rollout_returns(ctx, formulation, depth: int, key: int) -> dict[int, float]:
+    """Brute force: per root move, its value plus ``depth − 1`` greedy moves (ranked by
+    ``_look``'s entry ``key``: 2 the reward rate, 1 the step value), plus the terminal
+    ``ρ b² / (2 b₀)`` (ρ = OPPORTUNITY × the best root rate) when a move still fits."""
+    spec, b0 = ctx.spec, ctx.budget_left_s
+    root = _look(ctx, formulation, ctx.belief, np.asarray(ctx.position), ctx.carry_m, b0, b0)
+    rho = OPPORTUNITY * max(max(x[2] for x in root.values()), 0.0)
+    out = {}
+    for a, (view, total, _) in root.items():
+        pos = spec.destination(ctx.position, a)
+        budget = b0 - spec.action_costs_s[a]
+        carry = float(ctx.carry_after(a, ctx.carry_m))
+        for _ in range(depth - 1):
+            s = _look(ctx, formulation, view, pos, carry, budget, b0)
+            best = max(s, key=lambda m: s[m][key])  # the first best, as max() over a dict
+            view, v, _ = s[best]
+            total += v
+            carry = float(ctx.carry_after(best, carry))
+            budget -= spec.action_costs_s[best]
+            pos = spec.destination(pos, best)
+        if spec.valid_mask(pos, budget).any():
+            total += rho * budget ** 2 / (2 * b0)
+        out[a] = total
+    return out
+
+
+def test_mcts_integral_greedy_expansion_known_answer(integral_instance):
+    """Depth 3, ``integral``, greedy expansion and rollouts, one simulation per root move
+    (each root child is expanded once, best reward rate first, and rolled out greedily two
+    moves): the chosen move is the best of the brute-forced greedy rollout returns."""
+    ctx, formulation = integral_instance
+    by_rate = _greedy_rollout_returns(ctx, formulation, 3, key=2)
+    by_value = _greedy_rollout_returns(ctx, formulation, 3, key=1)
+    opt = max(by_rate, key=by_rate.get)
+    assert opt != max(by_value, key=by_value.get)  # the instance separates the two rankings
+    assert by_rate[opt] > 1.02 * max(v for a, v in by_rate.items() if a != opt)
+    mcts = registry.make("mcts", n_simulations=int(ctx.valid_mask.sum()), depth=3, gamma=1.0,
+                         pw_k=100.0, epsilon_expand=0.0, epsilon_rollout=0.0,
+                         objective="integral", opportunity=OPPORTUNITY, backup="max")
+    mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
+    assert mcts.plan(ctx) == opt
+    # one simulation: the only root child is the greedy expansion's, the best reward rate
+    # (on a 12-move mission where that is move 3 of valid moves up to 11)
+    mission = small_mission("continuous", index=1)
+    start = mission.reset(seed=1)
+    f = make_formulation("ours", mission.spec)
+    root = _look(start, f, start.belief, np.asarray(start.position), 0.0, start.budget_left_s,
+                 start.budget_left_s)
+    first = max(root, key=lambda a: root[a][2])
+    assert (first, max(root)) == (3, 11)
+    one = registry.make("mcts", n_simulations=1, depth=3, epsilon_expand=0.0,
+                        objective="integral", opportunity=OPPORTUNITY)
+    one.reset(mission.spec, f, np.random.default_rng(0))
+    assert one.plan(start) == first
+
+
+def _planner_at_root(ctx, formulation, objective: str, depth: int = 3):
+    mcts = registry.make("mcts", depth=depth, objective=objective, opportunity=OPPORTUNITY)
+    mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
+    mcts._ctx, mcts._b0, mcts._rho = ctx, float(ctx.budget_left_s), 0.0
+    return mcts
+
+
+def test_mcts_look_ahead_from_a_deeper_node(integral_instance):
+    """``_edge`` and ``_scores`` of a node one diagonal away from the root (another pose,
+    a carry of 5.657 − 4 = 1.657 m, less budget) look ahead from that node, with its carry
+    and its budget: the same numbers as ``_look`` from the node by hand."""
+    ctx, formulation = integral_instance
+    spec = ctx.spec
+    diag = next(a for a in np.flatnonzero(ctx.valid_mask)
+                if abs(spec.actions.moves[a]).sum() == 2)
+    pos = spec.destination(ctx.position, diag)
+    carry = float(ctx.carry_after(diag, ctx.carry_m))
+    assert carry == pytest.approx(4 * math.sqrt(2) - 4)  # two samples at 2 and 4 m
+    budget = ctx.budget_left_s - spec.action_costs_s[diag]
+    b0 = ctx.budget_left_s
+    want = _look(ctx, formulation, ctx.belief, pos, carry, budget, b0)
+    wrong = _look(ctx, formulation, ctx.belief, np.asarray(ctx.position), carry, budget, b0)
+    assert all(abs(want[a][2] - wrong[a][2]) > 1e-6 for a in want if a in wrong)
+    for depth in (3, 2):  # a node above the horizon's parent, and its parent (no views)
+        mcts = _planner_at_root(ctx, formulation, "integral", depth)
+        node = mcts._node(ctx.belief, pos, budget, carry)
+        node.depth = 1
+        np.testing.assert_array_equal(node.valid, sorted(want))
+        scores = mcts._scores(ctx, node)
+        assert sorted(scores) == sorted(want)
+        for a, (_, value, rate) in scores.items():
+            assert value == pytest.approx(want[a][1], rel=1e-9), (depth, a)
+            assert rate == pytest.approx(want[a][2], rel=1e-9), (depth, a)
+        if depth == 3:
+            for a in want:
+                view, value = mcts._edge(ctx, node, a)
+                assert value == pytest.approx(want[a][1], rel=1e-9), a
+                assert formulation.reward(ctx.belief, view) == pytest.approx(
+                    formulation.reward(ctx.belief, want[a][0]), rel=1e-9)
+
+
+def test_mcts_child_and_greedy_rollout_by_hand(integral_instance):
+    """A child one diagonal away from a node 1 m after a sample: its pose, budget, carry
+    (1 + 5.657 − 3·2 m) and depth; greedy rollouts (ε_rollout = 0) from a node return the
+    moves' integral values plus the terminal ``ρ b² / (2 b₀)``, worked with ``_look`` from
+    each move's own pose and carry."""
+    ctx, formulation = integral_instance
+    spec, b0 = ctx.spec, ctx.budget_left_s
+    diag = next(a for a in np.flatnonzero(ctx.valid_mask)
+                if abs(spec.actions.moves[a]).sum() == 2)
+
+    def planner(depth: int, gamma: float = 1.0):
+        mcts = registry.make("mcts", depth=depth, epsilon_rollout=0.0, objective="integral",
+                             gamma=gamma)
+        mcts.reset(spec, formulation, np.random.default_rng(0))
+        mcts._ctx, mcts._b0, mcts._rho = ctx, b0, 0.01
+        return mcts
+
+    def greedy(pos, carry, budget, steps: int, gamma: float = 1.0) -> float:
+        """Σ_t γ^t v_t + γ^steps ρ b² / (2 b₀) of ``steps`` greedy moves."""
+        view, total = ctx.belief, 0.0
+        for t in range(steps):
+            s = _look(ctx, formulation, view, pos, carry, budget, b0)
+            best = max(s, key=lambda m: s[m][2])
+            view, v, _ = s[best]
+            total += gamma ** t * v
+            carry = float(ctx.carry_after(best, carry))
+            budget -= spec.action_costs_s[best]
+            pos = spec.destination(pos, best)
+        return total + gamma ** steps * 0.01 * budget ** 2 / (2 * b0)
+
+    mcts = planner(3)
+    root = mcts._node(ctx.belief, np.asarray(ctx.position), b0, 1.0)
+    root.depth = 1
+    child = mcts._child(root, diag, ctx.belief, 0.5)
+    np.testing.assert_array_equal(child.position,
+                                  np.asarray(ctx.position) + spec.actions.moves[diag])
+    assert child.budget_left_s == pytest.approx(b0 - spec.action_costs_s[diag], abs=1e-12)
+    assert child.carry_m == pytest.approx(1 + 4 * math.sqrt(2) - 6) and ctx.carry_m == 0.0
+    assert (child.depth, child.reward, root.children[diag]) == (2, 0.5, child)
+    # from the child (depth 2 of 3): one greedy move to the horizon
+    assert mcts._rollout(ctx, child, 1) == pytest.approx(
+        greedy(child.position, child.carry_m, child.budget_left_s, 1), rel=1e-9)
+    # two moves from a node 1 m after a sample (ctx's carry is 0): a diagonal first leaves
+    # 0.657 m for the second greedy move, which changes its value against 0 or 1.657 m
+    pos, budget = spec.destination(ctx.position, 1), b0 - spec.action_costs_s[1]
+    start = planner(4)._node(ctx.belief, pos, budget, 1.0)
+    start.depth = 1
+    deep = planner(4)
+    assert deep._rollout(ctx, start, 2) == pytest.approx(greedy(pos, start.carry_m, budget, 2),
+                                                         rel=1e-9)
+    # discounted (γ = 0.5): v₀ + 0.5 v₁ + 0.25 × terminal
+    halved = planner(4, gamma=0.5)
+    assert halved._rollout(ctx, start, 2) == pytest.approx(
+        greedy(pos, start.carry_m, budget, 2, gamma=0.5), rel=1e-9)
+
+
+def _root(mcts, ctx):
+    """The root ``plan`` builds (``objective="rate"``: no ρ to set)."""
+    mcts._ctx, mcts._b0, mcts._rho = ctx, float(ctx.budget_left_s), 0.0
+    root = mcts._node(ctx.belief, np.asarray(ctx.position), ctx.budget_left_s, ctx.carry_m)
+    root.valid = np.flatnonzero(ctx.valid_mask)
+    return root
+
+
+def test_mcts_progressive_widening_by_hand(integral_instance):
+    """k = 1, α = 0.5: a root with N visits may have ceil(√N) children, so simulation i
+    (N = i − 1 before it) expands the root at i = 1, 3, 6 and 11 (N = 0, 2, 5, 10)."""
+    ctx, formulation = integral_instance
+    mcts = registry.make("mcts", depth=2, pw_k=1.0, pw_alpha=0.5, objective="rate")
+    mcts.reset(ctx.spec, formulation, np.random.default_rng(0))
+    root = _root(mcts, ctx)
+    assert len(root.valid) >= 4
+    counts = []
+    for _ in range(11):
+        mcts._simulate(ctx, root)
+        counts.append(len(root.children))
+    assert counts == [1, 1, 2, 2, 2, 3, 3, 3, 3, 3, 4]
+    assert root.n == 11 and sum(k.n for k in root.children.values()) == 11
+
+
+def test_mcts_backup_where_no_move_fits_after_the_first():
+    """Budget for one move only: every child has no valid move, so a simulation through it
+    ends there with nothing more (tail 0) and is still counted: each child's best return is
+    its own edge reward, and the root has one visit per simulation."""
+    mission = small_mission("continuous", index=1)
+    ctx = mission.reset(seed=1)
+    costs = ctx.spec.action_costs_s
+    budget = 1.5 * costs.min()  # the cheapest moves fit once, never twice
+    ctx = dataclasses.replace(ctx, budget_left_s=budget,
+                              valid_mask=ctx.valid_mask & (costs <= budget))
+    mcts = registry.make("mcts", n_simulations=30, depth=2, pw_k=100.0, objective="rate",
+                         backup="max")
+    mcts.reset(ctx.spec, make_formulation("ours", mission.spec), np.random.default_rng(0))
+    root = _root(mcts, ctx)
+    assert len(root.valid) >= 2
+    for _ in range(30):
+        mcts._simulate(ctx, root)
+    assert root.n == 30 and sum(k.n for k in root.children.values()) == 30
+    for child in root.children.values():
+        assert len(child.valid) == 0
+        assert child.best == child.reward and child.q == pytest.approx(child.reward)
+
+
+def test_mcts_terminal_value_by_hand(integral_instance):
+    """The value of the budget left at the horizon: ``ρ b² / (2 b₀)`` under ``integral``
+    while a move fits, zero when none fits (the mission would end there), zero always under
+    ``rate``."""
+    ctx, formulation = integral_instance
+    cheapest = float(ctx.spec.action_costs_s.min())
+    mcts = _planner_at_root(ctx, formulation, "integral")
+    mcts._b0, mcts._rho = 50.0, 0.3
+    assert mcts._terminal(20.0) == pytest.approx(0.3 * 400.0 / 100.0)  # 1.2
+    assert mcts._terminal(cheapest) == pytest.approx(0.3 * cheapest ** 2 / 100.0)
+    assert mcts._terminal(0.999 * cheapest) == 0.0
+    assert mcts._terminal(0.0) == 0.0
+    rate = _planner_at_root(ctx, formulation, "rate")
+    rate._b0, rate._rho = 50.0, 0.3
+    for budget in (20.0, cheapest, 0.999 * cheapest, 0.0):
+        assert rate._terminal(budget) == 0.0
 
 
 # --- prev: defaults and prev-C's approximate ROI ----------------------------------------------
