@@ -30,6 +30,7 @@ import torch
 from sb3_contrib.common.maskable.policies import MaskableActorCriticPolicy
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor, MlpExtractor
 from torch import nn
+from torch.nn import functional as F
 
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
 #: Initial weight of the teacher scores in a residual policy's logits: the greedy move
@@ -53,16 +54,31 @@ def network_config(in_channels: int, obs_size: int, vector_dim: int, n_actions: 
             "activation": activation} | ({"teacher_scores": True} if teacher_scores else {})
 
 
-# Module calls: the network's layers call each other's ``forward`` directly, not through
-# ``module(x)``. A module call checks for hooks and wraps the call (several microseconds);
-# over the ~35 tiny layers of a batch-1 inference that was a third of plan() (1.2 -> 0.75 ms
-# per forward pass measured, same logits bit for bit). Nothing here registers hooks.
+# Layer calls: the forward passes apply the layers' own parameters with torch.nn.functional
+# (conv2d, max_pool2d, linear) instead of calling the layer modules. Each module call costs a
+# few microseconds of Python (hook checks, argument handling) around arithmetic that, at
+# batch 1 on a 16x16 grid, takes about as long: over the ~35 layers that was 1.0 -> 0.88 ms
+# per forward pass (quiet machine), with the same logits bit for bit. (Reading the
+# parameters through nn.Module attribute lookups costs another ~0.2 ms; a flat tuple of
+# them would save it, at the price of a second copy of the structure.) The modules stay, as
+# the holders of the parameters and of the checkpoints' state_dict keys, and the
+# functional calls read each layer's own settings (stride, padding, kernel). Nothing here
+# registers hooks.
 
 
-def _sequential(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
-    """``layers(x)`` without the module calls (see the comment above)."""
+def _conv(conv: nn.Conv2d, x: torch.Tensor) -> torch.Tensor:
+    """``conv(x)`` (zero padding, no dilation or groups, as every conv here is built)."""
+    return F.conv2d(x, conv.weight, conv.bias, conv.stride, conv.padding)
+
+
+def _linear(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
+    return F.linear(x, layer.weight, layer.bias)
+
+
+def _mlp_forward(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
+    """``layers(x)`` for an :func:`_mlp` (linear layers and activations)."""
     for layer in layers:
-        x = layer.forward(x)
+        x = _linear(layer, x) if isinstance(layer, nn.Linear) else layer.forward(x)
     return x
 
 
@@ -75,8 +91,7 @@ class ResidualBlock(nn.Module):
         self.conv1 = nn.Conv2d(channels, channels, 3, padding=1)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        # .forward, not the module call (see the comment above _sequential)
-        return x + self.conv1.forward(torch.relu(self.conv0.forward(torch.relu(x))))
+        return x + _conv(self.conv1, torch.relu(_conv(self.conv0, torch.relu(x))))
 
 
 class ImpalaStack(nn.Module):
@@ -90,7 +105,9 @@ class ImpalaStack(nn.Module):
         self.res1 = ResidualBlock(out_channels)
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.res1.forward(self.res0.forward(self.pool.forward(self.conv.forward(x))))
+        p = self.pool
+        x = F.max_pool2d(_conv(self.conv, x), p.kernel_size, p.stride, p.padding)
+        return self.res1.forward(self.res0.forward(x))
 
 
 class IPPEncoder(nn.Module):
@@ -113,8 +130,8 @@ class IPPEncoder(nn.Module):
         for stack in self.cnn:
             x = stack.forward(x)
         x = torch.relu(x).flatten(1)
-        return torch.cat([torch.relu(self.cnn_head.forward(x)),
-                          torch.relu(self.vec_head.forward(vector))], 1)
+        return torch.cat([torch.relu(_linear(self.cnn_head, x)),
+                          torch.relu(_linear(self.vec_head, vector))], 1)
 
 
 class IPPFeaturesExtractor(BaseFeaturesExtractor):
@@ -197,9 +214,9 @@ class PolicyNet(nn.Module):
                 scores: torch.Tensor | None = None) -> torch.Tensor:
         f = self.encoder.forward(grid, vector)
         if not self.n_scores:
-            return self.action_net.forward(_sequential(self.pi, f))
+            return _linear(self.action_net, _mlp_forward(self.pi, f))
         f = torch.cat([f, scores], 1)
-        return self.action_net.forward(torch.cat([_sequential(self.pi, f), scores], 1))
+        return _linear(self.action_net, torch.cat([_mlp_forward(self.pi, f), scores], 1))
 
 
 def actor_state_dict(sb3_policy) -> dict[str, torch.Tensor]:
