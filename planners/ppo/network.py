@@ -33,6 +33,7 @@ from torch import nn
 from torch.nn import functional as F
 
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU}
+ACTIVATION_FUNCTIONS = {"tanh": torch.tanh, "relu": torch.relu}
 #: Initial weight of the teacher scores in a residual policy's logits: the greedy move
 #: (score 1) starts e² ≈ 7x as likely as a move scoring 0.8 of it, so the untrained policy
 #: follows the teacher and still explores near-ties.
@@ -54,32 +55,48 @@ def network_config(in_channels: int, obs_size: int, vector_dim: int, n_actions: 
             "activation": activation} | ({"teacher_scores": True} if teacher_scores else {})
 
 
-# Layer calls: the forward passes apply the layers' own parameters with torch.nn.functional
-# (conv2d, max_pool2d, linear) instead of calling the layer modules. Each module call costs a
-# few microseconds of Python (hook checks, argument handling) around arithmetic that, at
-# batch 1 on a 16x16 grid, takes about as long: over the ~35 layers that was 1.0 -> 0.88 ms
-# per forward pass (quiet machine), with the same logits bit for bit. (Reading the
-# parameters through nn.Module attribute lookups costs another ~0.2 ms; a flat tuple of
-# them would save it, at the price of a second copy of the structure.) The modules stay, as
-# the holders of the parameters and of the checkpoints' state_dict keys, and the
-# functional calls read each layer's own settings (stride, padding, kernel). Nothing here
-# registers hooks.
+# Layer calls: the forward passes apply the layers' parameters with torch.nn.functional
+# (conv2d, max_pool2d, linear) from flat tuples of them (each module's ``layers()``), instead
+# of calling the layer modules and reading their parameters through nn.Module attribute
+# lookups. At batch 1 on a 16x16 grid each module call or lookup costs about as much Python
+# as the layer's arithmetic: for the ~35 layers, 1.0 ms per forward pass with module calls,
+# 0.88 ms with functional calls, ~0.6 ms from a prebuilt tuple (quiet machine), with the same
+# logits bit for bit. The modules stay, as the holders of the parameters and of the
+# checkpoints' state_dict keys, and the tuples carry each layer's own settings (stride,
+# padding, kernel). Nothing here registers hooks.
 
 
-def _conv(conv: nn.Conv2d, x: torch.Tensor) -> torch.Tensor:
-    """``conv(x)`` (zero padding, no dilation or groups, as every conv here is built)."""
-    return F.conv2d(x, conv.weight, conv.bias, conv.stride, conv.padding)
+def _conv_args(conv: nn.Conv2d) -> tuple:
+    """``F.conv2d``'s arguments after the input (zero padding, no dilation or groups, as
+    every convolution here is built)."""
+    return conv.weight, conv.bias, conv.stride, conv.padding
 
 
-def _linear(layer: nn.Linear, x: torch.Tensor) -> torch.Tensor:
-    return F.linear(x, layer.weight, layer.bias)
+def _linear_args(layer: nn.Linear) -> tuple:
+    return layer.weight, layer.bias
 
 
-def _mlp_forward(layers: nn.Sequential, x: torch.Tensor) -> torch.Tensor:
-    """``layers(x)`` for an :func:`_mlp` (linear layers and activations)."""
-    for layer in layers:
-        x = _linear(layer, x) if isinstance(layer, nn.Linear) else layer.forward(x)
+def _residual(layers: tuple, x: torch.Tensor) -> torch.Tensor:
+    c0, c1 = layers
+    return x + F.conv2d(torch.relu(F.conv2d(torch.relu(x), *c0)), *c1)
+
+
+def _impala(layers: tuple, x: torch.Tensor) -> torch.Tensor:
+    conv, pool, blocks = layers
+    x = F.max_pool2d(F.conv2d(x, *conv), *pool)
+    for block in blocks:
+        x = _residual(block, x)
     return x
+
+
+def _encode(layers: tuple, grid: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
+    stacks, cnn_head, vec_head = layers
+    x = grid
+    for stack in stacks:
+        x = _impala(stack, x)
+    x = torch.relu(x).flatten(1)
+    return torch.cat([torch.relu(F.linear(x, *cnn_head)),
+                      torch.relu(F.linear(vector, *vec_head))], 1)
 
 
 class ResidualBlock(nn.Module):
@@ -90,8 +107,11 @@ class ResidualBlock(nn.Module):
         self.conv0 = nn.Conv2d(channels, channels, 3, padding=1)
         self.conv1 = nn.Conv2d(channels, channels, 3, padding=1)
 
+    def layers(self) -> tuple:
+        return _conv_args(self.conv0), _conv_args(self.conv1)
+
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return x + _conv(self.conv1, torch.relu(_conv(self.conv0, torch.relu(x))))
+        return _residual(self.layers(), x)
 
 
 class ImpalaStack(nn.Module):
@@ -104,10 +124,13 @@ class ImpalaStack(nn.Module):
         self.res0 = ResidualBlock(out_channels)
         self.res1 = ResidualBlock(out_channels)
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
+    def layers(self) -> tuple:
         p = self.pool
-        x = F.max_pool2d(_conv(self.conv, x), p.kernel_size, p.stride, p.padding)
-        return self.res1.forward(self.res0.forward(x))
+        return (_conv_args(self.conv), (p.kernel_size, p.stride, p.padding),
+                (self.res0.layers(), self.res1.layers()))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return _impala(self.layers(), x)
 
 
 class IPPEncoder(nn.Module):
@@ -125,13 +148,12 @@ class IPPEncoder(nn.Module):
         self.vec_head = nn.Linear(vector_dim, vector_features)
         self.features_dim = cnn_features + vector_features
 
+    def layers(self) -> tuple:
+        return (tuple(stack.layers() for stack in self.cnn), _linear_args(self.cnn_head),
+                _linear_args(self.vec_head))
+
     def forward(self, grid: torch.Tensor, vector: torch.Tensor) -> torch.Tensor:
-        x = grid
-        for stack in self.cnn:
-            x = stack.forward(x)
-        x = torch.relu(x).flatten(1)
-        return torch.cat([torch.relu(_linear(self.cnn_head, x)),
-                          torch.relu(_linear(self.vec_head, vector))], 1)
+        return _encode(self.layers(), grid, vector)
 
 
 class IPPFeaturesExtractor(BaseFeaturesExtractor):
@@ -209,14 +231,37 @@ class PolicyNet(nn.Module):
         self.pi = _mlp(features, config["head_units"], config["activation"])
         last = config["head_units"][-1] if config["head_units"] else features
         self.action_net = nn.Linear(last + self.n_scores, config["n_actions"])
+        self._layers: tuple | None = None  # eval mode's parameter tuple (layers())
+
+    def layers(self) -> tuple:
+        """The parameters in forward order (see the comment above ``_conv_args``). In eval
+        mode the tuple is built once and kept: it holds the parameter tensors themselves,
+        which in-place updates (``load_state_dict``, optimiser steps) reach; ``train()`` and
+        ``eval()`` rebuild it."""
+        if self._layers is not None and not self.training:
+            return self._layers
+        act = ACTIVATION_FUNCTIONS[self.config["activation"]]
+        pi = tuple(_linear_args(layer) for layer in self.pi if isinstance(layer, nn.Linear))
+        layers = (self.encoder.layers(), pi, act, _linear_args(self.action_net))
+        if not self.training:
+            self._layers = layers
+        return layers
+
+    def train(self, mode: bool = True):
+        self._layers = None
+        return super().train(mode)
 
     def forward(self, grid: torch.Tensor, vector: torch.Tensor,
                 scores: torch.Tensor | None = None) -> torch.Tensor:
-        f = self.encoder.forward(grid, vector)
-        if not self.n_scores:
-            return _linear(self.action_net, _mlp_forward(self.pi, f))
-        f = torch.cat([f, scores], 1)
-        return _linear(self.action_net, torch.cat([_mlp_forward(self.pi, f), scores], 1))
+        encoder, pi, act, action_net = self.layers()
+        f = _encode(encoder, grid, vector)
+        if self.n_scores:
+            f = torch.cat([f, scores], 1)
+        for layer in pi:
+            f = act(F.linear(f, *layer))
+        if self.n_scores:
+            f = torch.cat([f, scores], 1)
+        return F.linear(f, *action_net)
 
 
 def actor_state_dict(sb3_policy) -> dict[str, torch.Tensor]:
