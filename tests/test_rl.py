@@ -679,3 +679,29 @@ def test_policy_forward_equals_the_network_composed_with_module_calls(name):
             got, want = net(*args), _module_call_reference(net, grid, vector, scores)
         assert got.shape == (batch, c["n_actions"])
         assert torch.equal(got, want)
+
+
+def test_eval_mode_parameter_tuple_follows_in_place_updates_and_mode_changes():
+    """PolicyNet keeps its parameter tuple in eval mode: loading other weights in place
+    changes its logits to the other network's, and train() / eval() rebuild the tuple."""
+    from ippbench.planners.ppo.checkpoint import build_policy, load_checkpoint
+
+    a = build_policy(load_checkpoint(shipped_checkpoint("rl_ours")))
+    b_data = load_checkpoint(shipped_checkpoint("rl_ours"))
+    b_state = {k: v + 0.01 * torch.ones_like(v) for k, v in b_data["state_dict"].items()}
+    c = a.config
+    grid = torch.rand(2, c["in_channels"], c["obs_size"], c["obs_size"],
+                      generator=torch.Generator().manual_seed(1))
+    vector = torch.rand(2, c["vector_dim"], generator=torch.Generator().manual_seed(2))
+    with torch.inference_mode():
+        before = a(grid, vector)
+    a.load_state_dict(b_state)  # in place: the kept tuple holds the same tensors
+    with torch.inference_mode():
+        after = a(grid, vector)
+        want = _module_call_reference(a, grid, vector)
+    assert not torch.equal(before, after) and torch.equal(after, want)
+    kept = a.layers()
+    a.train()
+    assert a._layers is None and a.layers() is not kept
+    a.eval()
+    assert a.layers() is a.layers()
