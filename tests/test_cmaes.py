@@ -156,7 +156,7 @@ def test_population_box_transform_equals_cmas_own_bit_for_bit(side):
     value equals cma's per-solution result, inside, in the margins and far outside."""
     import cma
 
-    from planners.cmaes import box_transform
+    from ippbench.planners.cmaes import box_transform
 
     rng = np.random.default_rng(0)
     genotypes = rng.normal(side / 2, side * 3, size=(400, 8))
