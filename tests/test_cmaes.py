@@ -150,24 +150,39 @@ def test_scored_values_runs_the_look_ahead_once_per_distinct_path(monkeypatch):
     assert scored == [4]
 
 
-@pytest.mark.parametrize("side", [160.0, 100.0, 0.5])
-def test_population_box_transform_equals_cmas_own_bit_for_bit(side):
+@pytest.mark.parametrize(("lb", "ub"), [(0.0, 160.0), (0.0, 100.0), (0.0, 0.5), (-3.0, 7.0),
+                                       (2.0, 2.05)])
+def test_population_box_transform_equals_cmas_own_bit_for_bit(lb, ub):
     """The planner maps the whole population with cma's box transformation at once; every
-    value equals cma's per-solution result, inside, in the margins and far outside."""
+    value equals cma's per-solution result, inside, in the margins, at every boundary of
+    its pieces and far outside, for bounds off 0 and narrower than cma's margins too."""
     import cma
+    from cma.transformations import linquad_margin_width
 
     from ippbench.planners.cmaes import box_transform
 
+    side = ub - lb
+    al = min(side / 2, linquad_margin_width(lb))
+    au = min(side / 2, linquad_margin_width(ub))
+    edges = [lb, ub, lb + al, ub - au, lb - al, ub + au, lb - 2 * al - side / 2,
+             ub + 2 * au + side / 2]
     rng = np.random.default_rng(0)
-    genotypes = rng.normal(side / 2, side * 3, size=(400, 8))
-    genotypes[0] = [0.0, side, side / 2, -1e-300, side + 1e-12, -10 * side, 10 * side,
-                    side / 40]
-    cma_tf = cma.transformations.BoxConstraintsLinQuadTransformation([[0.0, side]])
+    genotypes = rng.normal((lb + ub) / 2, side * 3, size=(400, 8))
+    genotypes[0] = [lb, ub, (lb + ub) / 2, lb - 1e-300, ub + 1e-12, lb - 10 * side,
+                    ub + 10 * side, lb + side / 40]
+    genotypes[1] = edges
+    genotypes[2] = np.nextafter(edges, np.inf)
+    genotypes[3] = np.nextafter(edges, -np.inf)
+    cma_tf = cma.transformations.BoxConstraintsLinQuadTransformation([[lb, ub]])
     want = np.array([cma_tf(g.copy()) for g in genotypes])
-    got = box_transform(genotypes, 0.0, side)
+    got = box_transform(genotypes, lb, ub)
     np.testing.assert_array_equal(got, want)
-    assert got.min() >= 0.0 and got.max() <= side
+    assert got.min() >= lb and got.max() <= ub
+    # integer genotypes are transformed as floats, as cma does
+    ints = np.array([[int(lb) - 7, int(ub) + 3, int((lb + ub) / 2), 0]])
+    np.testing.assert_array_equal(box_transform(ints, lb, ub),
+                                  [cma_tf(list(map(int, ints[0])))])
     # the start: the inverse of a point in the bounds maps back onto it
-    start = rng.uniform(0.0, side, size=8)
-    np.testing.assert_allclose(box_transform(np.array([cma_tf.inverse(start)]), 0.0, side)[0],
-                               start, rtol=0, atol=1e-9 * side)
+    start = rng.uniform(lb, ub, size=8)
+    np.testing.assert_allclose(box_transform(np.array([cma_tf.inverse(start)]), lb, ub)[0],
+                               start, rtol=0, atol=1e-9 * max(side, 1.0))
