@@ -60,7 +60,7 @@ def network_config(in_channels: int, obs_size: int, vector_dim: int, n_actions: 
 # of calling the layer modules and reading their parameters through nn.Module attribute
 # lookups. At batch 1 on a 16x16 grid each module call or lookup costs about as much Python
 # as the layer's arithmetic: for the ~35 layers, 1.0 ms per forward pass with module calls,
-# 0.88 ms with functional calls, ~0.6 ms from a prebuilt tuple (quiet machine), with the same
+# 0.88 ms with functional calls, 0.73-0.79 ms from a prebuilt tuple (quiet machine, warm), the same
 # logits bit for bit. The modules stay, as the holders of the parameters and of the
 # checkpoints' state_dict keys, and the tuples carry each layer's own settings (stride,
 # padding, kernel). Nothing here registers hooks.
