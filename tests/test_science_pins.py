@@ -169,21 +169,26 @@ def _discounted_optimum(rates, gamma: float) -> tuple[int, float]:
     return opt, best[opt] / max(v for a, v in best.items() if a != opt)
 
 
+def _tiny_mission_with_history(move_radius_steps: float, index: int):
+    """A 10×10 continuous mission (budget 60 s) of root seed 0, after moves 0 and 1 where
+    they fit (a little history, so the belief is not uniform): its context and ``ours``."""
+    cfg = small_mission_config("continuous", grid_size=10, budget_s=60.0)
+    cfg.move_radius_steps = move_radius_steps
+    mission = build_mission(cfg, ProtocolConfig(), 0, index)
+    ctx = mission.reset(seed=index)
+    for a in (0, 1):
+        if ctx.valid_mask[a]:
+            mission.step(a)
+            ctx = mission.context()
+    return ctx, make_formulation("ours", mission.spec)
+
+
 @pytest.fixture(scope="module")
 def discounted_instance():
     """A tiny mission (4 one-step moves: 16 two-move sequences; found by searching the first
     40) whose optimum first action under γ = 0.75 is another than under γ² = 0.5625, the
     same objective with the discount applied twice (the optimum changes at γ ≈ 0.62)."""
-    cfg = small_mission_config("continuous", grid_size=10, budget_s=60.0)
-    cfg.move_radius_steps = 1.0
-    index = 17
-    mission = build_mission(cfg, ProtocolConfig(), 0, index)
-    ctx = mission.reset(seed=index)
-    for a in (0, 1):  # a little history, so the belief is not uniform
-        if ctx.valid_mask[a]:
-            mission.step(a)
-            ctx = mission.context()
-    formulation = make_formulation("ours", mission.spec)
+    ctx, formulation = _tiny_mission_with_history(move_radius_steps=1.0, index=17)
     return ctx, formulation, _step_rates(ctx, formulation)
 
 
@@ -213,16 +218,7 @@ def integral_instance():
     moves' costs differ and a point sensor of 2 m spacing leaves a carry after a diagonal),
     found by searching the first 20: one greedy rollout per root move scores a different best
     first move when rollouts rank moves by reward rate (the rule) than by step value."""
-    cfg = small_mission_config("continuous", grid_size=10, budget_s=60.0)
-    cfg.move_radius_steps = 1.5
-    index = 18
-    mission = build_mission(cfg, ProtocolConfig(), 0, index)
-    ctx = mission.reset(seed=index)
-    for a in (0, 1):  # a little history, so the belief is not uniform
-        if ctx.valid_mask[a]:
-            mission.step(a)
-            ctx = mission.context()
-    return ctx, make_formulation("ours", mission.spec)
+    return _tiny_mission_with_history(move_radius_steps=1.5, index=18)
 
 
 def _look(ctx, formulation, view, pos, carry, budget, b0):
