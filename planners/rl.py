@@ -106,7 +106,6 @@ def teacher_formulation(meta: dict[str, Any], spec: MissionSpec, run_formulation
 class RLPlanner(Planner):
     """Base of the PPO planners; subclasses set the name and capabilities."""
 
-    # 2: the state shows no-data cells as having nothing left to learn (formulations._grid)
     version = 2
     stochastic = False
     needs_checkpoint = True
