@@ -171,7 +171,10 @@ def build_observation(formulation: Formulation, belief, position: tuple[int, int
     st = formulation.state(belief, pos_m, budget_left_s)
     _, scale, bounds = _channel_layout(spec, formulation.name)
     a = _resample_matrix(spec.grid.size, int(obs_size))
-    grid = np.einsum("ij,cjk,lk->cil", a, st.grid * scale[:, None, None], a, optimize=True)
+    # A X Aᵀ per channel as two matmuls: the same BLAS products, in the same order, as the
+    # einsum "ij,cjk,lk->cil" (bit-equal, tested), without einsum's per-call path search
+    # (0.19 -> 0.02 ms of a 1.4 ms rl_ours plan() at G = 32).
+    grid = (a @ (st.grid * scale[:, None, None])) @ a.T
     lo = np.array([b[0] for b in bounds])[:, None, None]
     hi = np.array([b[1] for b in bounds])[:, None, None]
     grid = np.clip(grid, lo, hi)

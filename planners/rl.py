@@ -15,7 +15,9 @@ The pure policies are trained by imitation of a search planner (DAgger,
 :mod:`ippbench.planners.ppo.imitation`) followed by PPO fine-tuning (``docs/training.md``).
 
 ``plan(ctx)`` builds the observation with :func:`ippbench.observations.build_observation` (the
-function the training env uses), runs the policy network, masks invalid actions and takes
+function the training env uses), runs the policy network (its frozen TorchScript graph,
+:func:`~ippbench.planners.ppo.network.frozen_for_inference`: the same logits bit for bit, in
+less time at batch 1), masks invalid actions and takes
 the arg-max (``deterministic=True``) or samples from the masked softmax with the planner's
 own stream.
 
@@ -46,8 +48,9 @@ from ippbench.resources import package_path
 #: The shipped policies: package data of ``ippbench.planners`` (``planners/checkpoints/``).
 CHECKPOINT_DIR = package_path("ippbench.planners", "checkpoints")
 
-#: (resolved path, mtime_ns, size) -> (checkpoint data without tensors, PolicyNet)
-_CACHE: dict[tuple[str, int, int], tuple[dict[str, Any], Any]] = {}
+#: (resolved path, mtime_ns, size) -> [checkpoint data without tensors, PolicyNet, its
+#: frozen inference graph (built at the first ``frozen=True`` request) or None]
+_CACHE: dict[tuple[str, int, int], list[Any]] = {}
 
 
 def shipped_checkpoint(name: str) -> Path:
@@ -55,8 +58,13 @@ def shipped_checkpoint(name: str) -> Path:
     return CHECKPOINT_DIR / f"{name}.pt"
 
 
-def load_policy(path: str | Path) -> tuple[dict[str, Any], Any]:
-    """Load (or fetch from the per-process cache) a verified checkpoint and its network."""
+def load_policy(path: str | Path, frozen: bool = False) -> tuple[dict[str, Any], Any]:
+    """Load (or fetch from the per-process cache) a verified checkpoint and its network.
+
+    With ``frozen`` the network is its frozen inference graph
+    (:func:`~ippbench.planners.ppo.network.frozen_for_inference`: the same logits, faster at
+    batch 1), built once per checkpoint and process.
+    """
     from ippbench.planners.ppo.checkpoint import build_policy, load_checkpoint
 
     p = Path(path).expanduser()
@@ -71,8 +79,15 @@ def load_policy(path: str | Path) -> tuple[dict[str, Any], Any]:
         meta = {k: v for k, v in data.items() if k != "state_dict"}
         if len(_CACHE) >= 16:  # e.g. a long training run re-exporting; keep memory bounded
             _CACHE.clear()
-        _CACHE[key] = (meta, net)
-    return _CACHE[key]
+        _CACHE[key] = [meta, net, None]
+    entry = _CACHE[key]
+    if not frozen:
+        return entry[0], entry[1]
+    if entry[2] is None:
+        from ippbench.planners.ppo.network import frozen_for_inference
+
+        entry[2] = frozen_for_inference(entry[1])
+    return entry[0], entry[2]
 
 
 def masked_log_softmax(logits: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -172,7 +187,7 @@ class RLPlanner(Planner):
                 f"policy checkpoint {str(path)!r} changed since planner {self.name!r} first "
                 f"loaded it: SHA-256 {sha}, but it loaded {self._pinned_sha256}; restore the "
                 "file, or start a new run with the new policy")
-        meta, net = load_policy(path)
+        meta, net = load_policy(path, frozen=True)
         sig = meta["observation_signature"]
         expected = observation_signature(spec, formulation.name, sig["obs_size"],
                                          sig["pose_channel"], self.residual)

@@ -24,7 +24,7 @@ from ippbench.maps.arrays import BeliefArrays
 from ippbench.mission import FEATURES, Mission
 from ippbench.missions.builders import build_mission
 from ippbench.missions.sampler import MissionSampler, load_mission_config, load_protocol_config
-from ippbench.observations import _resample_matrix, build_observation
+from ippbench.observations import _channel_layout, _resample_matrix, build_observation
 from ippbench.resources import conf_dir
 from ippbench.sweep import compose_job
 
@@ -278,6 +278,30 @@ def test_resample_matrix():
     np.testing.assert_allclose(up @ x[:8, :8] @ up.T, np.kron(x[:8, :8], np.ones((2, 2))))
     odd = _resample_matrix(12, 16)
     np.testing.assert_allclose(odd.sum(axis=1), 1.0)
+
+
+@pytest.mark.parametrize("grid_size", [12, 24, 32, 48])
+@pytest.mark.parametrize("feature", FEATURES)
+@pytest.mark.parametrize("form", ["ours", "prev"])
+def test_observation_resampling_equals_the_einsum_it_replaced(feature, form, grid_size):
+    """build_observation resamples with two matmuls; they give the einsum
+    ``"ij,cjk,lk->cil"`` of A X Aᵀ bit for bit (so policies trained with the einsum see
+    the same inputs), on a mission's live states."""
+    m = small_mission(feature, grid_size=grid_size)
+    m.reset(seed=1)
+    f = make_formulation(form, m.spec)
+    _, scale, bounds = _channel_layout(m.spec, form)
+    a = _resample_matrix(grid_size, 16)
+    for _ in range(3):
+        st = f.state(m.belief, m.spec.lattice.position_m(m.position), m.budget_left_s)
+        want = np.einsum("ij,cjk,lk->cil", a, st.grid * scale[:, None, None], a,
+                         optimize=True)
+        want = np.clip(want, [[[b[0]]] for b in bounds], [[[b[1]]] for b in bounds])
+        obs = build_observation(f, m.belief, m.position, m.budget_left_s, 16, False)
+        np.testing.assert_array_equal(obs["grid"], want.astype(np.float32))
+        if m.done:
+            break
+        m.step(int(np.flatnonzero(m.valid_mask())[-1]))
 
 
 def test_observation_is_grid_size_independent():

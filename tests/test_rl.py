@@ -681,6 +681,42 @@ def test_policy_forward_equals_the_network_composed_with_module_calls(name):
         assert torch.equal(got, want)
 
 
+@pytest.mark.parametrize("name", ["rl_ours", "rl_ours_residual", "rl_base_c", "rl_base_d"])
+def test_frozen_inference_graph_gives_the_eager_logits_bit_for_bit(name):
+    """The planners run the frozen TorchScript graph (load_policy(frozen=True)); on every
+    shipped policy it gives the eager network's logits bit for bit, on its first calls
+    (TorchScript's profiling runs) and after them, at batch 1 and at other batch sizes."""
+    from ippbench.planners.rl import load_policy
+
+    path = shipped_checkpoint(name)
+    _, net = load_policy(path)
+    _, frozen = load_policy(path, frozen=True)
+    assert frozen is not net and load_policy(path, frozen=True)[1] is frozen  # built once
+    c = net.config
+    gen = torch.Generator().manual_seed(3)
+    for batch in (1, 1, 1, 1, 5):
+        grid = torch.rand(batch, c["in_channels"], c["obs_size"], c["obs_size"],
+                          generator=gen) * 2
+        vector = torch.rand(batch, c["vector_dim"], generator=gen)
+        scores = torch.rand(batch, c["n_actions"], generator=gen) if net.n_scores else None
+        args = (grid, vector) if scores is None else (grid, vector, scores)
+        with torch.inference_mode():
+            assert torch.equal(frozen(*args), net(*args))
+
+
+def test_frozen_inference_falls_back_to_the_eager_network_where_tracing_fails(monkeypatch):
+    from ippbench.planners.ppo import network
+    from ippbench.planners.ppo.checkpoint import build_policy, load_checkpoint
+
+    net = build_policy(load_checkpoint(shipped_checkpoint("rl_ours")))
+
+    def no_trace(*args, **kwargs):
+        raise RuntimeError("cannot trace")
+
+    monkeypatch.setattr(network.torch.jit, "trace", no_trace)
+    assert network.frozen_for_inference(net) is net and not net.training
+
+
 def test_eval_mode_parameter_tuple_follows_in_place_updates_and_mode_changes():
     """PolicyNet keeps its parameter tuple in eval mode: loading other weights in place
     changes its logits to the other network's, and train() / eval() rebuild the tuple."""
