@@ -281,7 +281,8 @@ class Recorder:
         monkeypatch.setattr(cma, "CMAEvolutionStrategy", Recording)
 
 
-SEARCHES = [  # the search beats greedy with a sample not first in its generation
+SEARCHES = [  # the search beats greedy with a sample not first in its generation; in the
+    # discrete one a later sample ties with the best at another path (the first is kept)
     pytest.param("continuous", 4.0, (4, 1), id="continuous"),
     pytest.param("discrete", 4.0, (4, 1), id="discrete"),
     pytest.param("continuous", 1.0, (0, 0), id="1m-lattice-corner"),  # points 0.5 m in
@@ -304,23 +305,30 @@ def test_the_search_starts_at_greedy_and_maximises_the_decoded_objective(
     np.testing.assert_allclose(to_phenotype(x0.copy()), init.ravel(), rtol=0, atol=1e-9)
     assert sigma0 == 5.0 and es.popsize == 6
     assert 1 <= len(rec.tells) <= 5
-    # every fitness told is minus the value of the sample's decoded phenotype, and the plan
-    # is the first path of the highest value seen (greedy's first, then in sample order)
+    # every fitness told is minus the value of the sample's decoded phenotype (scored in
+    # the same batches as the planner did, so the same floats), and the plan is the first
+    # path of the highest value seen (greedy's first, then in sample order)
+    cache: dict[bytes, float] = {}
     decoded, first = planner.decode(ctx, init[None])
-    best = (planner.path_values(ctx, decoded)[0], decoded[0], int(first[0]))
+    best = (planner.scored_values(ctx, decoded, cache)[0], decoded[0], int(first[0]))
+    greedy_value, ties = best[0], []
     for xs, fs in rec.tells:
         phen = np.array([to_phenotype(x.copy()) for x in xs]).reshape(len(xs), -1, 2)
         decoded, first = planner.decode(ctx, phen)
-        values = planner.path_values(ctx, decoded)
-        np.testing.assert_allclose(fs, -values, rtol=1e-12, atol=1e-15)
+        values = planner.scored_values(ctx, decoded, cache)
+        np.testing.assert_array_equal(fs, -values)
         for v, path, a in zip(values, decoded, first, strict=True):
             if v > best[0]:
                 best = (v, path, int(a))
-    assert planner.last_value == pytest.approx(best[0], rel=1e-12)
+            elif v == best[0] and not np.array_equal(path, best[1]):
+                ties.append(int(a))
+    assert planner.last_value == best[0]
     np.testing.assert_array_equal(planner.last_path_m, best[1])
     assert action == best[2]
     if lattice_m == 4.0:  # the search improved on greedy in these
-        assert best[0] > planner.path_values(ctx, planner.decode(ctx, init[None])[0])[0]
+        assert best[0] > greedy_value
+    if feature == "discrete":  # a later path of the same value, with another first move
+        assert any(a != action for a in ties)
 
 
 def stand_in_objective(planner, value_of):
@@ -328,17 +336,6 @@ def stand_in_objective(planner, value_of):
     def path_values(ctx, paths):
         return np.array([value_of(p) for p in paths], float)
     planner.path_values = path_values
-
-
-def test_a_sample_only_as_good_as_greedy_does_not_replace_it():
-    m = mission()
-    ctx = context(m, (4, 1))
-    planner = planner_for(m)
-    init = planner.greedy_path(ctx)
-    first_of_greedy = int(planner.decode(ctx, init[None])[1][0])
-    stand_in_objective(planner, lambda path: 1.0)
-    assert planner.plan(ctx) == first_of_greedy
-    np.testing.assert_array_equal(planner.last_path_m, init)
 
 
 def test_a_better_sample_is_taken_whatever_its_first_action_index():
