@@ -5,7 +5,7 @@ and choice of the best path, the parameter errors, and two map messages.
 The missions are :func:`~ippbench.conformance.small_mission_config`'s (20 m terrain, 4 m
 lattice at 2, 6, 10, 14, 18 m, moves of at most 2 lattice steps, v = 5 m/s, a = 3 m/s²:
 a move of ``d`` <= 8.3 m takes ``t = 2·sqrt(d/a)``, 2.309 s for 4 m, 3.266 s for 8 m), some
-with another lattice spacing, sensor spacing or prior mean. References are computed one
+with another lattice or sensor spacing. References are computed one
 move at a time from the map's own ``simulate`` and the formulation's ``reward``, the
 definition the docstrings give, not through the planner's batched code.
 """
@@ -36,9 +36,9 @@ def flight_time(d_m: float) -> float:
 
 
 def mission(feature: str = "continuous", *, lattice_m: float = 4.0, sensor_m: float = 2.0,
-            prior_mean: float = 0.5, budget_s: float = 60.0):
+            budget_s: float = 60.0):
     cfg = small_mission_config(feature, budget_s=budget_s)
-    cfg = dataclasses.replace(cfg, lattice_spacing_m=lattice_m, prior_mean=prior_mean)
+    cfg = dataclasses.replace(cfg, lattice_spacing_m=lattice_m)
     if feature == "continuous":
         cfg = dataclasses.replace(cfg, sensor=dataclasses.replace(cfg.sensor,
                                                                   spacing_m=sensor_m))
