@@ -28,7 +28,8 @@ the ``cma`` package and executes the first move of the best plan found:
 * **Execution**: the first move of the best decoded path.
 * **Randomness**: CMA-ES samples from the planner's stream (``randn`` option) and is told
   not to seed ``numpy.random``; the global RNG state is saved and restored around it as a
-  guard, so the planner never touches global state.
+  guard, so the planner never touches global state. Nor does it read cma's signals file
+  (options from a ``cma_signals.in`` in the working directory).
 """
 
 from __future__ import annotations
@@ -217,9 +218,11 @@ class CMAESPlanner(Planner):
         # maps the whole population at once (same samples, same phenotypes, same actions).
         bounds = cma.transformations.BoxConstraintsLinQuadTransformation([[0.0, side]])
         x0 = bounds.inverse(init.ravel())
+        # signals_filename: by default cma reads options from a "cma_signals.in" in the
+        # working directory at every stop(), so a stray file there would change the search
         opts = {"popsize": int(self.params.popsize), "maxiter": int(self.params.max_iter),
                 "seed": np.nan, "verbose": -9, "verb_log": 0,
-                "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6,
+                "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6, "signals_filename": "",
                 "randn": lambda lam, n: self.rng.standard_normal((lam, n))}
         saved = np.random.get_state()  # noqa: NPY002 - guard: cma must not leave a trace
         try:

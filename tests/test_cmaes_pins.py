@@ -370,6 +370,21 @@ def test_the_search_runs_while_values_differ_and_below_a_metre_of_step_size(monk
     assert "tolx" not in es.stop() and es.sigma < 1.0
 
 
+def test_a_cma_signals_file_in_the_working_directory_changes_nothing(monkeypatch, tmp_path):
+    """cma reads options from ``cma_signals.in`` in the working directory at every
+    ``stop()`` unless told not to; a stray file there must not change a plan (it would cut
+    this search from 5 generations to 1)."""
+    m = mission()
+    ctx = context(m, (4, 1))
+    rec = Recorder(monkeypatch)
+    want = (planner_for(m).plan(ctx), len(rec.tells))
+    assert want[1] == 5
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "cma_signals.in").write_text("{'maxiter': 1}\n")
+    rec = Recorder(monkeypatch)
+    assert (planner_for(m).plan(ctx), len(rec.tells)) == want
+
+
 # --- parameters and messages ----------------------------------------------------------------
 
 @pytest.mark.parametrize(("params", "message"), [
