@@ -23,6 +23,8 @@ It is not part of the default test run (it takes hours on two shared cores). Usa
     python benchmarks/mutation.py --rerun-survivors    # after adding tests: the survivors again
     python benchmarks/mutation.py --stage build/mutation-check --only ippbench/sensors.py \
         --tests tests/test_sensor_pins.py --mutants NAME ...   # some mutants, some tests, apart
+    python benchmarks/mutation.py --stage build/mutation-new --renumber-equivalents \
+        build/mutation-old      # after editing a function: rename its listed equivalents
 
 The summary (killed / survived / timeout / no tests per file, the survivors, the kill rate
 over non-equivalent mutants) is printed and written to ``build/mutation/summary.json``.
@@ -126,6 +128,60 @@ def equivalents() -> dict[str, str]:
     return out
 
 
+def mutant_diff(stage: Path, name: str) -> str:
+    """The changed lines (``-`` old, ``+`` new) of mutant ``name`` in ``stage``, without the
+    file header and line numbers, so a mutant is recognised after its function moved."""
+    exe = Path(sys.executable).with_name("mutmut")
+    out = subprocess.run([str(exe), "show", name], cwd=stage, text=True,
+                         capture_output=True, check=False).stdout
+    return "\n".join(line for line in out.splitlines()
+                     if line[:1] in "+-" and not line.startswith(("+++", "---")))
+
+
+def renumber_equivalents(old_stage: Path) -> list[str]:
+    """Rename the listed equivalents whose mutants were renumbered by a code edit.
+
+    mutmut numbers a function's mutants in source order, so an edit of a function renames
+    the mutants after the edit. For every listed name of a function mutated in :data:`STAGE`
+    (a run on the edited sources), the mutant of that function whose diff equals the
+    listed mutant's diff in ``old_stage`` (the run the list was made on) takes its place in
+    :data:`EQUIVALENT_FILE`. Returns one line per listed name that no longer matches one
+    mutant (none, or several with the same diff), for triage by hand.
+    """
+    res = mutmut("results", "--all", "true").stdout
+    new_names = [line.strip().rpartition(": ")[0] for line in res.splitlines()
+                 if "__mutmut_" in line]
+    by_function: dict[str, list[str]] = {}
+    for n in new_names:
+        by_function.setdefault(n.rsplit("__mutmut_", 1)[0], []).append(n)
+    new_diffs: dict[str, str] = {}
+    renamed, problems = {}, []
+    for name in equivalents():
+        function = name.rsplit("__mutmut_", 1)[0]
+        if function not in by_function:
+            continue  # not mutated in this stage
+        want = mutant_diff(old_stage, name)
+        if name in new_diffs or name in by_function[function]:
+            new_diffs.setdefault(name, mutant_diff(STAGE, name))
+            if new_diffs[name] == want:
+                continue
+        for n in by_function[function]:
+            new_diffs.setdefault(n, mutant_diff(STAGE, n))
+        match = [n for n in by_function[function] if new_diffs[n] == want]
+        if len(match) == 1:
+            renamed[name] = match[0]
+        else:
+            problems.append(f"{name}: {len(match)} mutants with its diff in {STAGE}")
+    if renamed:
+        lines = EQUIVALENT_FILE.read_text().splitlines()
+        out = []
+        for line in lines:
+            head, sep, reason = line.partition(" ")
+            out.append(f"{renamed[head]}{sep}{reason}" if head in renamed else line)
+        EQUIVALENT_FILE.write_text("\n".join(out) + "\n")
+    return [f"{old} -> {new}" for old, new in renamed.items()] + problems
+
+
 def summarise() -> dict:
     """Counts per file and status from ``mutmut results --all true``."""
     res = mutmut("results", "--all", "true").stdout
@@ -178,10 +234,18 @@ def main(argv: list[str] | None = None) -> int:
                          "whatever mutmut reset (every verdict when --tests differs from the "
                          "run's; a function's when an edited test file covered it); the "
                          "sources must be unchanged")
+    ap.add_argument("--renumber-equivalents", metavar="OLD_STAGE", default=None,
+                    help="after a run on edited sources: rename the listed equivalents "
+                         "by matching their diffs in OLD_STAGE (the run they were listed on) "
+                         "with this stage's mutants")
     args = ap.parse_args(argv)
     global STAGE
     if args.stage:
         STAGE = REPO / args.stage
+    if args.renumber_equivalents:
+        for line in renumber_equivalents(REPO / args.renumber_equivalents):
+            print(line)
+        return 0
     if args.resume:
         write_config(args.only, args.tests)
         mutmut("run", "--max-children", str(args.max_children), *args.mutants, check=False)
