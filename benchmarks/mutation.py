@@ -68,6 +68,7 @@ TESTS = [
     "tests/test_interesting_classes.py", "tests/test_terrains.py",
     "tests/test_conformance_catches_bugs.py", "tests/test_nodata_and_signal.py",
     "tests/test_coverage_lanes.py", "tests/test_mcts_tables.py", "tests/test_sensor_pins.py",
+    "tests/test_gaussian_pins.py", "tests/test_formulation_pins.py",
 ]
 
 
