@@ -143,30 +143,69 @@ def _covariance(belief) -> np.ndarray:
 
 
 # --- simulate_paths of a grid filter: segments stay apart ----------------------------------
-def test_kf_path_lookahead_keeps_each_segment_its_own_cells():
+def _segments_batch(segments: dict[tuple[int, int], list[int]], n_paths: int,
+                    n_steps: int) -> PathSites:
+    """The batch of ``segments[(path, step)]`` cells (path-major, in flight order)."""
+    keys = sorted(segments)
+    path = np.array([p for p, j in keys for _ in segments[(p, j)]], np.int64)
+    step = np.array([j for p, j in keys for _ in segments[(p, j)]], np.int64)
+    return PathSites(sites([c for k in keys for c in segments[k]]), path, step, n_paths,
+                     n_steps)
+
+
+@pytest.mark.parametrize("make", [kf, gp], ids=["kf", "gp"])
+def test_path_lookahead_keeps_each_segment_its_own_cells(make):
     # path 0 measures cell 8 twice in segment 0, then cell 1 in segment 1 and cell 0 in
-    # segment 2; path 1 measures cell 7, then nothing, then cells 2 and 7. A segment's
-    # repeated cell is one site of combined precision, but a site must never be merged with
-    # another segment's (cell 8 of segment 0 and cell 1 of segment 1 are different sites)
-    belief = kf()
+    # segment 2; path 1 cell 7, then nothing, then cells 2 and 7; path 2 nothing until its
+    # last segment. A segment's repeated cell is one site of combined precision (grid
+    # filter), but never merged with another segment's site (cell 8 of segment 0 and cell 1
+    # of segment 1 are different sites), and a segment with nothing before it changes nothing
+    belief = make()
     belief.update(Measurement(sites([4]), np.array([0.7])))
-    segments = {(0, 0): [8, 8], (0, 1): [1], (0, 2): [0], (1, 0): [7], (1, 2): [2, 7]}
-    path, step = np.array([p for (p, _), c in segments.items() for _ in c]), \
-        np.array([j for (_, j), c in segments.items() for _ in c])
-    flat = sites([c for cells in segments.values() for c in cells])
-    states = belief.simulate_paths(PathSites(flat, path, step, 2, 3))
-    var = states.variance
-    assert var.shape == (2, 4, GRID.n_cells)
-    P = np.array(belief.covariance)
-    for p in range(2):
+    segments = {(0, 0): [8, 8], (0, 1): [1], (0, 2): [0], (1, 0): [7], (1, 2): [2, 7],
+                (2, 2): [3]}
+    var = belief.simulate_paths(_segments_batch(segments, 3, 3)).variance
+    assert var.shape == (3, 4, GRID.n_cells)
+    P = _covariance(belief)
+    for p in range(3):
         done = []
         np.testing.assert_allclose(var[p, 0], belief.variance, rtol=0, atol=1e-12)
         for j in range(3):
             done += segments.get((p, j), [])
             expected = dense_lookahead_variance(P, [sites(done)]) if done else belief.variance
             np.testing.assert_allclose(var[p, j + 1], expected, rtol=0, atol=1e-10)
-    # the states do change along path 0 (so the comparison above is not vacuous)
+    # the states do change along the paths (so the comparisons above are not vacuous)
     assert var[0, 2, 1] < var[0, 1, 1] - 0.1
+    assert var[2, 3, 3] < var[2, 2, 3] - 0.1
+
+
+@pytest.mark.parametrize("make", [kf, gp], ids=["kf", "gp"])
+@pytest.mark.parametrize("n_steps", [1, 2])
+def test_path_lookahead_of_no_paths_is_an_empty_batch(make, n_steps):
+    states = make().simulate_paths(_segments_batch({}, 0, n_steps))
+    assert states.variance.shape == (0, n_steps + 1, GRID.n_cells)
+
+
+def test_kf_update_keeps_the_product_of_a_blas_that_copies(monkeypatch):
+    # the rank-m update asks BLAS to overwrite P; a build that hands back a new array
+    # instead must still leave the posterior of the textbook update
+    import ippbench.maps.gaussian as gaussian
+
+    real_dgemm = gaussian.dgemm
+
+    def copying_dgemm(**kw):
+        return real_dgemm(**(kw | dict(overwrite_c=False, c=np.array(kw["c"], order="C"))))
+
+    monkeypatch.setattr(gaussian, "dgemm", copying_dgemm)
+    belief = kf()
+    ref = DenseKalmanBelief(GRID.centres, LENGTHSCALE, 1.0, PRIOR_MEAN, F_TH)
+    for cells, values in (([0, 4], [0.1, 0.2]), ([4, 8], [0.3, 0.9])):
+        m = Measurement(sites(cells), np.array(values))
+        belief.update(m)
+        ref.update(m)
+        np.testing.assert_allclose(belief.covariance, ref.covariance, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(belief.mean, ref.mean, rtol=0, atol=1e-12)
+    assert belief.variance[4] < 0.01
 
 
 # --- slices of a batch of path states ---------------------------------------------------------
@@ -180,6 +219,7 @@ def test_path_state_slices_have_their_own_interest_probability():
     for j in (0, 1, 2, slice(None, -1), slice(1, None)):
         part = states.step(j)
         expected = norm.sf(F_TH, loc=mean, scale=np.sqrt(states.variance[:, j]))
+        assert part.interest_probability().shape == expected.shape
         np.testing.assert_allclose(part.interest_probability(), expected, rtol=1e-12,
                                    atol=1e-14)
         np.testing.assert_array_equal(part.variance, states.variance[:, j])
