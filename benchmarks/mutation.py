@@ -72,6 +72,7 @@ TESTS = [
     "tests/test_coverage_lanes.py", "tests/test_mcts_tables.py", "tests/test_sensor_pins.py",
     "tests/test_cmaes_pins.py",
     "tests/test_categorical_pins.py",
+    "tests/test_gaussian_pins.py", "tests/test_formulation_pins.py",
 ]
 
 
