@@ -140,6 +140,23 @@ def mutant_diff(stage: Path, name: str) -> str:
                      if line[:1] in "+-" and not line.startswith(("+++", "---")))
 
 
+def change_of(diff: str) -> tuple[str, str]:
+    """What a one-line mutant's diff changes: the removed and the added text between the
+    prefix and suffix the two lines share (``("tolfun", "TOLFUN")``)."""
+    old = [line[1:] for line in diff.splitlines() if line.startswith("-")]
+    new = [line[1:] for line in diff.splitlines() if line.startswith("+")]
+    if len(old) != 1 or len(new) != 1:
+        return diff, ""
+    a, b = old[0], new[0]
+    i = 0
+    while i < min(len(a), len(b)) and a[i] == b[i]:
+        i += 1
+    j = 0
+    while j < min(len(a), len(b)) - i and a[len(a) - 1 - j] == b[len(b) - 1 - j]:
+        j += 1
+    return a[i:len(a) - j], b[i:len(b) - j]
+
+
 def renumber_equivalents(old_stage: Path) -> list[str]:
     """Rename the listed equivalents whose mutants were renumbered by a code edit.
 
@@ -147,8 +164,9 @@ def renumber_equivalents(old_stage: Path) -> list[str]:
     the mutants after the edit. For every listed name of a function mutated in :data:`STAGE`
     (a run on the edited sources), the mutant of that function whose diff equals the
     listed mutant's diff in ``old_stage`` (the run the list was made on) takes its place in
-    :data:`EQUIVALENT_FILE`. Returns one line per listed name that no longer matches one
-    mutant (none, or several with the same diff), for triage by hand.
+    :data:`EQUIVALENT_FILE`; where the edit touched the mutated line itself, the one mutant
+    making the same change (:func:`change_of`). Returns a line per renamed name and per
+    listed name that no longer matches one mutant (none, or several), for triage by hand.
     """
     res = mutmut("results", "--all", "true").stdout
     new_names = [line.strip().rpartition(": ")[0] for line in res.splitlines()
@@ -170,6 +188,9 @@ def renumber_equivalents(old_stage: Path) -> list[str]:
         for n in by_function[function]:
             new_diffs.setdefault(n, mutant_diff(STAGE, n))
         match = [n for n in by_function[function] if new_diffs[n] == want]
+        if not match:  # the edit touched the mutated line itself: compare the change alone
+            match = [n for n in by_function[function]
+                     if change_of(new_diffs[n]) == change_of(want)]
         if len(match) == 1:
             renamed[name] = match[0]
         else:
