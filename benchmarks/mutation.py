@@ -157,6 +157,32 @@ def change_of(diff: str) -> tuple[str, str]:
     return a[i:len(a) - j], b[i:len(b) - j]
 
 
+def function_source(stage: Path, name: str) -> str | None:
+    """The staged source of the function mutant ``name`` mutates (``None`` if absent).
+
+    mutmut numbers a function's mutants from that function's own source, so a function
+    whose source is the same in two stages has the same mutant names in both.
+    """
+    import ast
+
+    module, _, func = name.rsplit("__mutmut_", 1)[0].rpartition(".")
+    path = stage / (module.replace(".", "/") + ".py")
+    if not path.exists():
+        return None
+    text = path.read_text()
+    parts = func.split("ǁ")  # "xǁClassǁmethod" or "x_function"
+    owner, target = (parts[1], parts[2]) if len(parts) == 3 else (None, func[2:])
+    for node in ast.walk(ast.parse(text)):
+        if owner is not None and not (isinstance(node, ast.ClassDef) and node.name == owner):
+            continue
+        body = node.body if owner is not None else [node]
+        for item in body:
+            if isinstance(item, ast.FunctionDef | ast.AsyncFunctionDef) \
+                    and item.name == target:
+                return ast.get_source_segment(text, item)
+    return None
+
+
 def renumber_equivalents(old_stage: Path) -> list[str]:
     """Rename the listed equivalents whose mutants were renumbered by a code edit.
 
@@ -180,6 +206,8 @@ def renumber_equivalents(old_stage: Path) -> list[str]:
         function = name.rsplit("__mutmut_", 1)[0]
         if function not in by_function:
             continue  # not mutated in this stage
+        if function_source(old_stage, name) == function_source(STAGE, name) is not None:
+            continue  # the function is unchanged: so are its mutants' names
         want = mutant_diff(old_stage, name)
         if name in new_diffs or name in by_function[function]:
             new_diffs.setdefault(name, mutant_diff(STAGE, name))
