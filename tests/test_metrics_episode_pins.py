@@ -162,3 +162,32 @@ def test_no_interesting_class_gives_nan_miou_and_f1(labels):
     assert not metrics.roi_discrete(truth, np.asarray(labels)).any()
     assert math.isnan(metrics.miou(pred, truth, scored, 3, labels))
     assert math.isnan(metrics.f1(pred, truth, scored, 3, labels))
+
+
+def test_metric_recorder_discrete_row_scores_valid_cells_by_hand():
+    """A discrete row's mIoU / F1 over the valid cells, F_I = {1, 2}: on cells 0–5 class 1
+    has TP 1 (cell 0), FP 1 (cell 3, outside the ROI), FN 1 (cell 1): IoU 1/3, F1 1/2;
+    class 2 has TP 2, no error: 1 and 1. So mIoU = 2/3, F1 = 3/4; the invalid cell 6 (a
+    wrong class 2) does not count. scikit-learn agrees."""
+    from sklearn.metrics import f1_score, jaccard_score
+
+    truth = np.array([1, 1, 2, 0, 0, 2, 1])
+    pred = np.array([1, 0, 2, 1, 0, 2, 2])
+    valid = np.array([True] * 6 + [False])
+    spec = SimpleNamespace(feature="discrete", interesting_classes=(1, 2), n_classes=3)
+    h0 = np.full(7, math.log(3.0))
+    prior = SimpleNamespace(uncertainty=lambda kind: h0)
+    rec = MetricRecorder(spec, truth, prior, valid)
+    probs = np.full((7, 3), 0.2)
+    probs[np.arange(7), pred] = 0.6
+    h = np.full(7, 0.5)
+    row = rec.record(SimpleNamespace(probs=probs, uncertainty=lambda kind: h))
+    assert row["miou"] == pytest.approx(2 / 3, abs=1e-12)
+    assert row["f1"] == pytest.approx(3 / 4, abs=1e-12)
+    assert row["miou"] == pytest.approx(jaccard_score(truth[valid], pred[valid], labels=[1, 2],
+                                                      average="macro"), abs=1e-12)
+    assert row["f1"] == pytest.approx(f1_score(truth[valid], pred[valid], labels=[1, 2],
+                                               average="macro"), abs=1e-12)
+    # Unc. over the true ROI's valid cells (0, 1, 2, 5): the entropy ratio 0.5 / log 3
+    assert row["unc"] == pytest.approx(0.5 / math.log(3.0), abs=1e-12)
+    assert math.isnan(row["rmse"]) and math.isnan(row["mll"])
