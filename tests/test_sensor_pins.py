@@ -309,3 +309,45 @@ def test_sites_of_nearby_ends_and_of_other_carries_are_their_own():
         np.testing.assert_allclose(s.frac, (np.array(want) - 2.0) / (end_x - 2.0), rtol=1e-12)
     # the module rule's default carry is 0 (a capture just taken)
     np.testing.assert_allclose(capture_distances(4.4, 2.0), [2.0, 4.0], rtol=0, atol=1e-15)
+
+
+# --- several lattice moves from one point, together: each move's own sites -------------------
+def _each_by_sites(sensor, ij, moves, carry_m):
+    """The reference: :meth:`Sensor.sites` of every move, from a sensor of its own."""
+    start = np.array(ij)
+    return [sensor.sites(LATTICE.position_m(start),
+                         LATTICE.position_m(start + ActionSet(2.0).moves[a]), carry_m)
+            for a in moves]
+
+
+def _assert_same_sites(got, want):
+    assert len(got) == len(want)
+    for g, w in zip(got, want, strict=True):
+        for name in ("cells", "xy", "frac", "noise_var"):
+            np.testing.assert_array_equal(getattr(g, name), getattr(w, name))
+
+
+def test_lattice_moves_sites_default_carry_and_a_single_new_move_by_hand():
+    # from point (1, 1) at (6, 6) m, the 10 moves that stay on the 5 × 5 lattice (the two
+    # of 2 steps towards row or column -1 leave it)
+    actions, ij = ActionSet(2.0), (1, 1)
+    valid = np.flatnonzero(LATTICE.contains(np.array(ij) + actions.moves))
+    assert len(valid) == 10 and 0 in valid
+    # no carry given: flown from a capture (carry 0), as Sensor.sites' default; move 0 (+x,
+    # 4 m) samples 2 and 4 m along, cells 34 and 35 (test_lattice_sites_at_a_carry_by_hand)
+    sensor = _point()
+    got = sensor.lattice_moves_sites(LATTICE, actions, ij, valid)
+    _assert_same_sites(got, _each_by_sites(_point(), ij, valid, 0.0))
+    np.testing.assert_array_equal(got[list(valid).index(0)].cells, [34, 35])
+    # one move alone at a carry of 1 m (the only one not known yet): samples 1 and 3 m
+    # along, at (7, 6) and (9, 6) m, cells 33 and 34, fractions 1/4 and 3/4
+    sensor = _point()
+    (one,) = sensor.lattice_moves_sites(LATTICE, actions, ij, [0], 1.0)
+    np.testing.assert_array_equal(one.cells, [33, 34])
+    np.testing.assert_allclose(one.frac, [0.25, 0.75], rtol=0, atol=1e-15)
+    # then every move at that carry: move 0 from the memo, the other nine computed together
+    got = sensor.lattice_moves_sites(LATTICE, actions, ij, valid, 1.0)
+    _assert_same_sites(got, _each_by_sites(_point(), ij, valid, 1.0))
+    # and a move asked alone after the others were computed together: the same sites
+    _assert_same_sites(sensor.lattice_moves_sites(LATTICE, actions, ij, valid[-1:], 1.0),
+                       _each_by_sites(_point(), ij, valid[-1:], 1.0))
