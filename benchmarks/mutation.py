@@ -73,7 +73,7 @@ TESTS = [
     "tests/test_cmaes_pins.py",
     "tests/test_categorical_pins.py",
     "tests/test_gaussian_pins.py", "tests/test_formulation_pins.py",
-    "tests/test_metrics_episode_pins.py",
+    "tests/test_metrics_episode_pins.py", "tests/test_mcts_plan_pins.py",
 ]
 
 
