@@ -34,6 +34,7 @@ over non-equivalent mutants) is printed and written to ``build/mutation/summary.
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import os
 import shutil
@@ -112,11 +113,13 @@ def staged_only() -> list[str]:
     return tomllib.loads((STAGE / "pyproject.toml").read_text())["tool"]["mutmut"]["only_mutate"]
 
 
-def mutmut(*args: str, check: bool = True) -> subprocess.CompletedProcess:
+def mutmut(*args: str, check: bool = True, stage: Path | None = None
+           ) -> subprocess.CompletedProcess:
+    """Run ``mutmut ARGS`` in ``stage`` (default :data:`STAGE`) with one BLAS thread."""
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1")
     exe = Path(sys.executable).with_name("mutmut")
-    return subprocess.run([str(exe), *args], cwd=STAGE, env=env, check=check, text=True,
-                          capture_output=args[0] != "run")
+    return subprocess.run([str(exe), *args], cwd=stage or STAGE, env=env, check=check,
+                          text=True, capture_output=args[0] != "run")
 
 
 def equivalents() -> dict[str, str]:
@@ -132,12 +135,12 @@ def equivalents() -> dict[str, str]:
     return out
 
 
+@functools.cache
 def mutant_diff(stage: Path, name: str) -> str:
     """The changed lines (``-`` old, ``+`` new) of mutant ``name`` in ``stage``, without the
-    file header and line numbers, so a mutant is recognised after its function moved."""
-    exe = Path(sys.executable).with_name("mutmut")
-    out = subprocess.run([str(exe), "show", name], cwd=stage, text=True,
-                         capture_output=True, check=False).stdout
+    file header and line numbers, so a mutant is recognised after its function moved.
+    Cached: each ``mutmut show`` takes about a second."""
+    out = mutmut("show", name, check=False, stage=stage).stdout
     return "\n".join(line for line in out.splitlines()
                      if line[:1] in "+-" and not line.startswith(("+++", "---")))
 
@@ -195,6 +198,8 @@ def renumber_equivalents(old_stage: Path) -> list[str]:
     :data:`EQUIVALENT_FILE`; where the edit touched the mutated line itself, the one mutant
     making the same change (:func:`change_of`). Returns a line per renamed name and per
     listed name that no longer matches one mutant (none, or several), for triage by hand.
+    Run it once per new stage: the list it writes names this stage's mutants, so a second
+    run against ``old_stage`` would look the new names up there.
     """
     res = mutmut("results", "--all", "true").stdout
     new_names = [line.strip().rpartition(": ")[0] for line in res.splitlines()
@@ -202,7 +207,6 @@ def renumber_equivalents(old_stage: Path) -> list[str]:
     by_function: dict[str, list[str]] = {}
     for n in new_names:
         by_function.setdefault(n.rsplit("__mutmut_", 1)[0], []).append(n)
-    new_diffs: dict[str, str] = {}
     renamed, problems = {}, []
     for name in equivalents():
         function = name.rsplit("__mutmut_", 1)[0]
@@ -211,16 +215,12 @@ def renumber_equivalents(old_stage: Path) -> list[str]:
         if function_source(old_stage, name) == function_source(STAGE, name) is not None:
             continue  # the function is unchanged: so are its mutants' names
         want = mutant_diff(old_stage, name)
-        if name in new_diffs or name in by_function[function]:
-            new_diffs.setdefault(name, mutant_diff(STAGE, name))
-            if new_diffs[name] == want:
-                continue
-        for n in by_function[function]:
-            new_diffs.setdefault(n, mutant_diff(STAGE, n))
-        match = [n for n in by_function[function] if new_diffs[n] == want]
+        if name in by_function[function] and mutant_diff(STAGE, name) == want:
+            continue
+        match = [n for n in by_function[function] if mutant_diff(STAGE, n) == want]
         if not match:  # the edit touched the mutated line itself: compare the change alone
             match = [n for n in by_function[function]
-                     if change_of(new_diffs[n]) == change_of(want)]
+                     if change_of(mutant_diff(STAGE, n)) == change_of(want)]
         if len(match) == 1:
             renamed[name] = match[0]
         else:
