@@ -659,6 +659,16 @@ def _module_call_reference(net, grid, vector, scores=None):
     return net.action_net(torch.cat([net.pi(f), scores], 1))
 
 
+def _random_inputs(net, batch: int, gen: torch.Generator):
+    """Random ``(grid, vector, scores)`` of ``net``'s input shapes (``scores`` None for a
+    pure policy), grid values in [0, 2) to reach past the observation's [0, 1]."""
+    c = net.config
+    grid = torch.rand(batch, c["in_channels"], c["obs_size"], c["obs_size"], generator=gen) * 2
+    vector = torch.rand(batch, c["vector_dim"], generator=gen)
+    scores = torch.rand(batch, c["n_actions"], generator=gen) if net.n_scores else None
+    return grid, vector, scores
+
+
 @pytest.mark.parametrize("name", ["rl_ours", "rl_ours_residual", "rl_base_c", "rl_base_d"])
 def test_policy_forward_equals_the_network_composed_with_module_calls(name):
     """PolicyNet's layers call each other's forward directly (less per-call overhead);
@@ -670,10 +680,7 @@ def test_policy_forward_equals_the_network_composed_with_module_calls(name):
     c = net.config
     gen = torch.Generator().manual_seed(0)
     for batch in (1, 7):
-        grid = torch.rand(batch, c["in_channels"], c["obs_size"], c["obs_size"],
-                          generator=gen) * 2
-        vector = torch.rand(batch, c["vector_dim"], generator=gen)
-        scores = torch.rand(batch, c["n_actions"], generator=gen) if net.n_scores else None
+        grid, vector, scores = _random_inputs(net, batch, gen)
         args = (grid, vector) if scores is None else (grid, vector, scores)
         with torch.inference_mode():
             got, want = net(*args), _module_call_reference(net, grid, vector, scores)
@@ -692,13 +699,9 @@ def test_frozen_inference_graph_gives_the_eager_logits_bit_for_bit(name):
     _, net = load_policy(path)
     _, frozen = load_policy(path, frozen=True)
     assert frozen is not net and load_policy(path, frozen=True)[1] is frozen  # built once
-    c = net.config
     gen = torch.Generator().manual_seed(3)
     for batch in (1, 1, 1, 1, 5):
-        grid = torch.rand(batch, c["in_channels"], c["obs_size"], c["obs_size"],
-                          generator=gen) * 2
-        vector = torch.rand(batch, c["vector_dim"], generator=gen)
-        scores = torch.rand(batch, c["n_actions"], generator=gen) if net.n_scores else None
+        grid, vector, scores = _random_inputs(net, batch, gen)
         args = (grid, vector) if scores is None else (grid, vector, scores)
         with torch.inference_mode():
             assert torch.equal(frozen(*args), net(*args))
