@@ -296,7 +296,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.stage:
         STAGE = REPO / args.stage
     if args.renumber_equivalents:
-        for line in renumber_equivalents(REPO / args.renumber_equivalents):
+        old = REPO / args.renumber_equivalents
+        if not (old / "mutants").is_dir() or not (STAGE / "mutants").is_dir():
+            ap.error(f"--renumber-equivalents needs two mutmut stages; {str(old)!r} and "
+                     f"{str(STAGE)!r} must both hold a mutants/ folder (run mutation.py there)")
+        for line in renumber_equivalents(old):
             print(line)
         return 0
     if args.resume:
