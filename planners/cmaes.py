@@ -34,6 +34,7 @@ the ``cma`` package and executes the first move of the best plan found:
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -226,7 +227,7 @@ class CMAESPlanner(Planner):
                 "randn": lambda lam, n: self.rng.standard_normal((lam, n))}
         saved = np.random.get_state()  # noqa: NPY002 - guard: cma must not leave a trace
         try:
-            es = cma.CMAEvolutionStrategy(x0, float(self.params.sigma0_m), opts)
+            es = new_strategy(x0, float(self.params.sigma0_m), opts)
             while not es.stop():
                 xs = es.ask()
                 phenotypes = box_transform(np.array(xs), 0.0, side)
@@ -240,6 +241,44 @@ class CMAESPlanner(Planner):
             np.random.set_state(saved)  # noqa: NPY002
         self.last_path_m, self.last_value = best_x, best_v  # for inspection and tests
         return best_a
+
+
+#: cma's options as its constructor evaluated them, per (dimension, fixed options); the
+#: per-plan ``randn`` and ``seed`` are set again every time (see :func:`new_strategy`).
+_EVALUATED_OPTIONS: dict[tuple, dict] = {}
+
+
+def new_strategy(x0: np.ndarray, sigma0: float, opts: dict):
+    """``cma.CMAEvolutionStrategy(x0, sigma0, opts)``, its options evaluated once per process.
+
+    cma's constructor evaluates every one of its ~100 option defaults from a string (e.g.
+    ``'4 + 3 * np.log(N)'``) at every construction: 1.7 ms of the 4.3 ms it takes, once per
+    ``plan()``. The evaluated values depend only on the dimension ``N`` and on the options
+    given, so the first construction's evaluated options (``es.opts``) are kept and later
+    constructions are given them in place of the strings: cma then evaluates nothing and
+    builds the same strategy (tested: equal options, the same samples and updates). A deep
+    copy each time, so no state of one search can leak into the next.
+
+    Args:
+        x0: The initial genotype, shape ``(N,)``.
+        sigma0: The initial step size.
+        opts: The options; ``randn`` (a callable) and ``seed`` may change from call to call,
+            the others are part of the key.
+    """
+    import cma
+
+    per_call = {"randn", "seed"}
+    fixed = tuple(sorted((k, repr(v)) for k, v in opts.items() if k not in per_call))
+    key = (len(x0), fixed)
+    evaluated = _EVALUATED_OPTIONS.get(key)
+    if evaluated is None:
+        es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
+        _EVALUATED_OPTIONS[key] = copy.deepcopy(
+            {k: v for k, v in es.opts.items() if k not in per_call})
+        return es
+    given = copy.deepcopy(evaluated)
+    given.update((k, opts[k]) for k in per_call if k in opts)
+    return cma.CMAEvolutionStrategy(x0, sigma0, given)
 
 
 def box_transform(genotypes: np.ndarray, lb: float, ub: float) -> np.ndarray:

@@ -385,6 +385,46 @@ def test_a_cma_signals_file_in_the_working_directory_changes_nothing(monkeypatch
     assert (planner_for(m).plan(ctx), len(rec.tells)) == want
 
 
+def test_a_strategy_from_the_evaluated_options_is_the_strategy_cma_builds(monkeypatch):
+    """``new_strategy`` hands cma its own evaluated options from the second construction on
+    (cma's option strings cost 1.7 ms a plan); the strategy must be the one cma builds from
+    the plain options: the same evaluated options, and the same samples, means and step
+    sizes generation after generation on the same random stream."""
+    from ippbench.planners import cmaes
+
+    monkeypatch.setattr(cmaes, "_EVALUATED_OPTIONS", {})
+    x0 = np.linspace(0.0, 90.0, 8)
+
+    def opts(seed):
+        rng = np.random.default_rng(seed)
+        return {"popsize": 12, "maxiter": 9, "seed": np.nan, "verbose": -9, "verb_log": 0,
+                "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6, "signals_filename": "",
+                "randn": lambda lam, n: rng.standard_normal((lam, n))}
+
+    def trajectory(es):
+        out = []
+        while not es.stop():
+            xs = es.ask()
+            es.tell(xs, [float(np.sum((x - 40.0) ** 2) + np.sin(x).sum()) for x in xs])
+            out.append((np.array(xs), es.mean.copy(), es.sigma))
+        return out, es.opts
+
+    first = cmaes.new_strategy(x0, 5.0, opts(1))  # evaluates and keeps the options
+    assert len(cmaes._EVALUATED_OPTIONS) == 1
+    want, want_opts = trajectory(cma.CMAEvolutionStrategy(x0, 5.0, opts(7)))
+    got, got_opts = trajectory(cmaes.new_strategy(x0, 5.0, opts(7)))
+    assert len(got) == len(want) == 9
+    for (xs, mean, sigma), (xs0, mean0, sigma0) in zip(got, want, strict=True):
+        assert np.array_equal(xs, xs0) and np.array_equal(mean, mean0) and sigma == sigma0
+    assert {k: repr(v) for k, v in got_opts.items() if k != "randn"} == \
+        {k: repr(v) for k, v in want_opts.items() if k != "randn"}
+    # the kept options are a copy: a search that changed its own options changes no later one
+    first.opts["popsize"] = 3
+    assert cmaes.new_strategy(x0, 5.0, opts(7)).popsize == 12
+    # other fixed options are another key, not the kept ones
+    assert cmaes.new_strategy(x0, 5.0, {**opts(7), "popsize": 6}).popsize == 6
+
+
 # --- parameters and messages ----------------------------------------------------------------
 
 @pytest.mark.parametrize(("params", "message"), [
