@@ -1,149 +1,247 @@
-"""What the paper's full Table I protocol costs here: a fixed slice, measured and extrapolated.
+"""What ``ippbench reproduce table1``, ``table2`` and ``table3`` cost here, predicted from a slice.
 
-The slice is ``--missions`` missions (root seed 0; timing only, the numbers feed nothing) of
-every Table I row in every cell: coverage; greedy, MCTS and CMA-ES under ``ours`` and
-``prev``; the learned policies (``rl_ours``, and ``rl_base_c`` / ``rl_base_d`` on their
-feature type); continuous/discrete x static/varying. Each job runs as ``ippbench run`` runs
-it (:func:`ippbench.runner.run_missions`, one BLAS thread, no results written).
+For every distinct job of the three experiments (``conf/experiment/table*.yaml``: each sweep's
+override product; a job a later table shares with an earlier one, e.g. Table III's ``prev``
+rows from Table I, is counted once, as the results folder resumes it), the script runs
+``--missions`` missions of its first seed (missions 0, 1, …) the way a sweep's worker runs a
+job (:func:`ippbench.runner.execute_run`: validation, the results store, every mission, the
+summary; one BLAS thread) into a scratch folder, and splits the time into the job's fixed
+cost and its cost per mission.
 
-Printed, per cell and row: wall seconds per mission and the median ``plan()`` time; then the
-full protocol (3 seeds x 100 missions per cell and row) as CPU time and as wall time on
-``--cores`` cores (jobs spread over cores; the longest job bounds it from below).
+The prediction then replays what ``ippbench reproduce`` does: the tables in order, each
+table's sweeps one after another (``ippbench run -m``, a fresh process each, jobs on
+``--cores`` joblib workers in Hydra's order: the first override varies slowest, seeds
+fastest), every job ``fixed + n_missions x per mission``, a job already done by an earlier
+table ``fixed`` only; each sweep pays the start-up of its process and workers, measured here
+by one small real sweep. Printed: per job its slice and predicted seconds, per table the CPU
+time and the predicted wall time, and the total.
 
-Side by side in the same run, on the same missions:
+The slice's sampling error: ``n`` missions of 100 estimate a job's mean cost per mission;
+mission costs vary by about 10-20 % (terrain, budget ends), so a table's total over dozens of
+jobs is far tighter than any one job.
 
-* **dense filter**: the continuous rows again with the textbook dense Kalman update
-  (``tests/oracles.py::DenseKalmanBelief``, fresh ``n x n`` arrays per update) in place of the
-  in-place one, the filter ``ippbench`` used before; the ratio is the filter's speed-up;
-* **sequential CMA-ES**: CMA-ES with the one-path-at-a-time objective
-  (``CMAESPlanner.path_value``, one look-ahead per waypoint) in place of the batched
-  generation (``path_values``); the ratio is the batching's speed-up.
-
-Each old variant runs right after its new row, so both see the same machine load.
-
-Usage: python benchmarks/bench_protocol.py [--missions N] [--cores N] [--quick]
+Usage: python benchmarks/bench_protocol.py [--missions N] [--cores N] [--tables t1,t2]
+       [--quick]
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
+import io
+import itertools
 import os
+import subprocess
 import sys
+import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
-import ippbench.mission
+import ippbench.runner
 from ippbench.commands import register_configs
-from ippbench.planners.cmaes import CMAESPlanner
+from ippbench.identity import NON_IDENTITY_KEYS
+from ippbench.reproduce import fetch_rasters, load_experiment
 from ippbench.resources import conf_dir
-from ippbench.runner import run_missions
+from ippbench.runner import execute_run, run_hash
 from ippbench.sweep import compose_job
 
-from oracles import DenseKalmanBelief
 
-CELLS = [(m, p) for m in ("continuous", "discrete") for p in ("static", "varying")]
-#: Table I's rows: (label, overrides); the RL baseline matching the feature is added per cell.
-ROWS = [("coverage", ["planner=coverage"]),
-        *[(f"{p}/{f}", [f"planner={p}", f"formulation={f}"])
-          for p in ("greedy", "mcts", "cmaes") for f in ("ours", "prev")],
-        ("rl_ours", ["planner=rl_ours"])]
-#: The full protocol: root seeds x missions per seed.
-FULL_MISSIONS = 3 * 100
+@dataclass(eq=False)  # identity: one object per distinct job
+class Job:
+    """One job of a sweep: its overrides (seed apart) and its measured slice."""
 
+    overrides: dict[str, str]
+    key: str = ""  # run hash of the composed config (seed apart): the same job, resumed
+    fixed_s: float = 0.0  # validation, store, summary: once per job
+    per_mission_s: float = 0.0
+    median_plan_ms: float = float("nan")
 
-def rows_of(feature: str) -> list[tuple[str, list[str]]]:
-    base = "rl_base_c" if feature == "continuous" else "rl_base_d"
-    return [*ROWS, (base, [f"planner={base}", "formulation=prev"])]
+    def label(self) -> str:
+        return " ".join(f"{k}={v}" for k, v in self.overrides.items())
 
 
-@contextlib.contextmanager
-def dense_filter():
-    """Missions built inside use the textbook dense Kalman filter."""
-    saved = ippbench.mission.KalmanBelief
-    ippbench.mission.KalmanBelief = DenseKalmanBelief
-    try:
-        yield
-    finally:
-        ippbench.mission.KalmanBelief = saved
+def sweep_jobs(run: dict[str, str]) -> list[dict[str, str]]:
+    """The jobs of one sweep in Hydra's order (``itertools.product`` over the overrides as
+    given, first slowest); seeds are the innermost loop, added by the caller."""
+    keys = list(run)
+    return [dict(zip(keys, (v.strip() for v in values), strict=True))
+            for values in itertools.product(*(run[k].split(",") for k in keys))]
 
 
-def _sequential_values(self, ctx, paths_m):
-    return np.array([self.path_value(ctx, p) for p in paths_m])
+def job_key(overrides: dict[str, str]) -> str:
+    """The run hash of a job (as its run folder's), seed 0: equal for the same job."""
+    _, data = compose_job([*(f"{k}={v}" for k, v in overrides.items()), "seed=0"], conf_dir())
+    return run_hash({k: v for k, v in data.items() if k not in NON_IDENTITY_KEYS})
 
 
 @contextlib.contextmanager
-def sequential_cmaes():
-    """CMA-ES scores its candidates one path and one waypoint at a time."""
-    saved = CMAESPlanner.path_values
-    CMAESPlanner.path_values = _sequential_values
+def timed_missions(out: list[float]):
+    """Records the seconds ``execute_run`` spends in ``run_missions`` (the missions alone)."""
+    real = ippbench.runner.run_missions
+
+    def timed(*args, **kwargs):
+        t0 = time.perf_counter()
+        try:
+            return real(*args, **kwargs)
+        finally:
+            out.append(time.perf_counter() - t0)
+
+    ippbench.runner.run_missions = timed
     try:
         yield
     finally:
-        CMAESPlanner.path_values = saved
+        ippbench.runner.run_missions = real
 
 
-def time_job(overrides: list[str], n: int) -> tuple[float, float]:
-    """Wall seconds per mission and median ``plan()`` seconds of ``n`` missions."""
-    cfg, _ = compose_job([*overrides, "seed=0", f"n_missions={n}", "progress=false"],
-                         conf_dir())
+def measure(job: Job, seed: int, n: int, scratch: Path) -> None:
+    """Run ``n`` missions of ``job`` at ``seed`` as a sweep worker would; fill in its times."""
+    cfg, data = compose_job([*(f"{k}={v}" for k, v in job.overrides.items()), f"seed={seed}",
+                             f"n_missions={n}", "progress=false"], conf_dir())
+    spent: list[float] = []
     t0 = time.perf_counter()
-    rows = run_missions(cfg, None, list(range(n)))
-    wall = (time.perf_counter() - t0) / n
-    return wall, float(np.median([r["replan_time_median_s"] for r in rows]))
+    with timed_missions(spent), contextlib.redirect_stdout(io.StringIO()):
+        execute_run(cfg, scratch / job.key, data, [])
+    total = time.perf_counter() - t0
+    job.per_mission_s = spent[0] / n
+    job.fixed_s = total - spent[0]
+    import pandas as pd
+
+    episodes = pd.read_parquet(scratch / job.key / "episodes.parquet")
+    job.median_plan_ms = float(episodes["replan_time_median_s"].median() * 1e3)
+
+
+def warm_up(jobs: list[Job], seed: int, scratch: Path) -> None:
+    """One untimed mission of the first job per mission and planner, so the slice sees a
+    warm process (imports, cached terrain factors, loaded policies), as a worker does after
+    its first job."""
+    seen = set()
+    for job in jobs:
+        k = (job.overrides.get("mission"), job.overrides.get("planner"))
+        if k in seen:
+            continue
+        seen.add(k)
+        cfg, data = compose_job([*(f"{a}={b}" for a, b in job.overrides.items()),
+                                 f"seed={seed}", "n_missions=1", "progress=false"], conf_dir())
+        with contextlib.redirect_stdout(io.StringIO()):
+            execute_run(cfg, scratch / f"warm-{job.key}", data, [])
+
+
+def sweep_start_s(cores: int, scratch: Path) -> float:
+    """Start-up of one ``ippbench run -m`` sweep on ``cores`` joblib workers: the wall time
+    of a real sweep of ``cores`` one-mission coverage jobs, less those jobs' own time."""
+    cmd = [sys.executable, "-m", "ippbench.cli", "run", "-m", "planner=coverage",
+           f"seed={','.join(str(s) for s in range(100, 100 + cores))}", "n_missions=1",
+           f"results_dir={scratch / 'start'}", "progress=false", "hydra/launcher=joblib",
+           f"hydra.launcher.n_jobs={cores}"]
+    t0 = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True)
+    wall = time.perf_counter() - t0
+    probe = Job({"planner": "coverage"})
+    probe.key = "start-probe"
+    measure(probe, 100, 1, scratch)
+    return max(wall - (probe.fixed_s + probe.per_mission_s), 0.0)
+
+
+def makespan(durations: list[float], cores: int) -> float:
+    """Wall time of ``durations`` run in order on ``cores`` workers, each job going to the
+    worker that frees first (joblib's dispatch with batches of one)."""
+    free = [0.0] * cores
+    for d in durations:
+        i = int(np.argmin(free))
+        free[i] += d
+    return max(free, default=0.0)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--missions", type=int, default=2, help="missions per cell and row")
+    ap.add_argument("--missions", type=int, default=3, help="missions per job in the slice")
     ap.add_argument("--cores", type=int, default=os.cpu_count() or 1,
-                    help="cores the full protocol is extrapolated to")
-    ap.add_argument("--quick", action="store_true", help="one mission, no side-by-side rows")
+                    help="joblib workers of each sweep (reproduce uses every core)")
+    ap.add_argument("--tables", default="table1,table2,table3",
+                    help="experiments in the order they are reproduced")
+    ap.add_argument("--quick", action="store_true", help="one mission per job (smoke run)")
     args = ap.parse_args()
     n = 1 if args.quick else args.missions
+    if n < 1 or args.cores < 1:
+        ap.error("--missions and --cores must be >= 1")
     register_configs()
+    experiments = [load_experiment(t.strip()) for t in args.tables.split(",")]
 
-    print(f"Slice: {n} mission(s) per cell and row, root seed 0, one core, BLAS 1 thread. "
-          "Speed-ups: the same missions re-run at once with the dense filter / the "
-          "sequential CMA-ES objective (old s / new s).\n")
-    print("| cell | row | s / mission | median plan() ms | vs dense filter | "
-          "vs sequential CMA-ES |")
-    print("|---|---|---|---|---|---|")
-    cost: dict[tuple[str, str], float] = {}
-    for mission, protocol in CELLS:
-        for label, ov in rows_of(mission):
-            job = [f"mission={mission}", f"protocol={protocol}", *ov]
-            wall, plan = time_job(job, n)
-            cost[(f"{mission}/{protocol}", label)] = wall
-            ratios = []
-            for applies, variant in ((mission == "continuous" and label != "coverage",
-                                      dense_filter),
-                                     (label.startswith("cmaes"), sequential_cmaes)):
-                if applies and not args.quick:
-                    with variant():
-                        old, _ = time_job(job, n)
-                    ratios.append(f"{old / wall:.1f}x ({old:.2f} s)")
-                else:
-                    ratios.append("-")
-            print(f"| {mission}/{protocol} | {label} | {wall:.2f} | {plan * 1e3:.1f} | "
-                  f"{ratios[0]} | {ratios[1]} |", flush=True)
+    distinct: dict[str, Job] = {}
+    plan = []  # (experiment, [(sweep index, [(job, seed)])])
+    for exp in experiments:
+        fetch_rasters(exp)
+        sweeps = []
+        for run in exp.runs:
+            entries = []
+            for overrides in sweep_jobs(run):
+                key = job_key(overrides)
+                job = distinct.setdefault(key, Job(overrides, key))
+                entries += [(job, seed) for seed in exp.full.seeds]
+            sweeps.append(entries)
+        plan.append((exp, sweeps))
 
-    jobs = {k: v * FULL_MISSIONS for k, v in cost.items()}  # 3 jobs (seeds) per cell-row
-    cpu = sum(jobs.values())
-    longest = max(jobs.values()) / 3
-    wall = max(cpu / args.cores, longest)
-    print(f"\nFull protocol ({FULL_MISSIONS} missions per cell and row, {len(cost)} "
-          f"cell-rows): {cpu / 3600:.2f} CPU-hours; on {args.cores} cores about "
-          f"{wall / 3600:.2f} h wall (longest single job {longest / 60:.0f} min)")
+    with tempfile.TemporaryDirectory(prefix="bench-protocol-") as tmp:
+        scratch = Path(tmp)
+        first_seed = experiments[0].full.seeds[0]
+        t_bench = time.perf_counter()
+        start_s = sweep_start_s(args.cores, scratch)
+        warm_up(list(distinct.values()), first_seed, scratch)
+        print(f"Slice: {n} mission(s) of seed {first_seed} per distinct job, one BLAS thread; "
+              f"sweep start-up {start_s:.1f} s (measured).\n")
+        print("| job | fixed s | s / mission | median plan() ms | predicted s / job |")
+        print("|---|---|---|---|---|")
+        for exp, sweeps in plan:
+            n_missions = exp.full.n_missions
+            for job in dict.fromkeys(j for entries in sweeps for j, _ in entries):
+                if job.per_mission_s == 0.0:
+                    measure(job, first_seed, n, scratch)
+                    print(f"| {job.label()} | {job.fixed_s:.2f} | {job.per_mission_s:.3f} | "
+                          f"{job.median_plan_ms:.1f} | "
+                          f"{job.fixed_s + n_missions * job.per_mission_s:.0f} |", flush=True)
+        bench_s = time.perf_counter() - t_bench
+
+    print(f"\nPrediction for {args.cores} core(s), tables in the order given "
+          f"(slice measured in {bench_s / 60:.1f} min):\n")
+    print("| table | sweeps | jobs (new) | CPU min | predicted wall min |")
+    print("|---|---|---|---|---|")
+    done: set[tuple[str, int]] = set()
+    total_wall = total_cpu = 0.0
+    for exp, sweeps in plan:
+        n_missions = exp.full.n_missions
+        wall = cpu = 0.0
+        n_jobs = n_new = 0
+        for entries in sweeps:
+            durations = []
+            for job, seed in entries:
+                new = (job.key, seed) not in done
+                done.add((job.key, seed))
+                d = job.fixed_s + (n_missions * job.per_mission_s if new else 0.0)
+                durations.append(d)
+                n_jobs, n_new = n_jobs + 1, n_new + new
+            cpu += sum(durations)
+            wall += start_s + makespan(durations, args.cores)
+        total_wall, total_cpu = total_wall + wall, total_cpu + cpu
+        print(f"| {exp.name} | {len(sweeps)} | {n_jobs} ({n_new}) | {cpu / 60:.1f} | "
+              f"{wall / 60:.1f} |")
+    print(f"| **all** | | | **{total_cpu / 60:.1f}** | **{total_wall / 60:.1f}** |")
     by_planner: dict[str, float] = {}
-    for (_, label), v in jobs.items():
-        key = label.split("/")[0]
-        by_planner[key] = by_planner.get(key, 0.0) + v
-    print("share of CPU time: " + ", ".join(
-        f"{k} {v / cpu:.0%}" for k, v in sorted(by_planner.items(), key=lambda kv: -kv[1])))
+    seen: set[tuple[str, int]] = set()
+    for exp, sweeps in plan:
+        for entries in sweeps:
+            for job, seed in entries:
+                if (job.key, seed) not in seen:
+                    seen.add((job.key, seed))
+                    p = job.overrides.get("planner", "greedy")
+                    by_planner[p] = by_planner.get(p, 0.0) + exp.full.n_missions * \
+                        job.per_mission_s
+    work = sum(by_planner.values())
+    print("\nshare of mission CPU time: " + ", ".join(
+        f"{k} {v / work:.0%}" for k, v in sorted(by_planner.items(), key=lambda kv: -kv[1])))
+
 
 if __name__ == "__main__":
     main()

@@ -267,3 +267,32 @@ def test_table_readme_shows_map_calibration_and_steps_without_signal():
     assert "r / static / a / prev: 5 of 20 steps, in 1 of 2 missions" in sig
     assert "/ b /" not in sig
     assert signal_lines(ep.assign(zero_reward_steps=0)) == []
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_gives_no_signal_is_the_all_moves_look_ahead_also_when_the_first_move_is_worthless(
+        feature):
+    """``gives_no_signal`` answers from one move when that move is clearly worth something;
+    its answer must be the definition's (every valid move's one-step reward at most
+    ``ZERO_REWARD``) at every pose, including poses whose first valid move is worth nothing
+    while another is not (here: the first move points into the no-data half)."""
+    from ippbench.episode import ZERO_REWARD, gives_no_signal
+
+    mission = half_masked(feature)
+    g = mission.spec.grid.size
+    fallback_seen = 0
+    for name in ("ours", "prev"):
+        form = make_formulation(name, mission.spec)
+        ctx = mission.reset(seed=0)
+        lattice = mission.spec.lattice
+        for lattice_point in np.ndindex(lattice.n, lattice.n):
+            pose = np.array(lattice_point)
+            if lattice.position_m(pose)[0] > 0.75 * lattice.side_m:
+                continue  # far inside the observable half: every move is worth something
+            probe = replace(ctx, position=lattice_point,
+                            valid_mask=mission.spec.valid_mask(pose, ctx.budget_left_s))
+            valid = np.flatnonzero(probe.valid_mask)
+            r = one_step_rewards(probe, form, valid, probe.belief)
+            assert gives_no_signal(probe, form) == bool(np.all(r <= ZERO_REWARD))
+            fallback_seen += bool(r[0] <= 2 * ZERO_REWARD and np.any(r > ZERO_REWARD))
+    assert g > 1 and fallback_seen > 0
