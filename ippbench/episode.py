@@ -37,13 +37,15 @@ def gives_no_signal(ctx: PlanningContext, formulation) -> bool:
     ``formulation``: the planner's choice then rests on its tie-break alone (e.g. prev-C
     when no cell's ``μ + βσ`` reaches ``f_th``). One batched one-step look-ahead."""
     valid = np.flatnonzero(ctx.valid_mask)
-    # Most steps have signal, and one move clearly above the threshold proves it: a
-    # look-ahead of one move costs a fraction of all of them (about 1.4 ms a step at
-    # G = 32, every step of every mission). The factor 2 covers any round-off between a
-    # batch of one and the batch of all (relative 1e-15), so the answer is the same.
-    if len(valid) and one_step_rewards(ctx, formulation, valid[:1], ctx.belief)[0] \
-            > 2 * ZERO_REWARD:
-        return False
+    # Most steps have signal, and one move clearly above the threshold proves it: the
+    # look-ahead of one move costs a third of the batch of all (0.18 against 0.52 ms at
+    # G = 32, at every step of every mission). The factor 2 covers any round-off between
+    # that look-ahead and the batch's (relative 1e-15), so the answer is the same.
+    if len(valid):
+        a = int(valid[0])
+        view = ctx.belief.simulate(ctx.sites(a))
+        if formulation.reward(ctx.belief, view) > 2 * ZERO_REWARD:
+            return False
     rewards = one_step_rewards(ctx, formulation, valid, ctx.belief)
     return bool(np.all(rewards <= ZERO_REWARD))
 

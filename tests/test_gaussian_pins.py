@@ -225,3 +225,23 @@ def test_path_state_slices_have_their_own_interest_probability():
         np.testing.assert_array_equal(part.variance, states.variance[:, j])
     # after two segments of path 0 (cells 3 and 4) its p_I is no longer the current one
     assert np.abs(full[0, 2] - full[0, 0]).max() > 0.05
+
+
+def test_kf_missions_share_no_state_through_the_kept_prior():
+    """The ``kf`` map copies a prior kept from the previous mission with the same grid and
+    kernel: each new map starts from the Matérn prior exactly (``matern32`` of its centres,
+    independent of the kept copy), whatever an earlier map has measured since."""
+    from ippbench.maps.gaussian import matern32
+
+    want = matern32(GRID.centres, GRID.centres, LENGTHSCALE, 1.0)
+    first = KalmanBelief(GRID.centres, LENGTHSCALE, 1.0, PRIOR_MEAN, F_TH)
+    first.update(Measurement(sites([0, 4, 8]), np.array([0.9, 0.1, 0.7])))
+    assert first.covariance[0, 0] < 0.5  # measured: the first map has moved on
+    second = KalmanBelief(GRID.centres, LENGTHSCALE, 1.0, PRIOR_MEAN, F_TH)
+    np.testing.assert_allclose(second.covariance, want, rtol=1e-12, atol=1e-15)
+    np.testing.assert_array_equal(second.mean, PRIOR_MEAN)
+    second.update(Measurement(sites([2]), np.array([0.3])))  # its own copy: writable
+    other = KalmanBelief(GRID.centres, 2 * LENGTHSCALE, 0.5, PRIOR_MEAN, F_TH)
+    np.testing.assert_allclose(other.covariance,
+                               matern32(GRID.centres, GRID.centres, 2 * LENGTHSCALE, 0.5),
+                               rtol=1e-12, atol=1e-15)

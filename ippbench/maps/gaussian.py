@@ -203,6 +203,20 @@ def prior_covariance(centres: np.ndarray, lengthscale: float, signal_var: float)
     return p
 
 
+@lru_cache(maxsize=2)
+def _shared_prior(centres_bytes: bytes, n: int, lengthscale: float, signal_var: float
+                  ) -> np.ndarray:
+    """:func:`prior_covariance` of ``n`` centres, read-only, kept for the next mission.
+
+    Every mission of a Static protocol starts from the same prior: computing it (an
+    exponential over ``n²`` distances, 13 ms at ``G = 32``) once and copying it (1-2 ms)
+    gives the same array. Two are kept: a Varying protocol's missions each have their own
+    ``l_GP`` and miss."""
+    p = prior_covariance(np.frombuffer(centres_bytes).reshape(n, 2), lengthscale, signal_var)
+    p.flags.writeable = False
+    return p
+
+
 class KalmanBelief(GaussianBelief):
     """Grid Kalman filter with the Matérn-3/2 GP prior as initial covariance (``kf``).
 
@@ -224,7 +238,9 @@ class KalmanBelief(GaussianBelief):
                  prior_mean: float = 0.5, f_th: float = 0.5) -> None:
         super().__init__(centres, lengthscale, signal_var, prior_mean, f_th)
         self._mu = np.full(self.n, self.prior_mean)
-        self._P = prior_covariance(self.centres, self.lengthscale, self.signal_var)
+        c = np.ascontiguousarray(self.centres, dtype=float)
+        self._P = np.array(_shared_prior(c.tobytes(), len(c), float(self.lengthscale),
+                                         float(self.signal_var)))  # a fresh, writable copy
 
     @property
     def mean(self) -> np.ndarray:
