@@ -19,6 +19,7 @@ import argparse
 import time
 
 import numpy as np
+from yardstick import cholesky_s
 
 from ippbench.config import MissionConfig, ProtocolConfig, SensorConfig
 from ippbench.formulations import make_formulation
@@ -102,21 +103,6 @@ def main() -> None:
     print(f"\nYardstick: a 1024² Cholesky took {chol0 * 1e3:.0f} ms before and "
           f"{chol1 * 1e3:.0f} ms after (one BLAS thread); Cholesky units = ms / "
           f"{(chol0 + chol1) / 2 * 1e3:.0f}.")
-
-
-def cholesky_s(repeats: int = 5) -> float:
-    """Median seconds of a 1024² Cholesky on one BLAS thread."""
-    import scipy.linalg
-
-    a = np.random.default_rng(0).standard_normal((1024, 1024))
-    a = a @ a.T + 1024 * np.eye(1024)
-    ts = []
-    with one_blas_thread():
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            scipy.linalg.cholesky(a, lower=True, check_finite=False)
-            ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
 
 
 if __name__ == "__main__":

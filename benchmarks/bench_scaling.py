@@ -8,6 +8,13 @@ cell the mission size check refuses (``ippbench.missions.builders.check_mission_
 the dense ``n×n`` map and ground-truth factor at large ``G``) is shown as refused, with the
 memory it would need, instead of being run.
 
+The map: ``--map auto`` (the default) flies the exact dense ``kf`` map, the default for every
+``G``, up to ``G = 48`` and above it the ``gp`` map on ``spectral`` terrain (the setting the
+memory check names when it refuses a dense mission; ``docs/scaling.md`` gives its error
+against ``kf``); ``--map kf`` or ``--map gp`` fly one map throughout (``gp`` then on its
+default terrain). A cell that runs past ``--cell-timeout`` seconds is killed and shown as
+such, so one slow cell cannot hold up the table.
+
 Then, per planner, least-squares exponents of ``log time`` against ``log n`` (``n = G²``
 cells, at the smallest budget) and against ``log budget`` (at the smallest ``G``):
 ``time ∝ n^a`` and ``time ∝ budget^b``; the same for the peak RSS above the interpreter's
@@ -15,7 +22,7 @@ baseline. A 1024² Cholesky timed before and after the table (the yardstick of
 ``benchmarks/README.md``) turns seconds into machine-independent units.
 
 Usage: python benchmarks/bench_scaling.py [--quick] [--missions N] [--planners a,b]
-       [--grid 16,32,64,128] [--budget 100,200,400]
+       [--grid 16,32,64,128] [--budget 100,200,400] [--map auto|kf|gp] [--cell-timeout S]
 """
 
 from __future__ import annotations
@@ -26,15 +33,15 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from yardstick import cholesky_s
 
 WORKER = r'''
 import json, resource, sys, time
 import numpy as np
-from ippbench.config import MissionConfig, ProtocolConfig
+from ippbench.config import MissionConfig, ProtocolConfig, TerrainConfig
 from ippbench.errors import IppbenchError
 from ippbench.formulations import make_formulation
 from ippbench.missions.builders import build_mission, check_mission_size, memory_estimate_bytes
@@ -43,7 +50,9 @@ from ippbench.registry import registry
 from ippbench.threads import one_blas_thread
 
 name, g, budget, n = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), int(sys.argv[4])
-cfg = MissionConfig(grid_size=g, budget_s=budget)
+map_kind, generator = sys.argv[5], (sys.argv[6] or None)
+cfg = MissionConfig(grid_size=g, budget_s=budget, map=map_kind,
+                    terrain=TerrainConfig(generator=generator))
 try:
     check_mission_size(cfg)
 except IppbenchError as e:
@@ -70,23 +79,6 @@ print(json.dumps({"s_per_mission": float(np.mean(times)), "steps": steps / n,
 '''
 
 
-def cholesky_yardstick(repeats: int = 5) -> float:
-    """Median seconds of a 1024² Cholesky on one BLAS thread (the benchmarks' yardstick)."""
-    import scipy.linalg
-
-    from ippbench.threads import one_blas_thread
-
-    a = np.random.default_rng(0).standard_normal((1024, 1024))
-    a = a @ a.T + 1024 * np.eye(1024)
-    with one_blas_thread():
-        ts = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            scipy.linalg.cholesky(a, lower=True, check_finite=False)
-            ts.append(time.perf_counter() - t0)
-    return float(np.median(ts))
-
-
 def slope(x: list[float], y: list[float]) -> float | None:
     """Least-squares slope of ``log y`` on ``log x`` (``None`` with fewer than two points)."""
     ok = [(a, b) for a, b in zip(x, y, strict=True) if b is not None and b > 0]
@@ -110,6 +102,18 @@ def ints(text: str, what: str, ap: argparse.ArgumentParser) -> list[int]:
     return out
 
 
+#: ``--map auto``: the largest G flown on the exact dense ``kf`` map (the scalable ``gp`` map
+#: on ``spectral`` terrain above it; the issue's "the default for G <= 48 stays exact").
+AUTO_KF_MAX_G = 48
+
+
+def map_of(choice: str, g: int) -> tuple[str, str]:
+    """``(mission.map, mission.terrain.generator)`` of a cell (``""``: the default terrain)."""
+    if choice == "auto":
+        return ("kf", "") if g <= AUTO_KF_MAX_G else ("gp", "spectral")
+    return choice, ""
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true",
@@ -118,16 +122,22 @@ def main() -> None:
     ap.add_argument("--planners", default="coverage,greedy,mcts,cmaes,rl_ours")
     ap.add_argument("--grid", default="16,32,64,128", help="comma list of grid sizes G")
     ap.add_argument("--budget", default="100,200,400", help="comma list of budgets, s")
+    ap.add_argument("--map", default="auto", choices=("auto", "kf", "gp"),
+                    help=f"auto: kf up to G = {AUTO_KF_MAX_G}, gp on spectral terrain above")
+    ap.add_argument("--cell-timeout", type=float, default=1800.0,
+                    help="seconds after which a cell is killed and shown as timed out")
     args = ap.parse_args()
     if args.missions < 1:
         ap.error(f"--missions: {args.missions}; must be >= 1")
+    if not args.cell_timeout > 0:
+        ap.error(f"--cell-timeout: {args.cell_timeout}; must be > 0 seconds")
     grids = [16, 32] if args.quick else ints(args.grid, "grid", ap)
     budgets = [100, 200] if args.quick else ints(args.budget, "budget", ap)
     n = 1 if args.quick else args.missions
     planners = args.planners.split(",")
     env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1",
            "MKL_NUM_THREADS": "1"}
-    chol0 = cholesky_yardstick()
+    chol0 = cholesky_s()
     rows, fits = [], []
     with tempfile.TemporaryDirectory() as tmp:
         worker = Path(tmp) / "worker.py"
@@ -136,14 +146,22 @@ def main() -> None:
             res = {}
             for g in grids:
                 for b in budgets:
-                    out = subprocess.run([sys.executable, str(worker), name, str(g), str(b),
-                                          str(n)], capture_output=True, text=True, cwd=tmp,
-                                         env=env)
-                    if out.returncode != 0:
+                    kind, generator = map_of(args.map, g)
+                    try:
+                        out = subprocess.run([sys.executable, str(worker), name, str(g),
+                                              str(b), str(n), kind, generator],
+                                             capture_output=True, text=True, cwd=tmp, env=env,
+                                             timeout=args.cell_timeout)
+                    except subprocess.TimeoutExpired:
+                        out = None
+                    if out is None:
+                        res[g, b] = {"timeout": args.cell_timeout}
+                    elif out.returncode != 0:
                         tail = (out.stderr.strip().splitlines() or ["?"])[-1]
                         res[g, b] = {"error": tail}
                     else:
                         res[g, b] = json.loads(out.stdout.strip().splitlines()[-1])
+                    res[g, b]["map"] = kind + (f"/{generator}" if generator else "")
                     rows.append((name, g, b, res[g, b]))
                     print(f"  {name} G={g} budget={b}: {res[g, b]}", file=sys.stderr)
             b0, g0 = budgets[0], grids[0]
@@ -152,24 +170,27 @@ def main() -> None:
             t_b = [res[g0, b].get("s_per_mission") for b in budgets]
             fits.append((name, slope([g * g for g in grids], t_g),
                          slope([g * g for g in grids], m_g), slope(budgets, t_b)))
-    chol1 = cholesky_yardstick()
+    chol1 = cholesky_s()
     chol = 0.5 * (chol0 + chol1)
     print(f"Yardstick: 1024² Cholesky {chol0 * 1e3:.0f} ms before, {chol1 * 1e3:.0f} ms after "
           f"(one BLAS thread); units = seconds / {chol * 1e3:.0f} ms. {n} mission(s) per cell, "
           "default continuous mission, formulation ours.\n")
-    print("| planner | G | cells | budget s | s / mission | units / mission | steps | "
+    print("| planner | G | cells | map | budget s | s / mission | units / mission | steps | "
           "peak RSS MB |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|")
     for name, g, b, r in rows:
         if "refused" in r:
             cells = f"refused: needs {r['need_gib']:.1f} GiB | - | - | -"
+        elif "timeout" in r:
+            cells = f"timed out (> {r['timeout']:.0f} s) | - | - | -"
         elif "error" in r:
             cells = f"error: {r['error'][:60]} | - | - | -"
         else:
             cells = (f"{r['s_per_mission']:.2f} | {r['s_per_mission'] / chol:.0f} | "
                      f"{r['steps']:.0f} | {r['peak_mb']:.0f}")
-        print(f"| {name} | {g} | {g * g} | {b:g} | {cells} |")
-    print(f"\nFitted exponents: time ∝ n^a and peak RSS above the interpreter's ∝ n^c at "
+        print(f"| {name} | {g} | {g * g} | {r['map']} | {b:g} | {cells} |")
+    print(f"\nFitted exponents (over the maps of the table): time ∝ n^a and peak RSS above "
+          f"the interpreter's ∝ n^c at "
           f"budget {budgets[0]:g} s; time ∝ budget^b at G = {grids[0]}")
     print("| planner | a (time vs cells) | c (memory vs cells) | b (time vs budget) |")
     print("|---|---|---|---|")

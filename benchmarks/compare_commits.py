@@ -28,6 +28,7 @@ import tempfile
 from pathlib import Path
 
 import numpy as np
+from yardstick import cholesky_s_in_worker
 
 #: (planner, params) rows of the table: the defaults, MCTS at 25 simulations (its cost that
 #: does not grow with the search) and the reference MCTS settings.
@@ -141,17 +142,9 @@ def main() -> None:
 
 
 def cholesky_ms(repeats: int = 5) -> float:
-    """Median milliseconds of a 1024² Cholesky on one BLAS thread, in a worker like the
-    timed ones (the benchmarks' yardstick of machine speed)."""
-    code = ("import time, numpy as np, scipy.linalg as s\n"
-            "a = np.random.default_rng(0).standard_normal((1024, 1024))\n"
-            "a = a @ a.T + 1024 * np.eye(1024)\nts = []\n"
-            f"for _ in range({repeats}):\n"
-            "    t = time.perf_counter(); s.cholesky(a, check_finite=False)\n"
-            "    ts.append(time.perf_counter() - t)\nprint(sorted(ts)[len(ts) // 2] * 1e3)\n")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True, env=ONE_THREAD_ENV)
-    return float(out.stdout)
+    """Median milliseconds of the yardstick (``yardstick.py``: a 1024² lower Cholesky) on one
+    BLAS thread, in a worker like the timed ones."""
+    return 1e3 * cholesky_s_in_worker(sys.executable, ONE_THREAD_ENV, repeats)
 
 
 if __name__ == "__main__":
