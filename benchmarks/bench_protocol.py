@@ -6,15 +6,18 @@ rows from Table I, is counted once, as the results folder resumes it), the scrip
 ``--missions`` missions of its first seed (missions 0, 1, …) the way a sweep's worker runs a
 job (:func:`ippbench.runner.execute_run`: validation, the results store, every mission, the
 summary; one BLAS thread) into a scratch folder, and splits the time into the job's fixed
-cost and its cost per mission.
+cost and its cost per mission. The slice runs on ``--cores`` worker processes at once, as the
+sweeps do: two jobs side by side share the memory bus and the last-level cache, and each ran
+10-20 % slower than alone (measured against a full run on 2026-12-21, ``docs/scaling.md``).
 
 The prediction then replays what ``ippbench reproduce`` does: the tables in order, each
 table's sweeps one after another (``ippbench run -m``, a fresh process each, jobs on
 ``--cores`` joblib workers in Hydra's order: the first override varies slowest, seeds
 fastest), every job ``fixed + n_missions x per mission``, a job already done by an earlier
 table ``fixed`` only; each sweep pays the start-up of its process and workers, measured here
-by one small real sweep. Printed: per job its slice and predicted seconds, per table the CPU
-time and the predicted wall time, and the total.
+by one small real sweep; each table ends with its rendering (:data:`RENDER_S`, measured on
+the full results, since a slice cannot show it). Printed: per job its slice and predicted
+seconds, per table the CPU time and the predicted wall time, and the total.
 
 The slice's sampling error: ``n`` missions of 100 estimate a job's mean cost per mission;
 mission costs vary by about 10-20 % (terrain, budget ends), so a table's total over dozens of
@@ -30,11 +33,13 @@ import argparse
 import contextlib
 import io
 import itertools
+import multiprocessing
 import os
 import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -47,6 +52,12 @@ from ippbench.reproduce import fetch_rasters, load_experiment
 from ippbench.resources import conf_dir
 from ippbench.runner import execute_run, run_hash
 from ippbench.sweep import compose_job
+
+#: Seconds ``reproduce`` spends after a table's last job: loading its episodes and writing
+#: the table, paired intervals, figures and report. A slice cannot show it (it grows with the
+#: full table's episodes), so it is this measurement: ``reproduce tableN --render-only`` on
+#: the full results, 2026-12-21 at f5a6a13, the machine otherwise quiet.
+RENDER_S = {"table1": 108.0, "table2": 91.0, "table3": 73.0}
 
 
 @dataclass(eq=False)  # identity: one object per distinct job
@@ -96,37 +107,38 @@ def timed_missions(out: list[float]):
         ippbench.runner.run_missions = real
 
 
-def measure(job: Job, seed: int, n: int, scratch: Path) -> None:
-    """Run ``n`` missions of ``job`` at ``seed`` as a sweep worker would; fill in its times."""
-    cfg, data = compose_job([*(f"{k}={v}" for k, v in job.overrides.items()), f"seed={seed}",
+def measure(overrides: dict[str, str], key: str, seed: int, n: int, scratch: str
+            ) -> tuple[float, float, float]:
+    """Run ``n`` missions of a job at ``seed`` as a sweep worker would.
+
+    Returns:
+        Its fixed seconds (validation, store, summary), seconds per mission, and median
+        ``plan()`` milliseconds.
+    """
+    import pandas as pd
+
+    cfg, data = compose_job([*(f"{k}={v}" for k, v in overrides.items()), f"seed={seed}",
                              f"n_missions={n}", "progress=false"], conf_dir())
     spent: list[float] = []
     t0 = time.perf_counter()
     with timed_missions(spent), contextlib.redirect_stdout(io.StringIO()):
-        execute_run(cfg, scratch / job.key, data, [])
+        execute_run(cfg, Path(scratch) / key, data, [])
     total = time.perf_counter() - t0
-    job.per_mission_s = spent[0] / n
-    job.fixed_s = total - spent[0]
-    import pandas as pd
-
-    episodes = pd.read_parquet(scratch / job.key / "episodes.parquet")
-    job.median_plan_ms = float(episodes["replan_time_median_s"].median() * 1e3)
+    episodes = pd.read_parquet(Path(scratch) / key / "episodes.parquet")
+    return total - spent[0], spent[0] / n, float(episodes["replan_time_median_s"].median() * 1e3)
 
 
-def warm_up(jobs: list[Job], seed: int, scratch: Path) -> None:
-    """One untimed mission of the first job per mission and planner, so the slice sees a
-    warm process (imports, cached terrain factors, loaded policies), as a worker does after
-    its first job."""
+def warm_worker(jobs: list[tuple[dict[str, str], str]], seed: int, scratch: str) -> None:
+    """A slice worker's start: one untimed mission of the first job per mission and planner,
+    so the slice sees a warm process (imports, cached terrain factors, loaded policies), as
+    a sweep's worker is after its first job."""
+    register_configs()
     seen = set()
-    for job in jobs:
-        k = (job.overrides.get("mission"), job.overrides.get("planner"))
-        if k in seen:
-            continue
-        seen.add(k)
-        cfg, data = compose_job([*(f"{a}={b}" for a, b in job.overrides.items()),
-                                 f"seed={seed}", "n_missions=1", "progress=false"], conf_dir())
-        with contextlib.redirect_stdout(io.StringIO()):
-            execute_run(cfg, scratch / f"warm-{job.key}", data, [])
+    for overrides, key in jobs:
+        k = (overrides.get("mission"), overrides.get("planner"))
+        if k not in seen:
+            seen.add(k)
+            measure(overrides, f"warm-{os.getpid()}-{key}", seed, 1, scratch)
 
 
 def sweep_start_s(cores: int, scratch: Path) -> float:
@@ -139,10 +151,8 @@ def sweep_start_s(cores: int, scratch: Path) -> float:
     t0 = time.perf_counter()
     subprocess.run(cmd, check=True, capture_output=True)
     wall = time.perf_counter() - t0
-    probe = Job({"planner": "coverage"})
-    probe.key = "start-probe"
-    measure(probe, 100, 1, scratch)
-    return max(wall - (probe.fixed_s + probe.per_mission_s), 0.0)
+    fixed, per_mission, _ = measure({"planner": "coverage"}, "start-probe", 100, 1, str(scratch))
+    return max(wall - (fixed + per_mission), 0.0)
 
 
 def makespan(durations: list[float], cores: int) -> float:
@@ -189,24 +199,33 @@ def main() -> None:
         first_seed = experiments[0].full.seeds[0]
         t_bench = time.perf_counter()
         start_s = sweep_start_s(args.cores, scratch)
-        warm_up(list(distinct.values()), first_seed, scratch)
-        print(f"Slice: {n} mission(s) of seed {first_seed} per distinct job, one BLAS thread; "
-              f"sweep start-up {start_s:.1f} s (measured).\n")
+        jobs = [(job.overrides, job.key) for job in distinct.values()]
+        print(f"Slice: {n} mission(s) of seed {first_seed} per distinct job, one BLAS thread, "
+              f"on {args.cores} worker(s) at once as the sweeps run (so the jobs share the "
+              f"memory bus as they do there); sweep start-up {start_s:.1f} s (measured).\n")
         print("| job | fixed s | s / mission | median plan() ms | predicted s / job |")
         print("|---|---|---|---|---|")
-        for exp, sweeps in plan:
-            n_missions = exp.full.n_missions
-            for job in dict.fromkeys(j for entries in sweeps for j, _ in entries):
-                if job.per_mission_s == 0.0:
-                    measure(job, first_seed, n, scratch)
-                    print(f"| {job.label()} | {job.fixed_s:.2f} | {job.per_mission_s:.3f} | "
-                          f"{job.median_plan_ms:.1f} | "
-                          f"{job.fixed_s + n_missions * job.per_mission_s:.0f} |", flush=True)
+        # spawn: fresh interpreters, as loky's workers are (no torch state forked)
+        with ProcessPoolExecutor(args.cores, mp_context=multiprocessing.get_context("spawn"),
+                                 initializer=warm_worker,
+                                 initargs=(jobs, first_seed, str(scratch))) as pool:
+            futures = {job.key: pool.submit(measure, job.overrides, job.key, first_seed, n,
+                                            str(scratch)) for job in distinct.values()}
+            for exp, sweeps in plan:
+                n_missions = exp.full.n_missions
+                for job in dict.fromkeys(j for entries in sweeps for j, _ in entries):
+                    if job.per_mission_s == 0.0:
+                        job.fixed_s, job.per_mission_s, job.median_plan_ms = \
+                            futures[job.key].result()
+                        print(f"| {job.label()} | {job.fixed_s:.2f} | {job.per_mission_s:.3f} "
+                              f"| {job.median_plan_ms:.1f} | "
+                              f"{job.fixed_s + n_missions * job.per_mission_s:.0f} |",
+                              flush=True)
         bench_s = time.perf_counter() - t_bench
 
     print(f"\nPrediction for {args.cores} core(s), tables in the order given "
           f"(slice measured in {bench_s / 60:.1f} min):\n")
-    print("| table | sweeps | jobs (new) | CPU min | predicted wall min |")
+    print("| table | sweeps | jobs (new) | CPU min | predicted wall min (render included) |")
     print("|---|---|---|---|---|")
     done: set[tuple[str, int]] = set()
     total_wall = total_cpu = 0.0
@@ -224,6 +243,7 @@ def main() -> None:
                 n_jobs, n_new = n_jobs + 1, n_new + new
             cpu += sum(durations)
             wall += start_s + makespan(durations, args.cores)
+        wall += RENDER_S.get(exp.name, 0.0)
         total_wall, total_cpu = total_wall + wall, total_cpu + cpu
         print(f"| {exp.name} | {len(sweeps)} | {n_jobs} ({n_new}) | {cpu / 60:.1f} | "
               f"{wall / 60:.1f} |")
