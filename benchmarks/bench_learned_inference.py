@@ -20,7 +20,8 @@ import argparse
 import time
 
 import numpy as np
-from bench_replanning import cholesky_s, mission_config, plan_times
+from bench_replanning import mission_config, plan_times
+from yardstick import cholesky_s
 
 from ippbench.config import ProtocolConfig
 from ippbench.formulations import make_formulation

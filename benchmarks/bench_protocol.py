@@ -32,7 +32,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
-import itertools
 import multiprocessing
 import os
 import subprocess
@@ -48,7 +47,7 @@ import numpy as np
 import ippbench.runner
 from ippbench.commands import register_configs
 from ippbench.identity import NON_IDENTITY_KEYS
-from ippbench.reproduce import fetch_rasters, load_experiment
+from ippbench.reproduce import fetch_rasters, load_experiment, sweep_jobs
 from ippbench.resources import conf_dir
 from ippbench.runner import execute_run, run_hash
 from ippbench.sweep import compose_job
@@ -65,21 +64,14 @@ class Job:
     """One job of a sweep: its overrides (seed apart) and its measured slice."""
 
     overrides: dict[str, str]
-    key: str = ""  # run hash of the composed config (seed apart): the same job, resumed
+    key: str  # run hash of the composed config (seed apart): the same job, resumed
+    n_missions: int  # per seed in the full protocol (of the first table that runs it)
     fixed_s: float = 0.0  # validation, store, summary: once per job
     per_mission_s: float = 0.0
     median_plan_ms: float = float("nan")
 
     def label(self) -> str:
         return " ".join(f"{k}={v}" for k, v in self.overrides.items())
-
-
-def sweep_jobs(run: dict[str, str]) -> list[dict[str, str]]:
-    """The jobs of one sweep in Hydra's order (``itertools.product`` over the overrides as
-    given, first slowest); seeds are the innermost loop, added by the caller."""
-    keys = list(run)
-    return [dict(zip(keys, (v.strip() for v in values), strict=True))
-            for values in itertools.product(*(run[k].split(",") for k in keys))]
 
 
 def job_key(overrides: dict[str, str]) -> str:
@@ -181,7 +173,7 @@ def main() -> None:
     experiments = [load_experiment(t.strip()) for t in args.tables.split(",")]
 
     distinct: dict[str, Job] = {}
-    plan = []  # (experiment, [(sweep index, [(job, seed)])])
+    plan = []  # (experiment, [[(job, seed) of each sweep]])
     for exp in experiments:
         fetch_rasters(exp)
         sweeps = []
@@ -189,7 +181,7 @@ def main() -> None:
             entries = []
             for overrides in sweep_jobs(run):
                 key = job_key(overrides)
-                job = distinct.setdefault(key, Job(overrides, key))
+                job = distinct.setdefault(key, Job(overrides, key, exp.full.n_missions))
                 entries += [(job, seed) for seed in exp.full.seeds]
             sweeps.append(entries)
         plan.append((exp, sweeps))
@@ -211,16 +203,11 @@ def main() -> None:
                                  initargs=(jobs, first_seed, str(scratch))) as pool:
             futures = {job.key: pool.submit(measure, job.overrides, job.key, first_seed, n,
                                             str(scratch)) for job in distinct.values()}
-            for exp, sweeps in plan:
-                n_missions = exp.full.n_missions
-                for job in dict.fromkeys(j for entries in sweeps for j, _ in entries):
-                    if job.per_mission_s == 0.0:
-                        job.fixed_s, job.per_mission_s, job.median_plan_ms = \
-                            futures[job.key].result()
-                        print(f"| {job.label()} | {job.fixed_s:.2f} | {job.per_mission_s:.3f} "
-                              f"| {job.median_plan_ms:.1f} | "
-                              f"{job.fixed_s + n_missions * job.per_mission_s:.0f} |",
-                              flush=True)
+            for job in distinct.values():  # in the order the tables first run them
+                job.fixed_s, job.per_mission_s, job.median_plan_ms = futures[job.key].result()
+                print(f"| {job.label()} | {job.fixed_s:.2f} | {job.per_mission_s:.3f} | "
+                      f"{job.median_plan_ms:.1f} | "
+                      f"{job.fixed_s + job.n_missions * job.per_mission_s:.0f} |", flush=True)
         bench_s = time.perf_counter() - t_bench
 
     print(f"\nPrediction for {args.cores} core(s), tables in the order given "
@@ -229,6 +216,7 @@ def main() -> None:
     print("|---|---|---|---|---|")
     done: set[tuple[str, int]] = set()
     total_wall = total_cpu = 0.0
+    by_planner: dict[str, float] = {}  # mission seconds of the jobs run (not resumed)
     for exp, sweeps in plan:
         n_missions = exp.full.n_missions
         wall = cpu = 0.0
@@ -238,8 +226,10 @@ def main() -> None:
             for job, seed in entries:
                 new = (job.key, seed) not in done
                 done.add((job.key, seed))
-                d = job.fixed_s + (n_missions * job.per_mission_s if new else 0.0)
-                durations.append(d)
+                missions_s = n_missions * job.per_mission_s if new else 0.0
+                durations.append(job.fixed_s + missions_s)
+                p = job.overrides.get("planner", "greedy")
+                by_planner[p] = by_planner.get(p, 0.0) + missions_s
                 n_jobs, n_new = n_jobs + 1, n_new + new
             cpu += sum(durations)
             wall += start_s + makespan(durations, args.cores)
@@ -248,16 +238,6 @@ def main() -> None:
         print(f"| {exp.name} | {len(sweeps)} | {n_jobs} ({n_new}) | {cpu / 60:.1f} | "
               f"{wall / 60:.1f} |")
     print(f"| **all** | | | **{total_cpu / 60:.1f}** | **{total_wall / 60:.1f}** |")
-    by_planner: dict[str, float] = {}
-    seen: set[tuple[str, int]] = set()
-    for exp, sweeps in plan:
-        for entries in sweeps:
-            for job, seed in entries:
-                if (job.key, seed) not in seen:
-                    seen.add((job.key, seed))
-                    p = job.overrides.get("planner", "greedy")
-                    by_planner[p] = by_planner.get(p, 0.0) + exp.full.n_missions * \
-                        job.per_mission_s
     work = sum(by_planner.values())
     print("\nshare of mission CPU time: " + ", ".join(
         f"{k} {v / work:.0%}" for k, v in sorted(by_planner.items(), key=lambda kv: -kv[1])))

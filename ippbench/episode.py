@@ -35,7 +35,8 @@ ZERO_REWARD = 1e-12
 def gives_no_signal(ctx: PlanningContext, formulation) -> bool:
     """Whether every valid move from ``ctx`` is worth at most :data:`ZERO_REWARD` under
     ``formulation``: the planner's choice then rests on its tie-break alone (e.g. prev-C
-    when no cell's ``μ + βσ`` reaches ``f_th``). One batched one-step look-ahead."""
+    when no cell's ``μ + βσ`` reaches ``f_th``). One move's look-ahead when that move is
+    clearly worth something, else one batched one-step look-ahead of every valid move."""
     valid = np.flatnonzero(ctx.valid_mask)
     # Most steps have signal, and one move clearly above the threshold proves it: the
     # look-ahead of one move costs a third of the batch of all (0.18 against 0.52 ms at

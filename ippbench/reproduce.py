@@ -115,14 +115,17 @@ def load_experiment(name: str) -> Experiment:
     return exp
 
 
+def sweep_jobs(run: dict[str, str]) -> list[dict[str, str]]:
+    """The jobs of one sweep (one dict of overrides per job, seeds apart) in the order Hydra
+    launches them: the product of the overrides as given, the first varying slowest."""
+    keys = list(run)
+    return [dict(zip(keys, (v.strip() for v in values), strict=True))
+            for values in itertools.product(*(run[k].split(",") for k in keys))]
+
+
 def jobs(exp: Experiment) -> list[dict[str, str]]:
     """Every job of the experiment's sweeps (one dict of overrides per job, seeds apart)."""
-    out = []
-    for run in exp.runs:
-        keys = list(run)
-        for values in itertools.product(*(run[k].split(",") for k in keys)):
-            out.append(dict(zip(keys, (v.strip() for v in values), strict=True)))
-    return out
+    return [job for run in exp.runs for job in sweep_jobs(run)]
 
 
 def sweep_commands(exp: Experiment, quick: bool, results: Path, extra: list[str]
