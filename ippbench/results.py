@@ -10,17 +10,22 @@ Layout (the column schema is in the README's "Results schema")::
                            per invocation (start/resume)
         episodes.parquet   one row per finished mission
         steps.parquet      one row per executed step (step 0 = the prior, at budget 0)
+        missions.journal   while a run is writing: its finished missions not yet in the
+                           tables (:mod:`ippbench.journal`)
         .ippbench.lock     the lock held by the process writing the run
 
 Every file is written atomically and durably (temporary file in the same folder, fsync,
-``os.replace``, fsync of the folder), and both tables are rewritten after every finished
-mission, so an interrupted run loses at most the mission in flight. Re-running the same
-config in the same directory resumes: it skips the missions already in
-``episodes.parquet``. A directory written in another results format (an older ippbench) is
-refused with the fix, never read through shims. A directory is adopted only if its files
-agree with each other and with the config; one that holds a *different* config, or whose
-files are missing, damaged or inconsistent, is refused with a message saying what is
-wrong, rather than mixed.
+``os.replace``, fsync of the folder). A finished mission is appended to the journal and
+fsynced at once; both tables are rewritten from it when :data:`TABLES_EVERY_S` have passed
+since they were last written, when the run ends (also by an error or Ctrl-C) and when it is
+resumed, and the journal is then deleted. So an interrupted run, even one killed with
+SIGKILL, loses at most the mission in flight, and a reader of the tables during a run sees
+them at most :data:`TABLES_EVERY_S` late. Re-running the same config in the same directory
+resumes: it reads the journal back into the tables and skips the missions they hold. A
+directory written in another results format (an older ippbench) is refused with the fix,
+never read through shims. A directory is adopted only if its files agree with each other
+and with the config; one that holds a *different* config, or whose files are missing,
+damaged or inconsistent, is refused with a message saying what is wrong, rather than mixed.
 
 Over 400 lines on purpose: everything here is the on-disk contract of a run directory (the
 schema, the store that writes it, the checks that refuse what it cannot vouch for, and the
@@ -33,6 +38,8 @@ from __future__ import annotations
 
 import io
 import json
+import logging
+import time
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
@@ -40,10 +47,13 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from ippbench import journal
 from ippbench.atomic import atomic_write_bytes
 from ippbench.errors import IppbenchError, io_error
 from ippbench.identity import IDENTITY_COLUMNS
 from ippbench.provenance import provenance
+
+log = logging.getLogger(__name__)
 
 #: The version of the on-disk contract (files, columns, what the identity digests), recorded
 #: in ``provenance.json``. A directory or table of another format is refused with the fix
@@ -72,6 +82,10 @@ EPISODE_COLUMNS = (*RUN_KEYS, "mission_index", "f_th", "l_gp", "interesting_clas
 STEP_COLUMNS = (*RUN_KEYS, "mission_index", "step", "budget_used_s", "unc", "rmse", "mll",
                 "miou", "f1", "replan_time_s", "action", "row", "col", "zero_reward",
                 "capture_budget_s", "capture_unc")
+#: Seconds of finished missions the journal may hold before both tables are rewritten
+#: (module docstring). Rewriting them costs about 40 ms at 100 missions, so this bounds that
+#: cost to a fraction of a percent of a run, and how late a reader of the tables is.
+TABLES_EVERY_S = 10.0
 #: Config keys that may change between invocations of one run directory.
 RESUMABLE_KEYS = ("n_missions", "progress", "results_dir")
 
@@ -156,8 +170,14 @@ class RunStore:
         self.config_path = self.dir / "config.yaml"
         self.provenance_path = self.dir / "provenance.json"
         self.lock_path = self.dir / LOCK_NAME
-        self.episodes = pd.DataFrame(columns=list(EPISODE_COLUMNS))
-        self.steps = pd.DataFrame(columns=list(STEP_COLUMNS))
+        self.journal_path = self.dir / journal.JOURNAL_NAME
+        self._episodes = pd.DataFrame(columns=list(EPISODE_COLUMNS))
+        self._steps = pd.DataFrame(columns=list(STEP_COLUMNS))
+        #: Finished missions appended since the frames were last merged (episode, steps).
+        self._pending: list[tuple[pd.DataFrame, pd.DataFrame]] = []
+        self._unwritten = False  # the frames hold missions the tables on disk do not
+        self._written_at = time.monotonic()
+        self._opened = False
         self._lock: Any = None
         self._old_config: dict[str, Any] = {}
         #: The label the rows had before :meth:`open` relabelled them, else ``None``.
@@ -189,10 +209,30 @@ class RunStore:
         self._lock = lock
 
     def close(self) -> None:
-        """Release the lock (the lock file stays: deleting it would race a new writer)."""
-        if self._lock is not None:
-            self._lock.release()
-            self._lock = None
+        """Write the tables if an opened run left missions in the journal only
+        (:meth:`write_tables`), then release the lock (the lock file stays: deleting it would
+        race a new writer)."""
+        try:
+            if self._opened:
+                self.write_tables()
+        finally:
+            self._opened = False
+            if self._lock is not None:
+                self._lock.release()
+                self._lock = None
+
+    @property
+    def episodes(self) -> pd.DataFrame:
+        """Every finished mission of the run so far, by mission index (written to the
+        tables or still in the journal only)."""
+        self._merge_pending()
+        return self._episodes
+
+    @property
+    def steps(self) -> pd.DataFrame:
+        """The step rows of :attr:`episodes`' missions, by mission index and step."""
+        self._merge_pending()
+        return self._steps
 
     def __enter__(self) -> RunStore:
         self.lock()
@@ -215,7 +255,8 @@ class RunStore:
             IppbenchError: If ``config.yaml`` is missing while results exist, is not valid
                 YAML, or holds a different config.
         """
-        present = [n for n in RUN_FILES[1:] if (self.dir / n).exists()]
+        present = [n for n in (*RUN_FILES[1:], journal.JOURNAL_NAME)
+                   if (self.dir / n).exists()]
         if not self.config_path.exists():
             if present:
                 raise self._refuse(
@@ -381,13 +422,15 @@ class RunStore:
         """
         self.lock()
         # the format first: an older directory is refused for what it is, not for its config
-        prov = self._read_provenance(self.episodes_path.exists() or self.steps_path.exists())
+        prov = self._read_provenance(self.episodes_path.exists() or self.steps_path.exists()
+                                     or self.journal_path.exists())
         resumed = self.check_config(config)
         run_keys = dict(run_keys or {})
         label = run_keys.pop("label", None)  # may change: a relabel, checked below
-        episodes, steps = self.check_tables(
+        episodes, steps, replayed = self._with_journal(
             self._read_table(self.episodes_path, EPISODE_COLUMNS),
-            self._read_table(self.steps_path, STEP_COLUMNS), run_keys)
+            self._read_table(self.steps_path, STEP_COLUMNS))
+        episodes, steps = self.check_tables(episodes, steps, run_keys)
         self._remove_stale_temporaries()
         old_labels = sorted(set(episodes["label"].dropna()) - {label}) if label else []
         self.relabelled_from = old_labels[0] if old_labels else None
@@ -405,13 +448,73 @@ class RunStore:
                                     **({"relabelled_from": self.relabelled_from}
                                        if self.relabelled_from else {})})
         self._write(self.provenance_path, json.dumps(prov, indent=2).encode())
+        relabel = False
         if label is not None and (len(episodes) or len(steps)):
+            relabel = bool(self.relabelled_from) or bool((steps["label"] != label).any())
             episodes, steps = episodes.assign(label=label), steps.assign(label=label)
-            if self.relabelled_from or (steps["label"] != label).any():
-                self._write(self.steps_path, parquet_bytes(steps))
-                self._write(self.episodes_path, parquet_bytes(episodes))
-        self.episodes, self.steps = episodes, steps
-        return set(self.episodes["mission_index"].astype(int))
+        self._episodes, self._steps = episodes, steps
+        self._unwritten, self._opened = replayed or relabel, True
+        self.write_tables()  # the journal's missions (and a relabel) into the tables
+        return set(self._episodes["mission_index"].astype(int))
+
+    def _with_journal(self, episodes: pd.DataFrame | None, steps: pd.DataFrame | None
+                      ) -> tuple[pd.DataFrame | None, pd.DataFrame | None, bool]:
+        """The tables read from disk with the journal's missions that they lack added.
+
+        The journal holds the missions finished since the tables were last written; the
+        tables may hold some of them already (a stop between writing the tables and deleting
+        the journal), and ``steps`` may hold the steps of some without their episode rows (a
+        stop between the two tables' writes): the journal's rows replace those.
+
+        Returns:
+            The two tables (``None`` where neither the file nor the journal has rows) and
+            whether the journal added any mission.
+        """
+        records, dropped = journal.read(self.journal_path)
+        if dropped:
+            log.warning("%s: %d cut-off line(s) at the end of %s dropped (a write stopped "
+                        "half-way); that mission is run again", self.dir, dropped,
+                        journal.JOURNAL_NAME)
+        done = set() if episodes is None else set(episodes["mission_index"].astype(int))
+        new = {int(ep["mission_index"]): (ep, st) for ep, st in records
+               if int(ep["mission_index"]) not in done}
+        if not new:
+            return episodes, steps, False
+        if steps is not None:
+            steps = steps[~steps["mission_index"].isin(list(new))]
+        frames = [_frames(ep, st) for ep, st in new.values()]
+        episodes, steps = _concat_sorted(
+            episodes if episodes is not None else self._episodes,
+            steps if steps is not None else self._steps, frames)
+        return episodes, steps, True
+
+    def _merge_pending(self) -> None:
+        """Move the appended missions into the in-memory frames."""
+        if self._pending:
+            self._episodes, self._steps = _concat_sorted(self._episodes, self._steps,
+                                                         self._pending)
+            self._pending = []
+            self._unwritten = True
+
+    def write_tables(self) -> None:
+        """Rewrite both tables if they lack a finished mission (steps first, so a stop
+        between the two writes leaves steps without episode rows, which the journal and
+        :meth:`check_tables` resolve), then delete the journal.
+
+        Raises:
+            IppbenchError: If a table cannot be written or the journal deleted (the
+                journal then still holds the missions).
+        """
+        self._merge_pending()
+        if self._unwritten:
+            self._write(self.steps_path, parquet_bytes(self._steps))
+            self._write(self.episodes_path, parquet_bytes(self._episodes))
+            self._unwritten = False
+        try:
+            journal.remove(self.journal_path)
+        except OSError as exc:
+            raise io_error("cannot delete", self.journal_path, exc) from None
+        self._written_at = time.monotonic()
 
     def _write(self, path: Path, data: bytes) -> None:
         try:
@@ -420,25 +523,48 @@ class RunStore:
             raise io_error("cannot write", path, exc) from None
 
     def append(self, episode: dict[str, Any], steps: list[dict[str, Any]]) -> None:
-        """Add one finished mission and rewrite both tables atomically (steps first, so a
-        stop between the two writes leaves steps without an episode row, which
-        :meth:`check_tables` recognises and drops).
+        """Add one finished mission: append it to the journal, on disk before this returns,
+        and rewrite the tables if they were last written :data:`TABLES_EVERY_S` ago.
 
         Raises:
-            IppbenchError: If the store is not open, or a table cannot be written.
+            IppbenchError: If the store is not open, or the journal or a table cannot be
+                written.
         """
-        if self._lock is None:
+        if self._lock is None or not self._opened:
             raise RuntimeError("RunStore.append() before open()")
-        ep = pd.DataFrame([episode], columns=list(EPISODE_COLUMNS))
-        st = pd.DataFrame(steps, columns=list(STEP_COLUMNS))
-        frames_e = [f for f in (self.episodes, ep) if len(f)]
-        frames_s = [f for f in (self.steps, st) if len(f)]
-        self.episodes = pd.concat(frames_e, ignore_index=True).sort_values(
+        line = journal.encode(episode, steps)
+        frames = _frames(episode, steps)
+        try:
+            journal.append(self.journal_path, line)
+        except OSError as exc:
+            raise io_error("cannot write", self.journal_path, exc) from None
+        self._pending.append(frames)
+        if time.monotonic() - self._written_at >= TABLES_EVERY_S:
+            self.write_tables()
+
+
+def _frames(episode: dict[str, Any], steps: list[dict[str, Any]]
+            ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """One mission's episode row and step rows as frames with the tables' columns."""
+    return (pd.DataFrame([episode], columns=list(EPISODE_COLUMNS)),
+            pd.DataFrame(steps, columns=list(STEP_COLUMNS)))
+
+
+def _concat_sorted(episodes: pd.DataFrame, steps: pd.DataFrame,
+                   missions: list[tuple[pd.DataFrame, pd.DataFrame]]
+                   ) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """``episodes`` and ``steps`` with the ``missions``' frames added, sorted by mission
+    index (and step). Empty frames are left out of the concatenation, whose column types
+    they would otherwise decide."""
+    frames_e = [f for f in (episodes, *(e for e, _ in missions)) if len(f)]
+    frames_s = [f for f in (steps, *(s for _, s in missions)) if len(f)]
+    if frames_e:
+        episodes = pd.concat(frames_e, ignore_index=True).sort_values(
             "mission_index", kind="stable", ignore_index=True)
-        self.steps = pd.concat(frames_s, ignore_index=True).sort_values(
+    if frames_s:
+        steps = pd.concat(frames_s, ignore_index=True).sort_values(
             ["mission_index", "step"], kind="stable", ignore_index=True)
-        self._write(self.steps_path, parquet_bytes(self.steps))
-        self._write(self.episodes_path, parquet_bytes(self.episodes))
+    return episodes, steps
 
 
 def _ids(indices: Any) -> str:

@@ -227,7 +227,8 @@ def test_atomic_write_fsyncs_file_and_folder(tmp_path, monkeypatch):
 
 def test_failed_write_keeps_old_file_and_is_one_error(capsys, finished, monkeypatch):
     """Disk full while writing: the old tables stay as they were, no temporary file is left,
-    and the CLI prints one error line."""
+    the CLI prints one error line, and the mission finished before it stays in the journal,
+    so the next run writes it into the tables instead of flying it again."""
     before = files_of(finished)
     real = os.replace
 
@@ -243,5 +244,11 @@ def test_failed_write_keeps_old_file_and_is_one_error(capsys, finished, monkeypa
     assert "cannot write" in err and "steps.parquet" in err
     after = files_of(finished)
     assert after.pop("provenance.json") != before.pop("provenance.json")  # invocation logged
+    assert b'"mission_index":2' in after.pop("missions.journal")
     assert after == before
     assert not list(finished.glob(".*.tmp"))
+    code, _, err = run_in(capsys, finished, "n_missions=3")
+    assert code == 0, err
+    assert "3 missions done, 0 to run" in err
+    assert list(pd.read_parquet(finished / "episodes.parquet")["mission_index"]) == [0, 1, 2]
+    assert not (finished / "missions.journal").exists()
