@@ -179,7 +179,11 @@ def _matches(episodes: pd.DataFrame, job: dict[str, str]) -> pd.Series:
         def agrees(params: str, want=want) -> bool:
             got = json.loads(params)
             return all(got[k] == v for k, v in want.items() if k in got)
-        keep &= episodes[col].map(agrees)
+        # a table's rows hold a handful of distinct parameter strings: decide each once
+        # (decoding every row's JSON took 9 s of Table I's rendering)
+        column = episodes[col]
+        verdict = {params: agrees(params) for params in column.unique()}
+        keep &= column.map(verdict).astype(bool)
     from ippbench.registry import registry
 
     cls = registry.get(job["planner"])
@@ -253,6 +257,8 @@ def render(exp: Experiment, episodes: pd.DataFrame, runs: list[Path], out: Path,
     (Unc. curves, the forest plot, and a Fig. 3-like panel of mission 0 of every run of
     root seed ``panel_seed``) into ``out``, and the results browser of those runs into
     ``out/report`` (:mod:`ippbench.webreport`)."""
+    from concurrent.futures import ProcessPoolExecutor
+
     from ippbench.atomic import atomic_write_bytes
     from ippbench.figures import make_figures
     from ippbench.tables import comparison_markdown, paired_markdown, render_table
@@ -265,8 +271,13 @@ def render(exp: Experiment, episodes: pd.DataFrame, runs: list[Path], out: Path,
     for name, text in files.items():
         atomic_write_bytes(out / name, text.encode())
         paths.append(out / name)
-    paths += make_figures(runs, out / "figures", 0, panel_seed=panel_seed)
-    return [*paths, build_report(runs, out / "report", only=episodes)["out"] / "index.html"]
+    # the figures (about half of a full table's rendering, in one process) are drawn in a
+    # second process while this one builds the report, whose own work is partly parallel
+    with ProcessPoolExecutor(max_workers=1) as pool:
+        figures = pool.submit(make_figures, runs, out / "figures", 0, panel_seed=panel_seed)
+        report = build_report(runs, out / "report", only=episodes)["out"] / "index.html"
+        paths += figures.result()
+    return [*paths, report]
 
 
 def signal_lines(episodes: pd.DataFrame) -> list[str]:
