@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ippbench.errors import IppbenchError, check_positive
-from ippbench.mission import PlanningContext
+from ippbench.mission import BUDGET_TOLERANCE_S, PlanningContext
 from ippbench.planner import Planner, break_ties, one_step_scores
 from ippbench.sensors import PathSites
 
@@ -162,27 +162,34 @@ class CMAESPlanner(Planner):
             The decoded waypoints in metres, shape ``(B, H, 2)``, and each path's first
             move (action index), shape ``(B,)``, ``-1`` where none is valid.
         """
-        spec = self.spec
         paths_m = np.asarray(paths_m, float)
         B, H = paths_m.shape[:2]
-        moves, costs, rows = spec.actions.moves, spec.action_costs_s, np.arange(B)
-        pos = np.tile(np.asarray(ctx.position, np.int64), (B, 1))
+        lat = self._lattice_tables()
+        costs, rows = self.spec.action_costs_s, np.arange(B)
+        point = np.full(B, lat.index(ctx.position))  # flat lattice index of each path's point
         budget = np.full(B, float(ctx.budget_left_s))
         out, first = np.empty((B, H, 2)), np.full(B, -1, np.int64)
         for k in range(H):  # H is a handful; each step is one (B, A) array operation
-            dest = pos[:, None, :] + moves[None]
-            ok = spec.valid_mask(pos, budget)  # (B, A)
-            gap = spec.lattice.position_m(dest) - paths_m[:, k, None, :]
+            # spec.valid_mask's test, its lattice half looked up
+            ok = lat.on[point] & (costs <= budget[:, None] + BUDGET_TOLERANCE_S)
+            gap = lat.dest_m[point] - paths_m[:, k, None, :]
             # distances in metres dominate; the cost (seconds) only breaks exact ties
             key = np.where(ok, np.hypot(gap[..., 0], gap[..., 1]) * 1e3 + costs[None], np.inf)
             a = np.argmin(key, axis=1)
             moved = ok[rows, a]
-            pos = np.where(moved[:, None], dest[rows, a], pos)
+            point = np.where(moved, lat.dest[point, a], point)
             budget = budget - np.where(moved, costs[a], 0.0)
             if k == 0:
                 first = np.where(moved, a, -1)
-            out[:, k] = spec.lattice.position_m(pos)
+            out[:, k] = lat.point_m[point]
         return out, first
+
+    def _lattice_tables(self) -> LatticeTables:
+        """:class:`LatticeTables` of this mission's lattice and moves, built once."""
+        tables = getattr(self, "_tables", None)
+        if tables is None or tables.spec is not self.spec:
+            tables = self._tables = LatticeTables.of(self.spec)
+        return tables
 
     def greedy_path(self, ctx: PlanningContext) -> np.ndarray:
         """Sequential greedy lattice path of up to ``horizon`` waypoints, shape ``(H, 2)``."""
@@ -241,6 +248,38 @@ class CMAESPlanner(Planner):
             np.random.set_state(saved)  # noqa: NPY002
         self.last_path_m, self.last_value = best_x, best_v  # for inspection and tests
         return best_a
+
+
+@dataclass(frozen=True)
+class LatticeTables:
+    """What :meth:`CMAESPlanner.decode` needs of every lattice point, computed once per
+    mission (the same functions on the same numbers, so the same values bit for bit).
+
+    With ``L`` lattice points (flat index ``row * n + col``) and ``A`` moves:
+    ``point_m`` ``(L, 2)`` the points' positions in metres; ``dest`` ``(L, A)`` the flat
+    index of each move's destination (``-1`` off the lattice); ``on`` ``(L, A)`` whether it is
+    on the lattice; ``dest_m`` ``(L, A, 2)`` the destinations' positions in metres.
+    """
+
+    spec: object
+    n: int
+    point_m: np.ndarray
+    dest: np.ndarray
+    on: np.ndarray
+    dest_m: np.ndarray
+
+    @classmethod
+    def of(cls, spec) -> LatticeTables:
+        lattice, n = spec.lattice, spec.lattice.n
+        ij = np.stack(np.meshgrid(np.arange(n), np.arange(n), indexing="ij"), -1).reshape(-1, 2)
+        dest_ij = ij[:, None, :] + spec.actions.moves[None]
+        on = lattice.contains(dest_ij)
+        dest = np.where(on, dest_ij[..., 0] * n + dest_ij[..., 1], -1)
+        return cls(spec, n, lattice.position_m(ij), dest, on, lattice.position_m(dest_ij))
+
+    def index(self, ij) -> int:
+        """Flat index of lattice point ``(row, col)``."""
+        return int(ij[0]) * self.n + int(ij[1])
 
 
 #: cma's options as its constructor evaluated them, per (dimension, fixed options); the

@@ -104,6 +104,40 @@ def test_decoded_random_paths_are_flyable(feature):
         assert first[b] == move_index(spec, *(ij[b, 1] - ij[b, 0]))
 
 
+def nearest_flyable(spec, position, budget_s: float, waypoints) -> tuple[list, int]:
+    """The decoding by its definition, one path and one waypoint at a time: the valid move
+    (``spec.valid_mask``) whose destination lies nearest, ties to the cheaper move, then the
+    lower index; no move when none is valid."""
+    pos, points, first = np.asarray(position), [], -1
+    for k, wp in enumerate(waypoints):
+        valid = np.flatnonzero(spec.valid_mask(pos, budget_s))
+        if len(valid):
+            dist = [np.hypot(*(spec.lattice.position_m(pos + spec.actions.moves[a]) - wp))
+                    for a in valid]
+            a = int(valid[min(range(len(valid)), key=lambda i: (dist[i] * 1e3
+                                                                 + spec.action_costs_s[valid[i]],
+                                                                 i))])
+            pos, budget_s = pos + spec.actions.moves[a], budget_s - spec.action_costs_s[a]
+            first = a if k == 0 else first
+        points.append(spec.lattice.position_m(pos))
+    return points, first
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+@pytest.mark.parametrize(("position", "budget_s"), [((2, 2), 60.0), ((0, 4), 20.0),
+                                                     ((4, 0), 5.0), ((1, 3), 2.0)])
+def test_the_batched_decoding_is_the_definition_bit_for_bit(feature, position, budget_s):
+    """``decode`` looks the lattice up in per-mission tables; it gives exactly the points
+    and first moves of the decoding written out path by path."""
+    planner, ctx = planner_at(feature, position=position, budget_s=budget_s)
+    paths = np.random.default_rng(7).uniform(-5.0, 25.0, size=(40, 3, 2))
+    decoded, first = planner.decode(ctx, paths)
+    for b in range(len(paths)):
+        points, want_first = nearest_flyable(planner.spec, position, budget_s, paths[b])
+        assert np.array_equal(decoded[b], np.array(points)), b
+        assert first[b] == want_first, b
+
+
 @pytest.mark.parametrize("feature", ["continuous", "discrete"])
 def test_the_greedy_initialisation_decodes_to_itself(feature):
     planner, ctx = planner_at(feature, position=(1, 3))
