@@ -55,8 +55,10 @@ from ippbench.sweep import compose_job
 #: Seconds ``reproduce`` spends after a table's last job: loading its episodes and writing
 #: the table, paired intervals, figures and report. A slice cannot show it (it grows with the
 #: full table's episodes), so it is this measurement: ``reproduce tableN --render-only`` on
-#: the full results, 2026-12-21 at f5a6a13, the machine otherwise quiet.
-RENDER_S = {"table1": 108.0, "table2": 91.0, "table3": 73.0}
+#: the full results of f5a6a13's run, 2026-12-21 06:30 UTC with the code of e869bc2 (the
+#: figures drawn beside the report), the machine otherwise quiet; at f5a6a13 itself they
+#: took 108, 91 and 73 s.
+RENDER_S = {"table1": 97.0, "table2": 76.0, "table3": 71.0}
 
 
 @dataclass(eq=False)  # identity: one object per distinct job
