@@ -441,7 +441,6 @@ class GaussianView(ViewOfBelief, GaussianBase):
             (0 if sites is None else len(sites))
         self._var = variance
         self._U: np.ndarray | None = None
-        self._U_T: np.ndarray | None = None
         self._L: np.ndarray | None = None
         self._Z: Sites | None = None
 
@@ -459,14 +458,6 @@ class GaussianView(ViewOfBelief, GaussianBase):
             else:
                 self._U = np.hstack([self.parent.U, self.U_new])
         return self._U
-
-    @property
-    def U_T(self) -> np.ndarray:
-        """``U`` transposed, C-contiguous, shape ``(k, n)`` (kept: the look-ahead's products
-        with it ran 1.3x slower on the transposed view of ``U``)."""
-        if self._U_T is None:
-            self._U_T = np.ascontiguousarray(self.U.T)
-        return self._U_T
 
     @property
     def L(self) -> np.ndarray:
@@ -532,7 +523,7 @@ class GaussianView(ViewOfBelief, GaussianBase):
         rows, S = base.path_covariances(sites, idx)  # (B, K, n), (B, K, K)
         if k:  # condition on what this view has simulated already
             Ux = solve_triangular(self.L, base.cov_sites(self.Z, sites)).T[idx]  # (B, K, k)
-            rows -= (Ux.reshape(-1, k) @ self.U_T).reshape(rows.shape)
+            rows -= Ux @ self.U.T
             S -= Ux @ Ux.transpose(0, 2, 1)
         S = np.where(real[:, :, None] & real[:, None, :], S, 0.0)
         diag = np.arange(K)
