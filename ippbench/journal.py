@@ -71,16 +71,24 @@ def read(path: Path) -> tuple[list[Record], int]:
         return [], 0
     lines = data.split(b"\n")  # the part after the last newline is a cut-off line, or b""
     records: list[Record] = []
-    for i, line in enumerate(lines[:-1]):
-        digest, _, payload = line.partition(b" ")
-        if hashlib.sha256(payload).hexdigest().encode() != digest:
-            return records, len(lines) - 1 - i + bool(lines[-1])
-        try:
-            obj = json.loads(payload)
-            records.append((dict(obj["episode"]), [dict(s) for s in obj["steps"]]))
-        except (ValueError, KeyError, TypeError):
-            return records, len(lines) - 1 - i + bool(lines[-1])
-    return records, int(bool(lines[-1]))
+    for line in lines[:-1]:
+        record = _record(line)
+        if record is None:
+            break
+        records.append(record)
+    return records, len(lines) - 1 - len(records) + bool(lines[-1])
+
+
+def _record(line: bytes) -> Record | None:
+    """The record of one complete line, ``None`` if its checksum or JSON is damaged."""
+    digest, _, payload = line.partition(b" ")
+    if hashlib.sha256(payload).hexdigest().encode() != digest:
+        return None
+    try:
+        obj = json.loads(payload)
+        return dict(obj["episode"]), [dict(s) for s in obj["steps"]]
+    except (ValueError, KeyError, TypeError):
+        return None
 
 
 def remove(path: Path) -> None:

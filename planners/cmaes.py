@@ -71,6 +71,10 @@ class CMAESPlanner(Planner):
             raise IppbenchError(f"planner.params.popsize must be >= 2, got {p.popsize!r}")
         check_positive("planner.params.sigma0_m", p.sigma0_m)
 
+    def reset(self, spec, formulation, rng: np.random.Generator) -> None:
+        super().reset(spec, formulation, rng)
+        self._lattice = LatticeTables.of(spec)  # what decode looks up, per mission
+
     # --- path evaluation -------------------------------------------------------------------
     def path_value(self, ctx: PlanningContext, waypoints_m: np.ndarray) -> float:
         """Reward per second of flight along ``waypoints_m`` (shape ``(H, 2)``), truncated to
@@ -164,7 +168,7 @@ class CMAESPlanner(Planner):
         """
         paths_m = np.asarray(paths_m, float)
         B, H = paths_m.shape[:2]
-        lat = self._lattice_tables()
+        lat = self._lattice
         costs, rows = self.spec.action_costs_s, np.arange(B)
         point = np.full(B, lat.index(ctx.position))  # flat lattice index of each path's point
         budget = np.full(B, float(ctx.budget_left_s))
@@ -183,13 +187,6 @@ class CMAESPlanner(Planner):
                 first = np.where(moved, a, -1)
             out[:, k] = lat.point_m[point]
         return out, first
-
-    def _lattice_tables(self) -> LatticeTables:
-        """:class:`LatticeTables` of this mission's lattice and moves, built once."""
-        tables = getattr(self, "_tables", None)
-        if tables is None or tables.spec is not self.spec:
-            tables = self._tables = LatticeTables.of(self.spec)
-        return tables
 
     def greedy_path(self, ctx: PlanningContext) -> np.ndarray:
         """Sequential greedy lattice path of up to ``horizon`` waypoints, shape ``(H, 2)``."""
@@ -261,7 +258,6 @@ class LatticeTables:
     on the lattice; ``dest_m`` ``(L, A, 2)`` the destinations' positions in metres.
     """
 
-    spec: object
     n: int
     point_m: np.ndarray
     dest: np.ndarray
@@ -275,7 +271,7 @@ class LatticeTables:
         dest_ij = ij[:, None, :] + spec.actions.moves[None]
         on = lattice.contains(dest_ij)
         dest = np.where(on, dest_ij[..., 0] * n + dest_ij[..., 1], -1)
-        return cls(spec, n, lattice.position_m(ij), dest, on, lattice.position_m(dest_ij))
+        return cls(n, lattice.position_m(ij), dest, on, lattice.position_m(dest_ij))
 
     def index(self, ij) -> int:
         """Flat index of lattice point ``(row, col)``."""

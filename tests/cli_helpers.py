@@ -31,6 +31,22 @@ def run_dirs(results: Path) -> list[Path]:
     return sorted(p.parent for p in results.rglob("episodes.parquet"))
 
 
+#: Columns that legitimately differ between two runs of the same config (wall-clock time).
+TIMING = ("replan_time_s", "replan_time_median_s", "replan_time_mean_s")
+
+
+def run_rows(results: Path):
+    """The episode and step rows of the one run directory under ``results``, without the
+    :data:`TIMING` columns (what two runs of one config must agree on exactly)."""
+    import pandas as pd
+
+    (d,) = run_dirs(results)
+    ep = pd.read_parquet(d / "episodes.parquet")
+    st = pd.read_parquet(d / "steps.parquet")
+    return (ep.drop(columns=[c for c in TIMING if c in ep]),
+            st.drop(columns=[c for c in TIMING if c in st]))
+
+
 def assert_user_error(code: int, err: str, pattern: str) -> None:
     """The CLI's contract for a user mistake: exit 2 and, last on stderr, one line
     ``ippbench: error: …`` containing ``pattern``; no traceback. (Progress lines such as

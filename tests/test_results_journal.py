@@ -14,21 +14,11 @@ import pytest
 import ippbench.results
 from ippbench import journal
 
-from cli_helpers import SMALL, cli, run_dirs
+from cli_helpers import SMALL, cli, run_rows
 
 pytestmark = [pytest.mark.unit, pytest.mark.usefixtures("isolate_cli")]
 
 RUN = [*SMALL, "n_missions=3"]
-#: Columns that legitimately differ between two runs of the same config (wall-clock time).
-TIMING = ("replan_time_s", "replan_time_median_s", "replan_time_mean_s")
-
-
-def _rows(results) -> tuple[pd.DataFrame, pd.DataFrame]:
-    (d,) = run_dirs(results)
-    ep = pd.read_parquet(d / "episodes.parquet")
-    st = pd.read_parquet(d / "steps.parquet")
-    return (ep.drop(columns=[c for c in TIMING if c in ep]),
-            st.drop(columns=[c for c in TIMING if c in st]))
 
 
 @pytest.fixture(scope="module")
@@ -42,7 +32,7 @@ def clean(tmp_path_factory) -> tuple[pd.DataFrame, pd.DataFrame]:
         main(["run", "results_dir={out}", *{RUN!r}])
     """)], capture_output=True, text=True, timeout=300, check=False)
     assert res.returncode == 0, res.stderr
-    return _rows(out)
+    return run_rows(out)
 
 
 def _run_dir(results):
@@ -85,7 +75,7 @@ def test_a_run_killed_with_sigkill_keeps_its_finished_missions(capsys, tmp_path,
     assert code == 0, err
     assert "2 missions done, 1 to run" in err
     assert not (d / journal.JOURNAL_NAME).exists()
-    ep, st = _rows(tmp_path)
+    ep, st = run_rows(tmp_path)
     # the journal's rows are the rows themselves: equal, column types included
     pd.testing.assert_frame_equal(ep, clean[0])
     pd.testing.assert_frame_equal(st, clean[1])
@@ -103,7 +93,7 @@ def test_a_cut_off_last_line_is_dropped_and_its_mission_run_again(capsys, tmp_pa
     assert code == 0, err
     assert "1 missions done, 2 to run" in err
     assert "1 cut-off line(s)" in err
-    ep, st = _rows(tmp_path)
+    ep, st = run_rows(tmp_path)
     pd.testing.assert_frame_equal(ep, clean[0])
     pd.testing.assert_frame_equal(st, clean[1])
 
@@ -128,7 +118,7 @@ def test_a_stop_while_the_tables_are_written_loses_and_repeats_nothing(capsys, t
     code, _, err = cli(capsys, "run", f"results_dir={tmp_path}", *RUN)
     assert code == 0, err
     assert "2 missions done, 1 to run" in err
-    ep, st = _rows(tmp_path)
+    ep, st = run_rows(tmp_path)
     assert not ep.duplicated(["mission_index"]).any()
     assert not st.duplicated(["mission_index", "step"]).any()
     pd.testing.assert_frame_equal(ep, clean[0])
@@ -155,7 +145,7 @@ def test_the_tables_lag_the_journal_by_at_most_tables_every_s(capsys, tmp_path, 
     code, _, err = cli(capsys, "run", f"results_dir={tmp_path}", *RUN)
     assert code == 0, err
     assert seen == ([1, 2, 3] if every_s == 0.0 else [0, 0, 0])
-    ep, _ = _rows(tmp_path)
+    ep, _ = run_rows(tmp_path)
     assert list(ep["mission_index"]) == [0, 1, 2]
     assert not (_run_dir(tmp_path) / journal.JOURNAL_NAME).exists()
 

@@ -8,30 +8,20 @@ import pytest
 
 import ippbench.runner
 
-from cli_helpers import SMALL, cli, run_dirs
+from cli_helpers import SMALL, cli, run_rows
 
 pytestmark = pytest.mark.usefixtures("isolate_cli")
 
 #: Sensor noise is seeded per mission, so a resumed mission that drew another seed (or
 #: another mission's) would show in its rows.
 RUN = [*SMALL, "n_missions=3"]
-#: Columns that legitimately differ between two runs of the same config (wall-clock time).
-TIMING = ("replan_time_s", "replan_time_median_s", "replan_time_mean_s")
-
-
-def _rows(results) -> tuple[pd.DataFrame, pd.DataFrame]:
-    (d,) = run_dirs(results)
-    ep = pd.read_parquet(d / "episodes.parquet")
-    st = pd.read_parquet(d / "steps.parquet")
-    return (ep.drop(columns=[c for c in TIMING if c in ep]),
-            st.drop(columns=[c for c in TIMING if c in st]))
 
 
 def test_interrupted_then_resumed_run_equals_a_clean_run(capsys, tmp_path, monkeypatch):
     interrupt_at = 1  # Ctrl-C while the middle mission is flown
     code, _, err = cli(capsys, "run", f"results_dir={tmp_path / 'clean'}", *RUN)
     assert code == 0, err
-    clean_ep, clean_st = _rows(tmp_path / "clean")
+    clean_ep, clean_st = run_rows(tmp_path / "clean")
     assert list(clean_ep["mission_index"]) == [0, 1, 2]
 
     real, calls = ippbench.runner.run_episode, []
@@ -46,13 +36,13 @@ def test_interrupted_then_resumed_run_equals_a_clean_run(capsys, tmp_path, monke
     resumed = tmp_path / "resumed"
     code, _, err = cli(capsys, "run", f"results_dir={resumed}", *RUN)
     assert code == 130, err
-    part_ep, _ = _rows(resumed)
+    part_ep, _ = run_rows(resumed)
     assert list(part_ep["mission_index"]) == list(range(interrupt_at))
     monkeypatch.undo()
     code, _, err = cli(capsys, "run", f"results_dir={resumed}", *RUN)
     assert code == 0, err
 
-    ep, st = _rows(resumed)
+    ep, st = run_rows(resumed)
     assert not ep.duplicated(["mission_index"]).any()
     assert not st.duplicated(["mission_index", "step"]).any()
     pd.testing.assert_frame_equal(ep.reset_index(drop=True), clean_ep.reset_index(drop=True))
