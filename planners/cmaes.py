@@ -237,7 +237,8 @@ class CMAESPlanner(Planner):
                 phenotypes = box_transform(np.array(xs), 0.0, side)
                 decoded, first = self.decode(ctx, phenotypes.reshape(len(xs), -1, 2))
                 values = self.scored_values(ctx, decoded, cache)
-                es.tell(xs, (-values).tolist())
+                # every solution comes from ask() (see new_strategy: no archive to say so)
+                es.tell(xs, (-values).tolist(), check_points=False)
                 i = int(np.argmax(values))
                 if values[i] > best_v and first[i] >= 0:
                     best_v, best_x, best_a = float(values[i]), decoded[i], int(first[i])
@@ -294,6 +295,17 @@ def new_strategy(x0: np.ndarray, sigma0: float, opts: dict):
     builds the same strategy (tested: equal options, the same samples and updates). A deep
     copy each time, so no state of one search can leak into the next.
 
+    The strategy keeps no archive of the solutions it sent (``sent_solutions``: cma's
+    ``get_CMASolutionDict(False)``, its documented switch ``archive_sent_solutions`` for one
+    strategy). cma keys that archive by hashing every sample in ``ask`` and looks each one up
+    again in ``tell``, for two things: the genotype of a sample whose phenotype a
+    ``bounds`` transformation changed, and telling ``ask``'s samples apart from solutions
+    the caller made, which ``tell`` clips by default (``check_points=None``). The planner
+    runs cma on genotypes (no transformation) and tells it only ``ask``'s samples, so it
+    calls ``tell(..., check_points=False)``: the same updates bit for bit (tested), for a
+    tenth less of ``plan()``. Tell a strategy from here a solution it did not sample only
+    with ``check_points=True``.
+
     Args:
         x0: The initial genotype, shape ``(N,)``.
         sigma0: The initial step size.
@@ -310,10 +322,12 @@ def new_strategy(x0: np.ndarray, sigma0: float, opts: dict):
         es = cma.CMAEvolutionStrategy(x0, sigma0, opts)
         _EVALUATED_OPTIONS[key] = copy.deepcopy(
             {k: v for k, v in es.opts.items() if k not in per_call})
-        return es
-    given = copy.deepcopy(evaluated)
-    given.update((k, opts[k]) for k in per_call if k in opts)
-    return cma.CMAEvolutionStrategy(x0, sigma0, given)
+    else:
+        given = copy.deepcopy(evaluated)
+        given.update((k, opts[k]) for k in per_call if k in opts)
+        es = cma.CMAEvolutionStrategy(x0, sigma0, given)
+    es.sent_solutions = cma.evolution_strategy.get_CMASolutionDict(False)()
+    return es
 
 
 def box_transform(genotypes: np.ndarray, lb: float, ub: float) -> np.ndarray:

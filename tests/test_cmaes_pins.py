@@ -387,9 +387,11 @@ def test_a_cma_signals_file_in_the_working_directory_changes_nothing(monkeypatch
 
 def test_a_strategy_from_the_evaluated_options_is_the_strategy_cma_builds(monkeypatch):
     """``new_strategy`` hands cma its own evaluated options from the second construction on
-    (cma's option strings cost 1.7 ms a plan); the strategy must be the one cma builds from
-    the plain options: the same evaluated options, and the same samples, means and step
-    sizes generation after generation on the same random stream."""
+    (cma's option strings cost 1.7 ms a plan) and keeps no archive of the samples it sent
+    (told with ``check_points=False``, as the planner does); the strategy must be the one
+    cma builds from the plain options, told as cma recommends: the same evaluated options,
+    and the same samples, means and step sizes generation after generation on the same
+    random stream."""
     from ippbench.planners import cmaes
 
     monkeypatch.setattr(cmaes, "_EVALUATED_OPTIONS", {})
@@ -397,25 +399,32 @@ def test_a_strategy_from_the_evaluated_options_is_the_strategy_cma_builds(monkey
 
     def opts(seed):
         rng = np.random.default_rng(seed)
-        return {"popsize": 12, "maxiter": 9, "seed": np.nan, "verbose": -9, "verb_log": 0,
+        return {"popsize": 12, "maxiter": 16, "seed": np.nan, "verbose": -9, "verb_log": 0,
                 "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6, "signals_filename": "",
                 "randn": lambda lam, n: rng.standard_normal((lam, n))}
 
-    def trajectory(es):
+    def trajectory(es, **tell):
         out = []
         while not es.stop():
             xs = es.ask()
-            es.tell(xs, [float(np.sum((x - 40.0) ** 2) + np.sin(x).sum()) for x in xs])
+            es.tell(xs, [float(np.sum((x - 40.0) ** 2) + np.sin(x).sum()) for x in xs], **tell)
             out.append((np.array(xs), es.mean.copy(), es.sigma))
         return out, es.opts
+
+    def same(a, b):
+        return len(a) == len(b) and all(
+            np.array_equal(xs, xs0) and np.array_equal(mean, mean0) and sigma == sigma0
+            for (xs, mean, sigma), (xs0, mean0, sigma0) in zip(a, b, strict=True))
 
     first = cmaes.new_strategy(x0, 5.0, opts(1))  # evaluates and keeps the options
     assert len(cmaes._EVALUATED_OPTIONS) == 1
     want, want_opts = trajectory(cma.CMAEvolutionStrategy(x0, 5.0, opts(7)))
-    got, got_opts = trajectory(cmaes.new_strategy(x0, 5.0, opts(7)))
-    assert len(got) == len(want) == 9
-    for (xs, mean, sigma), (xs0, mean0, sigma0) in zip(got, want, strict=True):
-        assert np.array_equal(xs, xs0) and np.array_equal(mean, mean0) and sigma == sigma0
+    got, got_opts = trajectory(cmaes.new_strategy(x0, 5.0, opts(7)), check_points=False)
+    assert len(got) == len(want) == 16
+    assert same(got, want)
+    # without the archive, cma's default tell clips the samples it cannot tell from the
+    # caller's: this search is one where that changes the trajectory
+    assert not same(trajectory(cmaes.new_strategy(x0, 5.0, opts(7)))[0], want)
     assert {k: repr(v) for k, v in got_opts.items() if k != "randn"} == \
         {k: repr(v) for k, v in want_opts.items() if k != "randn"}
     # the kept options are a copy: a search that changed its own options changes no later one
