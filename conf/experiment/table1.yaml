@@ -6,8 +6,10 @@
 #   ippbench reproduce table1 [--quick]
 title: "Table I: planners on simulated missions"
 tables: [table1]
+# A sweep launches its jobs in this order on every core, so the slowest planners come first
+# and the quick ones fill the cores at the end (the order changes no result or table row)
 runs:
-  - planner: coverage,greedy,mcts,cmaes
+  - planner: cmaes,mcts,greedy,coverage
     formulation: prev
     mission: continuous,discrete
     protocol: static,varying

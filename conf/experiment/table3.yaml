@@ -4,12 +4,13 @@
 #   ippbench reproduce table3 [--quick]
 title: "Table III: the unified formulation inside online planners"
 tables: [table3]
+# slowest planners first, so the quick ones fill the cores at the end of each sweep
 runs:
-  - planner: greedy,mcts,cmaes
+  - planner: cmaes,mcts,greedy
     formulation: prev,ours
     mission: continuous,discrete
     protocol: varying
-  - planner: greedy,mcts,cmaes
+  - planner: cmaes,mcts,greedy
     formulation: ours
     formulation.normalise: prior
     mission: continuous,discrete
