@@ -101,6 +101,25 @@ def timed_missions(out: list[float]):
         ippbench.runner.run_missions = real
 
 
+def forget_mission_priors() -> None:
+    """Empty the per-process caches of a lengthscale's prior: the terrain generator's
+    Cholesky factor and the Kalman map's prior covariance.
+
+    A Varying protocol draws every mission's ``l_GP``, so in a full job (100 missions, more
+    than the caches hold) every mission pays for its own. A slice of the first missions of a
+    seed flies the same missions in every job, so without this the caches would hand a
+    worker's later slices their factors from an earlier job's (the first prediction of
+    2026-12-21 10:15 UTC under-predicted the cheap Varying continuous jobs 1.4-1.7x). A
+    Static protocol's one lengthscale stays cached, as in a sweep's worker after its first
+    mission.
+    """
+    from ippbench.maps.gaussian import _shared_prior
+    from ippbench.missions.terrains import _matern32_factor
+
+    _matern32_factor.cache_clear()
+    _shared_prior.cache_clear()
+
+
 def measure(overrides: dict[str, str], key: str, seed: int, n: int, scratch: str
             ) -> tuple[float, float, float]:
     """Run ``n`` missions of a job at ``seed`` as a sweep worker would.
@@ -113,6 +132,8 @@ def measure(overrides: dict[str, str], key: str, seed: int, n: int, scratch: str
 
     cfg, data = compose_job([*(f"{k}={v}" for k, v in overrides.items()), f"seed={seed}",
                              f"n_missions={n}", "progress=false"], conf_dir())
+    if cfg.protocol.l_gp is None:
+        forget_mission_priors()
     spent: list[float] = []
     t0 = time.perf_counter()
     with timed_missions(spent), contextlib.redirect_stdout(io.StringIO()):
