@@ -302,9 +302,9 @@ def new_strategy(x0: np.ndarray, sigma0: float, opts: dict):
     ``bounds`` transformation changed, and telling ``ask``'s samples apart from solutions
     the caller made, which ``tell`` clips by default (``check_points=None``). The planner
     runs cma on genotypes (no transformation) and tells it only ``ask``'s samples, so it
-    calls ``tell(..., check_points=False)``: the same updates bit for bit (tested), for a
-    tenth less of ``plan()``. Tell a strategy from here a solution it did not sample only
-    with ``check_points=True``.
+    calls ``tell(..., check_points=False)``: the same updates bit for bit (tested), and 1-8 %
+    less of ``plan()`` (measured with ``benchmarks/compare_commits.py``). Tell a strategy
+    from here a solution it did not sample only with ``check_points=True``.
 
     Args:
         x0: The initial genotype, shape ``(N,)``.
