@@ -103,7 +103,7 @@ def timed_missions(out: list[float]):
 
 def forget_mission_priors() -> None:
     """Empty the per-process caches of a lengthscale's prior: the terrain generator's
-    Cholesky factor and the Kalman map's prior covariance.
+    Cholesky factor and its kept fields, and the Kalman map's prior covariance.
 
     A Varying protocol draws every mission's ``l_GP``, so in a full job (100 missions, more
     than the caches hold) every mission pays for its own. A slice of the first missions of a
@@ -111,12 +111,15 @@ def forget_mission_priors() -> None:
     worker's later slices their factors from an earlier job's (the first prediction of
     2026-12-21 10:15 UTC under-predicted the cheap Varying continuous jobs 1.4-1.7x). A
     Static protocol's one lengthscale stays cached, as in a sweep's worker after its first
-    mission.
+    mission. (A sweep's worker does meet a Varying job's terrains again when it ran another
+    job of the same seed before, which the kept fields then serve; the slice counts none of
+    that, so it errs on the slow side there.)
     """
     from ippbench.maps.gaussian import _shared_prior
-    from ippbench.missions.terrains import _matern32_factor
+    from ippbench.missions.terrains import _KEPT, _matern32_factor
 
     _matern32_factor.cache_clear()
+    _KEPT.clear()
     _shared_prior.cache_clear()
 
 

@@ -20,6 +20,8 @@
 
 from __future__ import annotations
 
+import hashlib
+from collections import OrderedDict
 from functools import lru_cache
 
 import numpy as np
@@ -42,16 +44,62 @@ def _matern32_factor(size: int, lengthscale: float) -> np.ndarray:
     return factor
 
 
+#: Most bytes of fields :func:`gp_field` keeps for later missions (8 KiB a field at G = 32,
+#: 128 KiB at G = 128), per process.
+FIELDS_KEPT_BYTES = 64 * 2**20
+
+
+class _KeptFields:
+    """The last fields made, keyed by their inputs, at most :data:`FIELDS_KEPT_BYTES`
+    bytes of them (the oldest forgotten first)."""
+
+    def __init__(self) -> None:
+        self.fields: OrderedDict[tuple[int, float, bytes], np.ndarray] = OrderedDict()
+        self.nbytes = 0
+
+    def get(self, key: tuple[int, float, bytes]) -> np.ndarray | None:
+        field = self.fields.get(key)
+        if field is not None:
+            self.fields.move_to_end(key)
+        return field
+
+    def put(self, key: tuple[int, float, bytes], field: np.ndarray) -> None:
+        self.fields[key] = field
+        self.nbytes += field.nbytes
+        while self.nbytes > FIELDS_KEPT_BYTES and self.fields:
+            self.nbytes -= self.fields.popitem(last=False)[1].nbytes
+
+    def clear(self) -> None:
+        self.fields.clear()
+        self.nbytes = 0
+
+
+_KEPT = _KeptFields()
+
+
 def gp_field(size: int, lengthscale: float, rng: np.random.Generator) -> tuple[np.ndarray, str]:
     """``F = Φ(g)`` with ``g`` a unit-variance Matérn-3/2 GP sample of lengthscale
     ``lengthscale`` (normalised units) on the ``size×size`` cell centres.
 
+    The last fields made are kept (at most :data:`FIELDS_KEPT_BYTES`), keyed by the size, the
+    lengthscale and a digest of the standard normal draw, and a repeat is handed a copy of
+    the kept field: the same values bit for bit, without the factor. Every planner of a
+    comparison flies the same missions, and a mission of a Varying protocol draws its own
+    ``l_GP``, so each of its terrains needs its own ``n×n`` Cholesky factor (60-90 ms at
+    G = 32); a sweep's worker process runs several jobs and so meets the same terrains
+    again. The draw is taken either way, so the generator's stream is the same.
+
     Returns:
         The field, shape ``(size, size)``, values in ``(0, 1)``, and its description.
     """
-    g = _matern32_factor(int(size), round(float(lengthscale), 12)) @ rng.standard_normal(
-        size * size)
-    return ndtr(g).reshape(size, size), f"gp(matern32, l={lengthscale:.3f})"
+    size, ell = int(size), round(float(lengthscale), 12)
+    z = rng.standard_normal(size * size)
+    key = (size, ell, hashlib.blake2b(z.tobytes(), digest_size=16).digest())
+    field = _KEPT.get(key)
+    if field is None:
+        field = ndtr(_matern32_factor(size, ell) @ z).reshape(size, size)
+        _KEPT.put(key, field)
+    return field.copy(), f"gp(matern32, l={lengthscale:.3f})"
 
 
 def gaussian_random_field(size: int, alpha: float, rng: np.random.Generator) -> np.ndarray:
