@@ -33,31 +33,23 @@ import numpy as np
 from bench_replanning import mission_config, plan_times
 from yardstick import cholesky_s
 
-from ippbench.planners.cmaes import CMAESPlanner, new_strategy
+from ippbench.planners.cmaes import CMAESPlanner, cma_options, new_strategy
 from ippbench.threads import one_blas_thread
 
 #: Issue 26's targets for the median ``plan()``, in Cholesky units.
 TARGET_UNITS = {"continuous": 2.2, "discrete": 0.9}
 
 
-def planner_options(rng: np.random.Generator) -> dict:
-    """The options ``CMAESPlanner.plan`` gives cma at its default parameters."""
-    p = CMAESPlanner.Params()
-    return {"popsize": p.popsize, "maxiter": p.max_iter, "seed": np.nan, "verbose": -9,
-            "verb_log": 0, "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6,
-            "signals_filename": "", "randn": lambda lam, n: rng.standard_normal((lam, n))}
-
-
 def cma_costs(runs: int) -> tuple[float, float]:
     """Seconds to build a strategy and seconds per generation of ask + tell + stop."""
-    rng = np.random.default_rng(0)
-    x0 = np.linspace(0.0, 40.0, 2 * CMAESPlanner.Params().horizon)
-    new_strategy(x0, 5.0, planner_options(rng))  # the first build evaluates cma's options
+    rng, params = np.random.default_rng(0), CMAESPlanner.Params()
+    x0 = np.linspace(0.0, 40.0, 2 * params.horizon)
+    new_strategy(x0, 5.0, cma_options(params, rng))  # the first build evaluates cma's options
     build = per_gen = 0.0
     gens = 0
     for _ in range(runs):
         t0 = time.perf_counter()
-        es = new_strategy(x0, 5.0, planner_options(rng))
+        es = new_strategy(x0, 5.0, cma_options(params, rng))
         t1 = time.perf_counter()
         while not es.stop():
             xs = es.ask()  # the objective: one array operation, a few microseconds

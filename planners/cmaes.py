@@ -223,12 +223,7 @@ class CMAESPlanner(Planner):
         # maps the whole population at once (same samples, same phenotypes, same actions).
         bounds = cma.transformations.BoxConstraintsLinQuadTransformation([[0.0, side]])
         x0 = bounds.inverse(init.ravel())
-        # signals_filename: by default cma reads options from a "cma_signals.in" in the
-        # working directory at every stop(), so a stray file there would change the search
-        opts = {"popsize": int(self.params.popsize), "maxiter": int(self.params.max_iter),
-                "seed": np.nan, "verbose": -9, "verb_log": 0,
-                "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6, "signals_filename": "",
-                "randn": lambda lam, n: self.rng.standard_normal((lam, n))}
+        opts = cma_options(self.params, self.rng)
         saved = np.random.get_state()  # noqa: NPY002 - guard: cma must not leave a trace
         try:
             es = new_strategy(x0, float(self.params.sigma0_m), opts)
@@ -277,6 +272,19 @@ class LatticeTables:
     def index(self, ij) -> int:
         """Flat index of lattice point ``(row, col)``."""
         return int(ij[0]) * self.n + int(ij[1])
+
+
+def cma_options(params: CMAESPlanner.Params, rng: np.random.Generator) -> dict:
+    """The options :meth:`CMAESPlanner.plan` gives cma: population and iterations from
+    ``params``, samples from ``rng``, no seeding of ``numpy.random``, no output.
+
+    ``signals_filename``: by default cma reads options from a ``cma_signals.in`` in the
+    working directory at every ``stop()``, so a stray file there would change the search.
+    """
+    return {"popsize": int(params.popsize), "maxiter": int(params.max_iter),
+            "seed": np.nan, "verbose": -9, "verb_log": 0,
+            "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6, "signals_filename": "",
+            "randn": lambda lam, n: rng.standard_normal((lam, n))}
 
 
 #: cma's options as its constructor evaluated them, per (dimension, fixed options); the
