@@ -1,7 +1,13 @@
 """CMA-ES path optimisation over continuous waypoints, executed one step at a time.
 
 Each replanning step optimises a sequence of ``horizon`` waypoints ``(x, y)`` in metres with
-the ``cma`` package and executes the first move of the best plan found:
+CMA-ES and executes the first move of the best plan found:
+
+* **Engine** (``engine``): ``vectorised`` (default), the tutorial CMA-ES of
+  :mod:`ippbench.planners.cma_engine` on whole arrays; ``pycma``, the ``cma`` package (the
+  engine of versions 1-2, kept as the variant ``planner=cmaes_pycma``). Both minimise the
+  negated objective from the same start with the same population, iterations and step size;
+  they differ in cma's step-size control and in cost (``docs/scaling.md``).
 
 * **Search space**: CMA-ES samples continuous waypoints, box-bounded inside the terrain by
   its own bound handling.
@@ -26,10 +32,10 @@ the ``cma`` package and executes the first move of the best plan found:
   is the same objective for one path, segment by segment, and the reference the tests hold
   the batch to.
 * **Execution**: the first move of the best decoded path.
-* **Randomness**: CMA-ES samples from the planner's stream (``randn`` option) and is told
-  not to seed ``numpy.random``; the global RNG state is saved and restored around it as a
-  guard, so the planner never touches global state. Nor does it read cma's signals file
-  (options from a ``cma_signals.in`` in the working directory).
+* **Randomness**: CMA-ES samples from the planner's stream (cma: its ``randn`` option, and
+  it is told not to seed ``numpy.random``); the global RNG state is saved and restored
+  around it as a guard, so the planner never touches global state. Nor does it read cma's
+  signals file (options from a ``cma_signals.in`` in the working directory).
 """
 
 from __future__ import annotations
@@ -42,24 +48,35 @@ import numpy as np
 from ippbench.errors import IppbenchError, check_positive
 from ippbench.mission import BUDGET_TOLERANCE_S, PlanningContext
 from ippbench.planner import Planner, break_ties, one_step_scores
+from ippbench.planners.cma_engine import VectorisedCMAES
 from ippbench.sensors import PathSites
+
+#: The CMA-ES engines ``planner.params.engine`` names (see :class:`CMAESPlanner.Params`).
+ENGINES = ("vectorised", "pycma")
+#: Termination tolerances of either engine: the search's values (reward per second) and its
+#: genotype (metres).
+CMA_TOLFUN, CMA_TOLX = 1e-12, 1e-6
 
 
 class CMAESPlanner(Planner):
     """CMA-ES over ``horizon`` continuous waypoints (see the module docstring)."""
 
     name = "cmaes"
-    version = 2  # v2: samples are decoded to flyable lattice paths before scoring
+    version = 3  # v3: the vectorised CMA-ES engine; v2: samples decoded to flyable paths
     stochastic = True
 
     @dataclass
     class Params:
-        """CMA-ES hyperparameters (reference: population 12, 32 iterations)."""
+        """CMA-ES hyperparameters (reference: population 12, 32 iterations) and engine."""
 
         horizon: int = 4  # waypoints optimised per step (cost grows ~ horizon²)
         popsize: int = 12
         max_iter: int = 32
         sigma0_m: float = 5.0  # initial step size in metres (one lattice spacing)
+        # vectorised: planners/cma_engine.py (Hansen's tutorial CMA-ES on whole arrays);
+        # pycma: the cma package (the engine before v3; the same algorithm family, its own
+        # step-size control, about 4x the cost a generation)
+        engine: str = "vectorised"
 
     def validate_params(self) -> None:
         p = self.params
@@ -70,6 +87,9 @@ class CMAESPlanner(Planner):
         if p.popsize < 2:
             raise IppbenchError(f"planner.params.popsize must be >= 2, got {p.popsize!r}")
         check_positive("planner.params.sigma0_m", p.sigma0_m)
+        if p.engine not in ENGINES:
+            raise IppbenchError(f"planner.params.engine must be one of {list(ENGINES)}, "
+                                f"got {p.engine!r}")
 
     def reset(self, spec, formulation, rng: np.random.Generator) -> None:
         super().reset(spec, formulation, rng)
@@ -208,6 +228,17 @@ class CMAESPlanner(Planner):
             pts.append(pts[-1] if pts else ctx.position_m)
         return np.array(pts, float)
 
+    def new_search(self, x0: np.ndarray):
+        """The CMA-ES run of one ``plan()`` from genotype ``x0`` (shape ``(2·horizon,)``):
+        ask / tell / stop, minimising, sampling from the planner's stream."""
+        p = self.params
+        if p.engine == "pycma":
+            return new_strategy(x0, float(p.sigma0_m), cma_options(p, self.rng))
+        rng = self.rng
+        return VectorisedCMAES(x0, float(p.sigma0_m), int(p.popsize), int(p.max_iter),
+                               lambda lam, n: rng.standard_normal((lam, n)),
+                               tolfun=CMA_TOLFUN, tolx=CMA_TOLX)
+
     def plan(self, ctx: PlanningContext) -> int:
         import cma
 
@@ -223,17 +254,19 @@ class CMAESPlanner(Planner):
         # maps the whole population at once (same samples, same phenotypes, same actions).
         bounds = cma.transformations.BoxConstraintsLinQuadTransformation([[0.0, side]])
         x0 = bounds.inverse(init.ravel())
-        opts = cma_options(self.params, self.rng)
+        pycma = self.params.engine == "pycma"
         saved = np.random.get_state()  # noqa: NPY002 - guard: cma must not leave a trace
         try:
-            es = new_strategy(x0, float(self.params.sigma0_m), opts)
+            es = self.new_search(x0)
             while not es.stop():
                 xs = es.ask()
-                phenotypes = box_transform(np.array(xs), 0.0, side)
+                phenotypes = box_transform(np.asarray(xs), 0.0, side)
                 decoded, first = self.decode(ctx, phenotypes.reshape(len(xs), -1, 2))
                 values = self.scored_values(ctx, decoded, cache)
-                # every solution comes from ask() (see new_strategy: no archive to say so)
-                es.tell(xs, (-values).tolist(), check_points=False)
+                if pycma:  # every solution comes from ask() (new_strategy: no archive)
+                    es.tell(xs, (-values).tolist(), check_points=False)
+                else:
+                    es.tell(xs, -values)
                 i = int(np.argmax(values))
                 if values[i] > best_v and first[i] >= 0:
                     best_v, best_x, best_a = float(values[i]), decoded[i], int(first[i])
@@ -283,7 +316,7 @@ def cma_options(params: CMAESPlanner.Params, rng: np.random.Generator) -> dict:
     """
     return {"popsize": int(params.popsize), "maxiter": int(params.max_iter),
             "seed": np.nan, "verbose": -9, "verb_log": 0,
-            "verb_disp": 0, "tolfun": 1e-12, "tolx": 1e-6, "signals_filename": "",
+            "verb_disp": 0, "tolfun": CMA_TOLFUN, "tolx": CMA_TOLX, "signals_filename": "",
             "randn": lambda lam, n: rng.standard_normal((lam, n))}
 
 

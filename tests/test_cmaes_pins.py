@@ -25,6 +25,7 @@ from ippbench.errors import IppbenchError
 from ippbench.formulations import PrevFormulation, make_formulation
 from ippbench.maps.entropy import uncertainty_of
 from ippbench.missions.builders import build_mission
+from ippbench.planners import cmaes as cmaes_module
 from ippbench.registry import registry
 
 pytestmark = pytest.mark.unit
@@ -263,22 +264,37 @@ def test_greedy_path_with_no_move_that_fits_stays_at_the_pose():
 # --- the search -----------------------------------------------------------------------------
 
 class Recorder:
-    """Patches ``cma.CMAEvolutionStrategy`` to keep every strategy made and every ``tell``."""
+    """Patches both engines (``cma.CMAEvolutionStrategy`` and the planner's
+    ``VectorisedCMAES``) to keep every strategy made, as ``(x0, sigma0, popsize, strategy)``,
+    and every ``tell``."""
 
     def __init__(self, monkeypatch):
         self.made, self.tells = [], []
-        rec, base = self, cma.CMAEvolutionStrategy
+        rec = self
 
-        class Recording(base):
+        class RecordingCma(cma.CMAEvolutionStrategy):
             def __init__(self, x0, sigma0, opts):
-                rec.made.append((np.array(x0, float), sigma0, dict(opts), self))
+                rec.made.append((np.array(x0, float), sigma0, int(opts["popsize"]), self))
                 super().__init__(x0, sigma0, opts)
 
             def tell(self, xs, fs, *a, **k):
                 rec.tells.append((np.array(xs, float), np.array(fs, float)))
                 return super().tell(xs, fs, *a, **k)
 
-        monkeypatch.setattr(cma, "CMAEvolutionStrategy", Recording)
+        class RecordingVectorised(cmaes_module.VectorisedCMAES):
+            def __init__(self, x0, sigma0, popsize, *a, **k):
+                rec.made.append((np.array(x0, float), sigma0, popsize, self))
+                super().__init__(x0, sigma0, popsize, *a, **k)
+
+            def tell(self, xs, fs):
+                rec.tells.append((np.array(xs, float), np.array(fs, float)))
+                return super().tell(xs, fs)
+
+        monkeypatch.setattr(cma, "CMAEvolutionStrategy", RecordingCma)
+        monkeypatch.setattr(cmaes_module, "VectorisedCMAES", RecordingVectorised)
+
+
+ENGINES = pytest.mark.parametrize("engine", ["vectorised", "pycma"])
 
 
 SEARCHES = [  # the search beats greedy with a sample not first in its generation; in the
@@ -289,21 +305,22 @@ SEARCHES = [  # the search beats greedy with a sample not first in its generatio
 ]
 
 
+@ENGINES
 @pytest.mark.parametrize(("feature", "lattice_m", "position"), SEARCHES)
 def test_the_search_starts_at_greedy_and_maximises_the_decoded_objective(
-        monkeypatch, feature, lattice_m, position):
+        monkeypatch, feature, lattice_m, position, engine):
     m = mission(feature, lattice_m=lattice_m)
     ctx = context(m, position)
-    planner = planner_for(m)
+    planner = planner_for(m, engine=engine)
     rec = Recorder(monkeypatch)
     action = planner.plan(ctx)
-    [(x0, sigma0, _, es)] = rec.made
+    [(x0, sigma0, popsize, _)] = rec.made
     side = m.spec.grid.side_m
     to_phenotype = cma.transformations.BoxConstraintsLinQuadTransformation([[0.0, side]])
     init = planner.greedy_path(ctx)
     # the start: the mean's phenotype is the greedy path, sigma the parameter
     np.testing.assert_allclose(to_phenotype(x0.copy()), init.ravel(), rtol=0, atol=1e-9)
-    assert sigma0 == 5.0 and es.popsize == 6
+    assert sigma0 == 5.0 and popsize == 6
     assert 1 <= len(rec.tells) <= 5
     # every fitness told is minus the value of the sample's decoded phenotype (scored in
     # the same batches as the planner did, so the same floats), and the plan is the first
@@ -327,7 +344,9 @@ def test_the_search_starts_at_greedy_and_maximises_the_decoded_objective(
     assert action == best[2]
     if lattice_m == 4.0:  # the search improved on greedy in these
         assert best[0] > greedy_value
-    if feature == "discrete":  # a later path of the same value, with another first move
+    if feature == "discrete" and engine == "pycma":
+        # a later path of the same value, with another first move (the loop that keeps the
+        # first is the same for both engines; this fixture's cma search reaches such a tie)
         assert any(a != action for a in ties)
 
 
@@ -352,20 +371,22 @@ def test_a_better_sample_is_taken_whatever_its_first_action_index():
     assert planner.last_value == 0.0
 
 
-def test_the_search_runs_while_values_differ_and_below_a_metre_of_step_size(monkeypatch):
+@ENGINES
+def test_the_search_runs_while_values_differ_and_below_a_metre_of_step_size(monkeypatch,
+                                                                             engine):
     # the discrete mission's values differ by far less than 1 per second from generation
     # 2 on, yet the search runs its 5 generations; with σ0 = 2 m the step size falls below
     # 1 m before the search stops on flat values
     m = mission("discrete")
     ctx = context(m, (4, 1))
     rec = Recorder(monkeypatch)
-    planner_for(m).plan(ctx)
+    planner_for(m, engine=engine).plan(ctx)
     assert len(rec.tells) == 5
     assert max(np.ptp(fs) for _, fs in rec.tells[1:]) < 1.0
     m = mission()
     ctx = context(m, (2, 1))
     rec = Recorder(monkeypatch)
-    planner_for(m, max_iter=50, sigma0_m=2.0).plan(ctx)
+    planner_for(m, max_iter=50, sigma0_m=2.0, engine=engine).plan(ctx)
     [(_, _, _, es)] = rec.made
     assert "tolx" not in es.stop() and es.sigma < 1.0
 
@@ -373,16 +394,16 @@ def test_the_search_runs_while_values_differ_and_below_a_metre_of_step_size(monk
 def test_a_cma_signals_file_in_the_working_directory_changes_nothing(monkeypatch, tmp_path):
     """cma reads options from ``cma_signals.in`` in the working directory at every
     ``stop()`` unless told not to; a stray file there must not change a plan (it would cut
-    this search from 5 generations to 1)."""
+    this search from 5 generations to 1). The engine that reads it: ``pycma``."""
     m = mission()
     ctx = context(m, (4, 1))
     rec = Recorder(monkeypatch)
-    want = (planner_for(m).plan(ctx), len(rec.tells))
+    want = (planner_for(m, engine="pycma").plan(ctx), len(rec.tells))
     assert want[1] == 5
     monkeypatch.chdir(tmp_path)
     (tmp_path / "cma_signals.in").write_text("{'maxiter': 1}\n")
     rec = Recorder(monkeypatch)
-    assert (planner_for(m).plan(ctx), len(rec.tells)) == want
+    assert (planner_for(m, engine="pycma").plan(ctx), len(rec.tells)) == want
 
 
 def test_a_strategy_from_the_evaluated_options_is_the_strategy_cma_builds(monkeypatch):
