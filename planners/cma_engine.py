@@ -9,15 +9,15 @@ elitism.
 
 Why not the ``cma`` package, which :class:`~ippbench.planners.cmaes.CMAESPlanner` used
 before and still offers (``planner.params.engine=pycma``): at the planner's dimension
-(``N = 8``) and population (``λ = 12``) cma's Python machinery costs 0.73 ms a generation
-(``benchmarks/cma_floor.py``), 61 % of the discrete planner's whole target, while the
-arithmetic of a generation is a few 8×8 products. This class does that arithmetic on whole
-arrays, about 10x cheaper a generation. Its constants equal cma's where the tutorial and cma
-agree (weights, ``μ_eff``, ``c_1``, ``c_μ``, ``c_c``; tested against cma); cma departs from
-the tutorial in its step-size control (``c_σ``, ``d_σ`` and a clipped update) and in many
-extras, so the two give different searches from the second generation on (the first
-generation's samples are equal). What that changes in the benchmark is measured by a paired
-check (``docs/scaling.md``).
+(``N = 8``) and population (``λ = 12``) cma's Python machinery costs 0.64 ms a generation,
+61 % of the discrete planner's whole target, while the arithmetic of a generation is a few
+8×8 products. This class does that arithmetic on whole arrays: 0.17 ms a generation, about
+4x less (both from ``benchmarks/cma_floor.py``). Its constants equal cma's where the tutorial
+and cma agree (weights, ``μ_eff``, ``c_1``, ``c_μ``, ``c_c``; tested against cma); cma departs
+from the tutorial in its step-size control (``c_σ``, ``d_σ`` and a clipped update), starts
+from a slightly stretched ``C`` and has many extras, so the two give different searches
+from the second generation on. What that changes in the benchmark is measured by a paired
+check on 50 missions per cell (``docs/scaling.md``, section 1).
 
 The termination criteria are the subset of cma's that the planner's searches reach (measured:
 ``maxiter``, ``tolflatfitness``, ``tolfunhist``, ``tolfun``), with cma's definitions, plus

@@ -228,17 +228,6 @@ class CMAESPlanner(Planner):
             pts.append(pts[-1] if pts else ctx.position_m)
         return np.array(pts, float)
 
-    def new_search(self, x0: np.ndarray):
-        """The CMA-ES run of one ``plan()`` from genotype ``x0`` (shape ``(2·horizon,)``):
-        ask / tell / stop, minimising, sampling from the planner's stream."""
-        p = self.params
-        if p.engine == "pycma":
-            return new_strategy(x0, float(p.sigma0_m), cma_options(p, self.rng))
-        rng = self.rng
-        return VectorisedCMAES(x0, float(p.sigma0_m), int(p.popsize), int(p.max_iter),
-                               lambda lam, n: rng.standard_normal((lam, n)),
-                               tolfun=CMA_TOLFUN, tolx=CMA_TOLX)
-
     def plan(self, ctx: PlanningContext) -> int:
         import cma
 
@@ -257,7 +246,7 @@ class CMAESPlanner(Planner):
         pycma = self.params.engine == "pycma"
         saved = np.random.get_state()  # noqa: NPY002 - guard: cma must not leave a trace
         try:
-            es = self.new_search(x0)
+            es = new_search(x0, self.params, self.rng)
             while not es.stop():
                 xs = es.ask()
                 phenotypes = box_transform(np.asarray(xs), 0.0, side)
@@ -305,6 +294,16 @@ class LatticeTables:
     def index(self, ij) -> int:
         """Flat index of lattice point ``(row, col)``."""
         return int(ij[0]) * self.n + int(ij[1])
+
+
+def new_search(x0: np.ndarray, params: CMAESPlanner.Params, rng: np.random.Generator):
+    """The CMA-ES run of one ``plan()`` on ``params.engine`` from genotype ``x0`` (shape
+    ``(2·horizon,)``): ``ask`` / ``tell`` / ``stop``, minimising, sampling from ``rng``."""
+    if params.engine == "pycma":
+        return new_strategy(x0, float(params.sigma0_m), cma_options(params, rng))
+    return VectorisedCMAES(x0, float(params.sigma0_m), int(params.popsize),
+                           int(params.max_iter), lambda lam, n: rng.standard_normal((lam, n)),
+                           tolfun=CMA_TOLFUN, tolx=CMA_TOLX)
 
 
 def cma_options(params: CMAESPlanner.Params, rng: np.random.Generator) -> dict:
