@@ -9,8 +9,9 @@ CMA-ES and executes the first move of the best plan found:
   negated objective from the same start with the same population, iterations and step size;
   they differ in cma's step-size control and in cost (``docs/scaling.md``).
 
-* **Search space**: CMA-ES samples continuous waypoints, box-bounded inside the terrain by
-  its own bound handling.
+* **Search space**: CMA-ES samples genotypes; cma's box-constraint transformation
+  (:func:`box_transform`, whole populations at once) maps them to continuous waypoints
+  inside the terrain, for either engine.
 * **Decoding** (:meth:`CMAESPlanner.decode`): every sample is turned into the lattice path
   the UAV can fly: each waypoint in turn becomes the valid move (on the lattice, within the
   budget left after the moves before it) from the previous decoded point whose destination
