@@ -17,8 +17,9 @@ import numpy as np
 import pytest
 from scipy.stats import entropy as scipy_entropy
 
+from ippbench.errors import IppbenchError
 from ippbench.maps.categorical import CategoricalBelief
-from ippbench.sensors import Measurement, PathSites, Sites
+from ippbench.sensors import Measurement, PathSites, Sites, confusion_matrix
 
 pytestmark = pytest.mark.unit
 
@@ -270,3 +271,34 @@ def test_path_states_by_hand():
                 for row in counts[:, 2]]
     np.testing.assert_allclose(last.uncertainty("exp_entropy"), want_exp, atol=1e-12)
     np.testing.assert_array_equal(states.step(slice(1, 3)).step(1).counts, counts[:, 2])
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"confusion": np.array([[0.9, 0.2, 0.0], [0.1, 0.8, 0.1], [0.0, 0.1, 0.9]])},
+     r"confusion matrix must be probabilities \(every row non-negative, summing to 1\), "
+     r"got \[\[0\.9, 0\.2, 0\.0\]"),  # row 0 sums to 1.1
+    ({"confusion": np.array([[1.1, -0.1, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])},
+     r"confusion matrix must be probabilities"),  # rows sum to 1, one entry negative
+    ({"confusion": np.eye(2)}, r"confusion matrix must have shape \(3, 3\) for 3 classes, "
+                               r"got \(2, 2\)"),
+    ({"prior": np.array([0.5, 0.5, 0.5])}, r"prior must be probabilities \(it non-negative"),
+    ({"prior": np.array([0.5, 0.5])}, r"prior must have shape \(3,\)"),
+    ({"prior": np.array([np.nan, 0.5, 0.5])}, r"prior must be probabilities"),
+    ({"interesting": np.array([3])}, r"interesting classes must be indices in 0\.\.2, got \[3\]"),
+    ({"interesting": np.array([-1])}, r"interesting classes must be indices in 0\.\.2"),
+])
+def test_a_model_that_is_not_one_is_refused_naming_the_value(kwargs, message):
+    args = {"interesting": np.array([2]), "confusion": np.eye(3), "prior": None, **kwargs}
+    with pytest.raises(IppbenchError, match=message):
+        CategoricalBelief(4, 3, args["interesting"], args["confusion"], prior=args["prior"])
+
+
+def test_a_single_class_map_is_refused():
+    with pytest.raises(IppbenchError, match=r"n_classes >= 2, got 1"):
+        CategoricalBelief(4, 1, np.array([0]), np.eye(1))
+
+
+def test_a_computed_confusion_matrix_within_round_off_is_accepted():
+    # rows of (1-p) I + p/(K-1) (1 - I) sum to 1 only up to round-off for most p
+    for p in (0.1, 0.2, 1 / 3, 0.37):
+        CategoricalBelief(4, 5, np.array([4]), confusion_matrix(5, p))

@@ -27,6 +27,7 @@ from math import factorial
 import numpy as np
 from scipy.special import logsumexp
 
+from ippbench.errors import IppbenchError
 from ippbench.maps.arrays import BeliefArrays
 from ippbench.maps.base import ViewOfBelief
 from ippbench.maps.entropy import P_FLOOR, shannon_entropy, uncertainty_of
@@ -165,6 +166,34 @@ class CategoricalBase:
         raise NotImplementedError
 
 
+#: How far a probability vector's sum may be from 1 (round-off of computed matrices).
+SUM_TOLERANCE = 1e-9
+
+
+def check_model(n_classes: int, interesting: np.ndarray, confusion: np.ndarray,
+                prior: np.ndarray) -> None:
+    """Refuse a categorical map model that is not one, naming the value: ``K >= 2``
+    classes, interesting class indices in ``0..K-1``, a ``(K, K)`` confusion matrix whose rows
+    are distributions (row ``i``: the labels a cell of true class ``i`` reads) and a ``(K,)``
+    prior that is one. A wrong one would otherwise give posteriors that are not
+    distributions, silently."""
+    if n_classes < 2:
+        raise IppbenchError(f"a categorical map needs n_classes >= 2, got {n_classes}")
+    if interesting.ndim != 1 or np.any(interesting < 0) or np.any(interesting >= n_classes):
+        raise IppbenchError(f"interesting classes must be indices in 0..{n_classes - 1}, "
+                            f"got {interesting.tolist()}")
+    for name, value, shape, rows in (("confusion matrix", confusion, (n_classes, n_classes),
+                                      "every row"), ("prior", prior, (n_classes,), "it")):
+        if value.shape != shape:
+            raise IppbenchError(f"the {name} must have shape {shape} for {n_classes} "
+                                f"classes, got {value.shape}")
+        sums = value.sum(axis=-1)
+        if (not np.all(np.isfinite(value)) or np.any(value < 0)
+                or np.any(np.abs(sums - 1.0) > SUM_TOLERANCE)):
+            raise IppbenchError(f"the {name} must be probabilities ({rows} non-negative, "
+                                f"summing to 1), got {np.round(value, 6).tolist()}")
+
+
 class CategoricalBelief(CategoricalBase):
     """The live categorical map.
 
@@ -183,6 +212,7 @@ class CategoricalBelief(CategoricalBase):
         self.interesting = np.asarray(interesting, dtype=np.int64)
         self.confusion = np.asarray(confusion, float)
         prior = np.full(n_classes, 1.0 / n_classes) if prior is None else np.asarray(prior)
+        check_model(self.n_classes, self.interesting, self.confusion, prior)
         self._logp = np.tile(np.log(prior), (self.n, 1))
         self._probs: np.ndarray | None = None
         self._cache: dict[str | tuple[str, str], np.ndarray] = {}
