@@ -11,6 +11,8 @@ prints one line and exits with 130. Anything else is a bug and keeps its traceba
 from __future__ import annotations
 
 import difflib
+import math
+import numbers
 import re
 from collections.abc import Iterable
 from pathlib import Path
@@ -45,6 +47,17 @@ def check_range(name: str, value: float, lo: float, hi: float) -> float:
     if not (lo <= v <= hi):
         raise IppbenchError(f"{name} must be in [{lo}, {hi}], got {value!r}")
     return v
+
+
+def check_integer(name: str, value: object, lo: int, hi: int | None = None) -> int:
+    """Raise unless ``value`` is a whole number (``3`` or ``3.0``, never ``True``) in
+    ``lo..hi`` (no upper bound when ``hi`` is ``None``); return it as an ``int``."""
+    allowed = f">= {lo}" if hi is None else f"in {lo}..{hi}"
+    ok = (isinstance(value, numbers.Real) and not isinstance(value, bool)
+          and math.isfinite(value) and value == int(value))
+    if not ok or value < lo or (hi is not None and value > hi):
+        raise IppbenchError(f"{name} must be an integer {allowed}, got {value!r}")
+    return int(value)
 
 
 def check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:

@@ -46,7 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ippbench.errors import IppbenchError, check_positive
+from ippbench.errors import IppbenchError, check_integer, check_positive
 from ippbench.mission import BUDGET_TOLERANCE_S, PlanningContext
 from ippbench.planner import Planner, break_ties, one_step_scores
 from ippbench.planners.cma_engine import VectorisedCMAES
@@ -81,12 +81,8 @@ class CMAESPlanner(Planner):
 
     def validate_params(self) -> None:
         p = self.params
-        for key in ("horizon", "popsize", "max_iter"):
-            v = getattr(p, key)
-            if int(v) != v or v < 1:
-                raise IppbenchError(f"planner.params.{key} must be an integer >= 1, got {v!r}")
-        if p.popsize < 2:
-            raise IppbenchError(f"planner.params.popsize must be >= 2, got {p.popsize!r}")
+        for key, lowest in (("horizon", 1), ("popsize", 2), ("max_iter", 1)):
+            check_integer(f"planner.params.{key}", getattr(p, key), lowest)
         check_positive("planner.params.sigma0_m", p.sigma0_m)
         if p.engine not in ENGINES:
             raise IppbenchError(f"planner.params.engine must be one of {list(ENGINES)}, "

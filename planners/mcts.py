@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ippbench.errors import IppbenchError, check_positive, check_range
+from ippbench.errors import IppbenchError, check_integer, check_positive, check_range
 from ippbench.mission import PlanningContext
 from ippbench.planner import Planner, break_ties, one_step_batch, tied_best
 from ippbench.planners.objectives import (
@@ -163,12 +163,8 @@ class MCTSPlanner(Planner):
 
     def validate_params(self) -> None:
         p = self.params
-        if int(p.n_simulations) != p.n_simulations or p.n_simulations < 1:
-            raise IppbenchError(f"planner.params.n_simulations must be an integer >= 1, "
-                                f"got {p.n_simulations!r}")
-        if int(p.depth) != p.depth or not 1 <= p.depth <= MAX_DEPTH:
-            raise IppbenchError(f"planner.params.depth must be an integer in 1..{MAX_DEPTH}, "
-                                f"got {p.depth!r}")
+        check_integer("planner.params.n_simulations", p.n_simulations, 1)
+        check_integer("planner.params.depth", p.depth, 1, MAX_DEPTH)
         check_positive("planner.params.c", p.c, allow_zero=True)
         check_range("planner.params.gamma", p.gamma, 0.0, 1.0)
         check_positive("planner.params.pw_k", p.pw_k)

@@ -461,8 +461,12 @@ def test_a_strategy_from_the_evaluated_options_is_the_strategy_cma_builds(monkey
     ({"horizon": 0}, "planner.params.horizon must be an integer >= 1, got 0"),
     ({"max_iter": 0}, "planner.params.max_iter must be an integer >= 1, got 0"),
     ({"horizon": 2.5}, "planner.params.horizon must be an integer >= 1, got 2.5"),
-    ({"popsize": 1}, "planner.params.popsize must be >= 2, got 1"),
+    ({"popsize": 1}, "planner.params.popsize must be an integer >= 2, got 1"),
+    ({"popsize": True}, "planner.params.popsize must be an integer >= 2, got True"),
+    ({"max_iter": "32"}, "planner.params.max_iter must be an integer >= 1, got '32'"),
     ({"sigma0_m": 0.0}, "planner.params.sigma0_m must be a finite number > 0, got 0.0"),
+    ({"engine": "cma"}, "planner.params.engine must be one of ['vectorised', 'pycma'], "
+                        "got 'cma'"),
 ])
 def test_parameter_errors_name_the_value_and_the_range(params, message):
     with pytest.raises(IppbenchError) as err:

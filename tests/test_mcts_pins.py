@@ -54,6 +54,9 @@ BELOW_ZERO = math.nextafter(0.0, -1.0)  # the float just past a closed lower bou
     ({"objective": "reward"},
      "planner.params.objective must be one of rate, integral, got 'reward'"),
     ({"opportunity": -0.5}, "planner.params.opportunity must be a finite number >= 0, got -0.5"),
+    # a bool is not a count (True == 1 in Python), nor is a numeric string
+    ({"n_simulations": True}, "planner.params.n_simulations must be an integer >= 1, got True"),
+    ({"depth": "2"}, "planner.params.depth must be an integer in 1..1000, got '2'"),
 ])
 def test_parameter_errors_name_the_parameter_the_value_and_the_range(params, message):
     with pytest.raises(IppbenchError) as err:
