@@ -163,7 +163,9 @@ class VectorisedCMAES:
         self.sigma *= float(np.exp(sp.cs / sp.damps * (ps_norm / sp.chi_n - 1)))
         self.C = (self.C + self.C.T) / 2  # symmetric to the last bit before eigh
         d2, self.B = np.linalg.eigh(self.C)
-        self.D = np.sqrt(np.maximum(d2, 0.0))
+        # a collapsed axis keeps a tiny positive scale, so C^(-1/2) stays finite and
+        # tolconditioncov (not a division by zero) ends the search
+        self.D = np.sqrt(np.maximum(d2, np.finfo(float).tiny))
 
         self._hist.insert(0, float(self._fit[0]))
         if len(self._hist) > self._hist_len:
