@@ -15,10 +15,10 @@ before and still offers (``planner.params.engine=pycma``): at the planner's dime
 4x less (both from ``benchmarks/cma_floor.py``). Its constants equal cma's where the tutorial
 and cma agree (weights, ``μ_eff``, ``c_1``, ``c_μ``, ``c_c``; tested against cma); cma departs
 from the tutorial in its step-size control (``c_σ``, ``d_σ`` and a clipped update), starts
-from a slightly stretched ``C`` and has many extras: the first generations' samples differ
-by that stretch (at most 4e-5 relative at ``N = 8``), the searches by more from the second
-generation on. What that changes in the benchmark is measured by a paired
-check on 50 missions per cell (``docs/scaling.md``, section 1).
+from a slightly stretched ``C`` (scales ``1 + 5e-5·i/N`` along axis ``i``, so the first
+samples differ by less than 5e-5 relative) and has many extras, so the searches part from
+the second generation on. What that changes in the benchmark is measured by a paired check
+on 50 missions per cell (``docs/scaling.md``, section 1).
 
 The termination criteria are the subset of cma's that the planner's searches reach (measured:
 ``maxiter``, ``tolflatfitness``, ``tolfunhist``, ``tolfun``), with cma's definitions, plus

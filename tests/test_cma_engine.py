@@ -49,8 +49,9 @@ def test_constants_equal_the_cma_packages(n, lam):
 
 
 def test_the_first_generation_is_cmas_from_the_same_stream():
-    # cma starts from C = I stretched by a deliberate 1 + 1.25e-5·i along axis i (its
-    # sm.D), ours from C = I exactly: the same samples once that stretch is divided out
+    # cma starts from C = I stretched by a deliberate 1 + 5e-5·i/N along axis i (its sm.D;
+    # 1.25e-5·i at N = 4), ours from C = I exactly: the same samples once that stretch is
+    # divided out
     x0 = np.array([3.0, -1.0, 0.5, 2.0])
     ours = VectorisedCMAES(x0, 0.7, 8, 10, stream(5)).ask()
     es = cma_strategy(x0, 0.7, 8, 5)
