@@ -37,7 +37,7 @@ from bench_replanning import mission_config, plan_times
 from yardstick import cholesky_s
 
 from ippbench.planners.cma_engine import VectorisedCMAES
-from ippbench.planners.cmaes import ENGINES, CMAESPlanner, new_search
+from ippbench.planners.cmaes import ENGINES, CMAESPlanner, new_search, tell
 from ippbench.threads import one_blas_thread
 
 #: Issue 26's targets for the median ``plan()``, in Cholesky units.
@@ -59,11 +59,7 @@ def engine_costs(engine: str, runs: int) -> tuple[float, float]:
         t1 = time.perf_counter()
         while not es.stop():
             xs = es.ask()  # the objective: one array operation, a few microseconds
-            values = np.sum((np.asarray(xs) - 20.0) ** 2, axis=1)
-            if engine == "pycma":
-                es.tell(xs, values.tolist(), check_points=False)
-            else:
-                es.tell(xs, values)
+            tell(es, xs, np.sum((np.asarray(xs) - 20.0) ** 2, axis=1))
             gens += 1
         build += t1 - t0
         per_gen += time.perf_counter() - t1

@@ -240,7 +240,6 @@ class CMAESPlanner(Planner):
         # maps the whole population at once (same samples, same phenotypes, same actions).
         bounds = cma.transformations.BoxConstraintsLinQuadTransformation([[0.0, side]])
         x0 = bounds.inverse(init.ravel())
-        pycma = self.params.engine == "pycma"
         saved = np.random.get_state()  # noqa: NPY002 - guard: cma must not leave a trace
         try:
             es = new_search(x0, self.params, self.rng)
@@ -249,10 +248,7 @@ class CMAESPlanner(Planner):
                 phenotypes = box_transform(np.asarray(xs), 0.0, side)
                 decoded, first = self.decode(ctx, phenotypes.reshape(len(xs), -1, 2))
                 values = self.scored_values(ctx, decoded, cache)
-                if pycma:  # every solution comes from ask() (new_strategy: no archive)
-                    es.tell(xs, (-values).tolist(), check_points=False)
-                else:
-                    es.tell(xs, -values)
+                tell(es, xs, -values)
                 i = int(np.argmax(values))
                 if values[i] > best_v and first[i] >= 0:
                     best_v, best_x, best_a = float(values[i]), decoded[i], int(first[i])
@@ -301,6 +297,17 @@ def new_search(x0: np.ndarray, params: CMAESPlanner.Params, rng: np.random.Gener
     return VectorisedCMAES(x0, float(params.sigma0_m), int(params.popsize),
                            int(params.max_iter), lambda lam, n: rng.standard_normal((lam, n)),
                            tolfun=CMA_TOLFUN, tolx=CMA_TOLX)
+
+
+def tell(es, solutions, values: np.ndarray) -> None:
+    """Tell a run of :func:`new_search` the values (to minimise, shape ``(λ,)``) of the
+    population it last asked, in the form its engine takes: cma gets a list and
+    ``check_points=False``, since every solution comes from its ``ask()`` and it keeps no
+    archive to tell them apart (:func:`new_strategy`)."""
+    if isinstance(es, VectorisedCMAES):
+        es.tell(solutions, values)
+    else:
+        es.tell(solutions, np.asarray(values).tolist(), check_points=False)
 
 
 def cma_options(params: CMAESPlanner.Params, rng: np.random.Generator) -> dict:

@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-from ippbench.errors import IppbenchError, unknown_name_error
+from ippbench.errors import IppbenchError, check_integer, unknown_name_error
 from ippbench.identity import formulation_params
 from ippbench.missions.sampler import MissionSampler
 
@@ -115,8 +115,7 @@ def check_config(cfg: TrainConfig) -> None:
         v = getattr(cfg, name)
         # with an imitation stage, PPO may be skipped (total_timesteps = 0)
         lowest = 0 if name == "total_timesteps" and cfg.imitation_teacher is not None else 1
-        if int(v) != v or v < lowest:
-            raise IppbenchError(f"train.{name} must be an integer >= {lowest}, got {v!r}")
+        check_integer(f"train.{name}", v, lowest)
     if bool(cfg.teacher_scores) != (cfg.planner in RESIDUAL_PLANNERS):
         raise IppbenchError(
             f"train.teacher_scores={cfg.teacher_scores!r} does not fit planner {cfg.planner!r}: "
@@ -130,15 +129,11 @@ def check_config(cfg: TrainConfig) -> None:
                                 f"{cfg.planner!r} already starts as its teacher")
         for name in ("imitation_iterations", "imitation_episodes", "imitation_epochs",
                      "imitation_batch_size", "imitation_workers"):
-            v = getattr(cfg, name)
-            if int(v) != v or v < 1:
-                raise IppbenchError(f"train.{name} must be an integer >= 1, got {v!r}")
+            check_integer(f"train.{name}", getattr(cfg, name), 1)
         lr = cfg.imitation_learning_rate
         if not (math.isfinite(lr) and lr > 0):
             raise IppbenchError(f"train.imitation_learning_rate must be > 0, got {lr!r}")
-    if int(cfg.value_warmup_steps) != cfg.value_warmup_steps or cfg.value_warmup_steps < 0:
-        raise IppbenchError(f"train.value_warmup_steps must be an integer >= 0, got "
-                            f"{cfg.value_warmup_steps!r}")
+    check_integer("train.value_warmup_steps", cfg.value_warmup_steps, 0)
     if cfg.n_eval_missions < 0:
         raise IppbenchError(f"train.n_eval_missions must be >= 0, got {cfg.n_eval_missions!r}")
     if int(cfg.resume_every_steps) != cfg.resume_every_steps or cfg.resume_every_steps < 0:
