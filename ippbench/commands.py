@@ -216,7 +216,8 @@ def run(args: list[str]) -> None:
         return
     with hydra_errors_raised():
         n_jobs, meta, results_dir = sweep.prevalidate(list(ns.overrides), conf)
-    with sweep.records(meta, results_dir) as folder, hydra_errors_raised():
+    with sweep.records(meta, results_dir) as folder, hydra_errors_raised(), \
+            sweep.hydra_checks_once():
         sys.argv.append(sweep.records_override(folder))
         try:
             main_fn()

@@ -272,10 +272,13 @@ def render(exp: Experiment, episodes: pd.DataFrame, runs: list[Path], out: Path,
         atomic_write_bytes(out / name, text.encode())
         paths.append(out / name)
     # the figures (about half of a full table's rendering, in one process) are drawn in a
-    # second process while this one builds the report, whose own work is partly parallel
+    # second process while this one builds the report, whose own work is partly parallel;
+    # the report's panels are the figures' (the same missions, drawn by the same code), so
+    # it waits for them and copies them rather than replaying each mission a second time
     with ProcessPoolExecutor(max_workers=1) as pool:
         figures = pool.submit(make_figures, runs, out / "figures", 0, panel_seed=panel_seed)
-        report = build_report(runs, out / "report", only=episodes)["out"] / "index.html"
+        report = build_report(runs, out / "report", only=episodes,
+                              drawn=figures.result)["out"] / "index.html"
         paths += figures.result()
     return [*paths, report]
 

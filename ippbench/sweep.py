@@ -169,6 +169,34 @@ def prevalidate(overrides: list[str], conf_dir: Path) -> tuple[int, dict[str, An
 
 
 @contextlib.contextmanager
+def hydra_checks_once() -> Iterator[None]:
+    """Within this context, Hydra's sweeper checks one job per distinct set of ``hydra.*``
+    overrides before launching a batch, instead of every job.
+
+    Hydra composes every job of a batch in the main process before the launcher starts any
+    (``Sweeper.validate_batch_is_legal``), and :func:`prevalidate` has just composed each
+    job's own config from the same overrides: a 36-job sweep spent about 8 s of its 23 s
+    start composing them a second time. What :func:`prevalidate` leaves out are the
+    ``hydra.*`` overrides (a job's config has no ``hydra`` node), so Hydra still composes
+    one job for each distinct set of them and reports their errors as before.
+    """
+    from unittest import mock
+
+    from hydra.plugins.sweeper import Sweeper
+
+    check_all = Sweeper.validate_batch_is_legal
+
+    def check_once(self, batch) -> None:
+        chosen: dict[tuple[str, ...], list[str]] = {}
+        for job in batch:
+            chosen.setdefault(tuple(o for o in job if _is_hydra_override(o)), list(job))
+        check_all(self, list(chosen.values()))
+
+    with mock.patch.object(Sweeper, "validate_batch_is_legal", check_once):
+        yield
+
+
+@contextlib.contextmanager
 def records(meta: dict[str, Any], results_dir: Path) -> Iterator[Path]:
     """A fresh folder for the job records under ``<results_dir>/sweeps/`` (absolute, with
     :func:`prevalidate`'s ``meta`` in ``meta.json``); removed afterwards. Pass

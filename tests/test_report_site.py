@@ -179,6 +179,49 @@ def test_panels_are_drawn_for_mission_0_of_every_run_of_the_first_seed(built):
                 assert im.format == "PNG" and im.size[0] > 1000
 
 
+def test_the_figures_panels_are_the_reports_byte_for_byte(built, results, tmp_path):
+    """The report's panels are what make_figures draws for the same missions, so reproduce
+    may copy them (same replay, same renderer, same PNG settings)."""
+    from ippbench.figures import make_figures
+
+    out, data, _ = built
+    written = make_figures([results], tmp_path / "figures", 0, panel_seed=0)
+    figure_pngs = {p.read_bytes() for p in written if p.name.startswith("panel_")
+                   and p.suffix == ".png"}
+    report_pngs = {(out / p["file"]).read_bytes() for drawn in data["panels"].values()
+                   for p in drawn}
+    assert len(report_pngs) == 2 and report_pngs == figure_pngs
+
+
+def test_panels_the_figures_drew_are_copied_not_replayed(results, tmp_path, monkeypatch):
+    from ippbench.figures.report import panel_stem
+    from ippbench.webreport import panels as panels_module
+
+    ep = load_episodes([results])
+    row = ep[(ep["label"] == "greedy") & (ep["seed"] == 0)].iloc[0]
+    figure = tmp_path / "figures" / f"{panel_stem(row, 0)}.png"
+    figure.parent.mkdir()
+    figure.write_bytes(b"the figure's panel")
+    other = tmp_path / "figures" / "panel_of_another_run_m0.png"
+    other.write_bytes(b"not this report's")
+    replayed = []
+
+    def render(task):
+        replayed.append(task[2]["label"])
+        return b"replayed"
+
+    monkeypatch.setattr(panels_module, "render_panel", render)
+    calls = []
+    out = tmp_path / "site"
+    build_report([results], out, n_panels=1, workers=1,
+                 drawn=lambda: calls.append(1) or [figure, other])
+    data = read_data(out)
+    files = {p["key"]: (out / p["file"]).read_bytes()
+             for drawn in data["panels"].values() for p in drawn}
+    assert files == {"greedy (ours)": b"the figure's panel", "coverage (ours)": b"replayed"}
+    assert replayed == ["coverage"] and calls == [1]
+
+
 def test_provenance_names_every_run_with_its_file_digests(built, results):
     _, data, _ = built
     runs = data["provenance"]["runs"]

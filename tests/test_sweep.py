@@ -80,3 +80,29 @@ def test_a_clean_sweep_exits_0_with_a_summary(capsys, tmp_path):
     assert code == 0, err
     assert "sweep: 2 jobs: 2 finished; record: " in err
     assert [d.name.split("-")[0] for d in run_dirs(tmp_path)] == ["seed0", "seed1"]
+
+
+def test_hydra_composes_one_job_per_set_of_hydra_overrides_before_launching(monkeypatch):
+    """prevalidate composed every job's own config, so Hydra's pre-launch check is left
+    with the hydra.* overrides prevalidate cannot compose: one job per distinct set."""
+    from hydra.plugins.sweeper import Sweeper
+
+    from ippbench import sweep
+
+    checked = []
+    monkeypatch.setattr(Sweeper, "validate_batch_is_legal",
+                        lambda self, batch: checked.append(batch))
+    batch = [["seed=0", "hydra.job.chdir=false"], ["seed=1", "hydra.job.chdir=false"],
+             ["seed=0", "hydra.job.chdir=true"], ["seed=1", "hydra.job.chdir=true"]]
+    with sweep.hydra_checks_once():
+        Sweeper.validate_batch_is_legal(None, batch)
+    assert checked == [[batch[0], batch[2]]]
+    Sweeper.validate_batch_is_legal(None, batch)  # the check is Hydra's again outside
+    assert checked[-1] is batch
+
+
+def test_a_bad_hydra_override_still_stops_the_sweep(capsys, tmp_path):
+    code, _, err = cli(capsys, "run", "-m", f"results_dir={tmp_path}", *SMALL,
+                       "n_missions=1", "seed=0,1", "hydra.job.no_such_key=1")
+    assert code != 0 and "no_such_key" in err, err
+    assert not any(tmp_path.rglob("*.parquet"))

@@ -145,7 +145,19 @@ def make_figures(paths: list[Path], out_dir: Path, mission_index: int = 0,
         ep = runs[run_dir].iloc[0]
         names = class_names(read_run_config(run_dir), replay.mission.spec.n_classes)
         fig = plot_mission_panel(replay, panel_title(ep, mission_index, replay.unc), names)
-        written += save_figure(fig, out_dir, file_stem(
-            "panel", f"{ep['mission']}-{ep['protocol']}",
-            f"{ep['label']}-{ep['formulation']}", f"seed{ep['seed']}", f"m{mission_index}"))
+        written += save_figure(fig, out_dir, panel_stem(ep, mission_index))
     return written
+
+
+def panel_stem(episode, mission_index: int) -> str:
+    """The file stem of one mission's panel:
+    ``panel_<mission>-<protocol>_<label>-<formulation>_seed<s>_m<N>``.
+
+    Args:
+        episode: A row of the run's episodes (``mission``, ``protocol``, ``label``,
+            ``formulation``, ``seed``).
+        mission_index: The mission drawn.
+    """
+    return file_stem("panel", f"{episode['mission']}-{episode['protocol']}",
+                     f"{episode['label']}-{episode['formulation']}",
+                     f"seed{int(episode['seed'])}", f"m{int(mission_index)}")

@@ -8,18 +8,23 @@ of the lowest root seed (``ippbench report --panels N``, default :data:`DEFAULT_
 flew it (every variant flies the same missions of a seed), and the Missions page shows them
 side by side. A panel costs a replay and a matplotlib rendering (about 1 s, 70 kB), so a
 Table I folder (24 runs per seed) gets 24, not 72 or 7200. A mission outside the subset
-lists the command that draws it.
+lists the command that draws it. A panel the figures already drew
+(:func:`ippbench.figures.make_figures`, the same function on the same replay, so the same
+PNG bytes) is copied rather than replayed and drawn again: ``ippbench reproduce`` draws
+each panel once.
 """
 
 from __future__ import annotations
 
 import io
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import pandas as pd
 
 from ippbench.figures.output import DPI, file_stem
 from ippbench.figures.panel import class_names, panel_title, plot_mission_panel
+from ippbench.figures.report import panel_stem
 from ippbench.replay import read_run_config, replay_mission
 from ippbench.threads import one_blas_thread
 from ippbench.webreport.data import run_tasks, variant_key
@@ -64,15 +69,30 @@ def render_panel(task: tuple) -> bytes:
 
 
 def render_panels(runs: dict[Path, pd.DataFrame], n_panels: int, out_dir: Path,
-                  workers: int = 1) -> dict[str, list[dict]]:
+                  workers: int = 1,
+                  drawn: Callable[[], Iterable[Path]] | None = None) -> dict[str, list[dict]]:
     """Draw the panels of :func:`panel_tasks` into ``out_dir/panels/``.
+
+    Args:
+        runs: Each run directory's finished missions.
+        n_panels: Mission indices ``0..n_panels-1`` of the lowest root seed are drawn.
+        out_dir: The site's folder.
+        workers: Processes for the replays and renderings.
+        drawn: Called once, when the panels are due: the files the figures just wrote
+            (:func:`ippbench.figures.make_figures`'s return value, which may still be
+            drawn in another process until then). A panel's PNG among them, by its name
+            (:func:`ippbench.figures.report.panel_stem`), is copied instead of replayed.
 
     Returns:
         ``{mission_id: [{"key": variant, "file": "panels/<name>.png"}, ...]}``, the
         variants in the order drawn.
     """
     tasks = panel_tasks(runs, n_panels)
-    pngs = run_tasks(render_panel, tasks, workers)
+    done = {p.name: p for p in drawn()} if drawn is not None else {}
+    copied = [done.get(f"{panel_stem(row, index)}.png") for _, index, row in tasks]
+    todo = [t for t, c in zip(tasks, copied, strict=True) if c is None]
+    fresh = iter(run_tasks(render_panel, todo, workers))
+    pngs = [c.read_bytes() if c is not None else next(fresh) for c in copied]
     (out_dir / "panels").mkdir(parents=True, exist_ok=True)
     index: dict[str, list[dict]] = {}
     for (_, mission_index, row), png in zip(tasks, pngs, strict=True):

@@ -26,6 +26,7 @@ import os
 import shutil
 import tempfile
 import time
+from collections.abc import Callable, Iterable
 from datetime import UTC, datetime
 from importlib import resources
 from pathlib import Path
@@ -141,7 +142,8 @@ def check_out(out: Path) -> None:
 
 def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
                  command: str = "", workers: int | None = None,
-                 only: pd.DataFrame | None = None) -> dict:
+                 only: pd.DataFrame | None = None,
+                 drawn: Callable[[], Iterable[Path]] | None = None) -> dict:
     """Write the report of the results under ``paths`` into ``out`` (replacing an older
     report there).
 
@@ -155,6 +157,8 @@ def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
         only: Episode rows to report (e.g. the ones a paper table selected): the missions
             under ``paths`` not among them, by run config hash and mission index, are left
             out of every page. ``None``: all.
+        drawn: The figures' files, called when the panels are due; a panel among them is
+            copied, not drawn again (:func:`ippbench.webreport.panels.render_panels`).
 
     Returns:
         ``{"out", "seconds", "bytes", "files", "panels"}`` of the site written.
@@ -183,7 +187,7 @@ def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
         raise io_error("cannot create the report folder", out, exc) from None
     try:
         data = build_data(episodes, steps, workers)
-        data["panels"] = render_panels(runs, int(n_panels), tmp, workers)
+        data["panels"] = render_panels(runs, int(n_panels), tmp, workers, drawn)
         data["n_panels"] = int(n_panels)
         data["panel_seed"] = int(episodes["seed"].min())
         js, plotly_version = plotly_js()
