@@ -25,6 +25,7 @@ from ippbench.formulations import make_formulation
 from ippbench.mission import Mission, MissionSpec
 from ippbench.missions.builders import build_mission, check_mission_size, check_raster_run
 from ippbench.missions.protocols import check_protocol
+from ippbench.missions.terrains import shared_fields
 from ippbench.planner import Planner
 from ippbench.registry import registry
 from ippbench.results import RunStore
@@ -246,6 +247,11 @@ def run_missions(cfg: RunConfig, store: RunStore | None, indices: list[int],
     return rows
 
 
+#: The folder of a results folder where its runs share the terrains they made
+#: (:func:`ippbench.missions.terrains.shared_fields`); hidden, since it holds no results.
+SHARED_TERRAINS = ".terrains"
+
+
 def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
                 argv: list[str]) -> str:
     """Validate, open (or resume) the store in ``run_dir``, run missing missions.
@@ -253,17 +259,22 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
     Returns:
         The printed summary table.
     """
-    run = validate_run(cfg)
-    keys = run.keys
-    with RunStore(run_dir) as store:  # the lock is held until the last mission is written
-        done = store.open(config_dict, cfg.seed, argv, keys, run.inputs.provenance())
-        todo = [i for i in range(int(cfg.n_missions)) if i not in done]
-        if store.relabelled_from:
-            log.info("relabelled %s: %r -> %r", run_dir, store.relabelled_from, keys["label"])
-        if done:
-            log.info("resuming %s: %d missions done, %d to run", run_dir, len(done), len(todo))
-        run_missions(cfg, store, todo, progress=cfg.progress, run=run)
-        episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
+    # the runs of a results folder (a sweep's jobs) that fly the same missions make each
+    # terrain once; validation builds mission 0, so it shares too
+    with shared_fields(Path(str(cfg.results_dir)) / SHARED_TERRAINS):
+        run = validate_run(cfg)
+        keys = run.keys
+        with RunStore(run_dir) as store:  # the lock is held until the last mission is written
+            done = store.open(config_dict, cfg.seed, argv, keys, run.inputs.provenance())
+            todo = [i for i in range(int(cfg.n_missions)) if i not in done]
+            if store.relabelled_from:
+                log.info("relabelled %s: %r -> %r", run_dir, store.relabelled_from,
+                         keys["label"])
+            if done:
+                log.info("resuming %s: %d missions done, %d to run", run_dir, len(done),
+                         len(todo))
+            run_missions(cfg, store, todo, progress=cfg.progress, run=run)
+            episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
     table = format_summary(aggregate(episodes, std_over="missions"))
     print("mean (std over missions); accuracy metrics x100, replanning time in s")
     print(table)

@@ -20,9 +20,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 from collections import OrderedDict
+from collections.abc import Iterator
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 from scipy.special import ndtr
@@ -76,6 +79,85 @@ class _KeptFields:
 
 _KEPT = _KeptFields()
 
+#: The folder of fields shared between processes (:func:`shared_fields`); ``None``: none.
+_SHARED: Path | None = None
+#: Bytes of the digest that ends a shared field's file.
+_DIGEST_BYTES = 16
+
+
+@lru_cache(maxsize=1)
+def _making_of_fields() -> bytes:
+    """What decides a field's bits beside its inputs: the source of this module and of
+    ``matern32`` (``ippbench.maps.gaussian``), numpy's and scipy's versions and the BLAS
+    (library, version, CPU kernel) that factors and multiplies. A shared field is used only
+    where all of them are the same, so it is the field this process would make."""
+    import scipy
+    from threadpoolctl import threadpool_info
+
+    from ippbench.digest import sha256_file
+    from ippbench.maps import gaussian
+
+    blas = sorted((i.get("internal_api"), i.get("version"), i.get("architecture"))
+                  for i in threadpool_info() if i.get("user_api") == "blas")
+    facts = [sha256_file(Path(__file__)), sha256_file(Path(gaussian.__file__)),
+             np.__version__, scipy.__version__, repr(blas)]
+    return "\n".join(map(str, facts)).encode()
+
+
+def _shared_file(key: tuple[int, float, bytes]) -> Path:
+    name = hashlib.blake2b(repr(key).encode() + _making_of_fields(), digest_size=20)
+    return _SHARED / f"gp-{key[0]}-{name.hexdigest()}.f8"
+
+
+def _read_shared(key: tuple[int, float, bytes]) -> np.ndarray | None:
+    """The shared field of ``key``, or ``None`` (none shared, or a file that is not whole:
+    its size or its digest is wrong, so it is made again)."""
+    try:
+        data = _shared_file(key).read_bytes()
+    except OSError:
+        return None
+    body, digest = data[:-_DIGEST_BYTES], data[-_DIGEST_BYTES:]
+    size = key[0]
+    if len(body) != 8 * size * size or \
+            hashlib.blake2b(body, digest_size=_DIGEST_BYTES).digest() != digest:
+        return None
+    return np.frombuffer(body, dtype="<f8").reshape(size, size).copy()
+
+
+def _write_shared(key: tuple[int, float, bytes], field: np.ndarray) -> None:
+    """Share ``field`` (its float64 bytes, then their digest), atomically: a reader finds
+    the whole file or none. Sharing is a saving only, so a folder that cannot be written
+    is left alone."""
+    from ippbench.atomic import atomic_write_bytes
+
+    body = np.ascontiguousarray(field, dtype="<f8").tobytes()
+    try:
+        _SHARED.mkdir(parents=True, exist_ok=True)
+        atomic_write_bytes(_shared_file(key),
+                           body + hashlib.blake2b(body, digest_size=_DIGEST_BYTES).digest())
+    except OSError:
+        pass
+
+
+@contextlib.contextmanager
+def shared_fields(folder: Path | None) -> Iterator[None]:
+    """Within this context, :func:`gp_field` also shares its fields through ``folder``
+    (``None``: not at all), so the processes of a sweep make each field once.
+
+    Why: the 13 jobs of the paper's tables that fly one Varying continuous mission each
+    need its terrain, a product with its own ``n×n`` Cholesky factor (about 65 ms at
+    ``G = 32``); a worker keeps the fields it made (:data:`_KEPT`), but the jobs of one
+    mission run in several processes. A shared field is the same values bit for bit: its
+    file name holds the field's inputs and everything else that decides its bits
+    (:func:`_making_of_fields`), and its contents end with their digest.
+    """
+    global _SHARED
+    before, _SHARED = _SHARED, None if folder is None else Path(folder)
+    try:
+        yield
+    finally:
+        _SHARED = before
+
 
 def gp_field(size: int, lengthscale: float, rng: np.random.Generator) -> tuple[np.ndarray, str]:
     """``F = Φ(g)`` with ``g`` a unit-variance Matérn-3/2 GP sample of lengthscale
@@ -87,7 +169,8 @@ def gp_field(size: int, lengthscale: float, rng: np.random.Generator) -> tuple[n
     comparison flies the same missions, and a mission of a Varying protocol draws its own
     ``l_GP``, so each of its terrains needs its own ``n×n`` Cholesky factor (60-90 ms at
     G = 32); a sweep's worker process runs several jobs and so meets the same terrains
-    again. The draw is taken either way, so the generator's stream is the same.
+    again. The draw is taken either way, so the generator's stream is the same. Within
+    :func:`shared_fields`, fields are also shared between processes through a folder.
 
     Returns:
         The field, shape ``(size, size)``, values in ``(0, 1)``, and its description.
@@ -96,9 +179,15 @@ def gp_field(size: int, lengthscale: float, rng: np.random.Generator) -> tuple[n
     z = rng.standard_normal(size * size)
     key = (size, ell, hashlib.blake2b(z.tobytes(), digest_size=16).digest())
     field = _KEPT.get(key)
+    if field is None and _SHARED is not None:
+        field = _read_shared(key)
+        if field is not None:
+            _KEPT.put(key, field)
     if field is None:
         field = ndtr(_matern32_factor(size, ell) @ z).reshape(size, size)
         _KEPT.put(key, field)
+        if _SHARED is not None:
+            _write_shared(key, field)
     return field.copy(), f"gp(matern32, l={lengthscale:.3f})"
 
 

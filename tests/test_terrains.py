@@ -90,3 +90,105 @@ def test_the_kept_fields_stay_under_their_byte_limit(monkeypatch):
     # the oldest were forgotten; made again they are the same fields
     assert np.array_equal(gp_field(10, 0.3, np.random.default_rng(0))[0], fields[0])
     assert len(kept.fields) == 3 and kept.nbytes == 3 * 800
+
+
+def _fresh_process(monkeypatch, terrains) -> list:
+    """Forget what this process made (as another process would start), and count the
+    factors made from now on."""
+    monkeypatch.setattr(terrains, "_KEPT", terrains._KeptFields())
+    monkeypatch.undo()  # the module's own factor again, then patch it afresh
+    monkeypatch.setattr(terrains, "_KEPT", terrains._KeptFields())
+    real = terrains._matern32_factor
+    real.cache_clear()
+    made = []
+    monkeypatch.setattr(terrains, "_matern32_factor", lambda *a: made.append(a) or real(*a))
+    return made
+
+
+def test_a_shared_field_is_made_once_per_folder_and_read_back_bit_for_bit(monkeypatch,
+                                                                          tmp_path):
+    from ippbench.missions import terrains
+
+    made = _fresh_process(monkeypatch, terrains)
+    scratch = gp_field(12, 0.27, np.random.default_rng(5))[0]  # not shared: no folder
+    assert not tmp_path.exists() or not any(tmp_path.iterdir())
+    made = _fresh_process(monkeypatch, terrains)
+    with terrains.shared_fields(tmp_path / "shared"):
+        first = gp_field(12, 0.27, np.random.default_rng(5))[0]
+    (file,) = (tmp_path / "shared").iterdir()
+    assert len(made) == 1 and np.array_equal(first, scratch)
+    assert file.stat().st_size == 12 * 12 * 8 + 16  # the float64 values, then their digest
+    made = _fresh_process(monkeypatch, terrains)  # a second process, same folder
+    rng = np.random.default_rng(5)
+    with terrains.shared_fields(tmp_path / "shared"):
+        again = gp_field(12, 0.27, rng)[0]
+    assert made == [] and np.array_equal(again, scratch)
+    reference = np.random.default_rng(5)
+    reference.standard_normal(144)
+    assert rng.standard_normal() == reference.standard_normal()  # the draw is still taken
+    assert terrains._SHARED is None  # the context is left as it was found
+
+
+@pytest.mark.parametrize("damage", ["flip", "truncate", "other_making"])
+def test_a_shared_field_that_is_not_this_one_is_made_again(monkeypatch, tmp_path, damage):
+    from ippbench.missions import terrains
+
+    _fresh_process(monkeypatch, terrains)
+    scratch = gp_field(12, 0.27, np.random.default_rng(5))[0]
+    _fresh_process(monkeypatch, terrains)
+    with terrains.shared_fields(tmp_path):
+        gp_field(12, 0.27, np.random.default_rng(5))
+    (file,) = tmp_path.iterdir()
+    data = bytearray(file.read_bytes())
+    if damage == "flip":
+        data[3] ^= 1  # one bit of the first value: the digest no longer matches
+        file.write_bytes(bytes(data))
+    elif damage == "truncate":
+        file.write_bytes(bytes(data[:100]))
+    made = _fresh_process(monkeypatch, terrains)
+    if damage == "other_making":  # another numpy, scipy, BLAS or source: no file matches
+        monkeypatch.setattr(terrains, "_making_of_fields", lambda: b"another numpy")
+    with terrains.shared_fields(tmp_path):
+        got = gp_field(12, 0.27, np.random.default_rng(5))[0]
+    assert len(made) == 1 and np.array_equal(got, scratch)
+
+
+def test_a_folder_that_cannot_be_written_costs_only_the_saving(monkeypatch, tmp_path):
+    from ippbench.missions import terrains
+
+    _fresh_process(monkeypatch, terrains)
+    blocker = tmp_path / "a_file"
+    blocker.write_text("not a folder")
+    with terrains.shared_fields(blocker / "shared"):
+        field = gp_field(12, 0.27, np.random.default_rng(5))[0]
+    assert field.shape == (12, 12) and blocker.read_text() == "not a folder"
+
+
+def test_runs_sharing_a_results_folder_give_the_rows_of_runs_alone(monkeypatch, tmp_path):
+    """Two planners flying the same Varying missions into one results folder (the second,
+    as in another process, reads the terrains the first shared) score exactly what each
+    scores alone."""
+    import pandas as pd
+
+    from ippbench.missions import terrains
+
+    from cli_helpers import SMALL
+    from test_report_site import _main
+
+    common = ["mission=continuous", "protocol=varying", "n_missions=2", "seed=1", *SMALL]
+    _fresh_process(monkeypatch, terrains)
+    _main("run", f"results_dir={tmp_path / 'both'}", "planner=greedy", *common)
+    made = _fresh_process(monkeypatch, terrains)
+    _main("run", f"results_dir={tmp_path / 'both'}", "planner=coverage", *common)
+    assert made == []  # every terrain read back from the folder
+    made = _fresh_process(monkeypatch, terrains)
+    _main("run", f"results_dir={tmp_path / 'alone'}", "planner=coverage", *common)
+    assert len(made) == 2
+    assert len(list((tmp_path / "both" / ".terrains").iterdir())) == 2
+    rows = {}
+    for where in ("both", "alone"):
+        (f,) = (tmp_path / where).rglob("coverage-*/*/episodes.parquet")
+        rows[where] = pd.read_parquet(f).drop(columns=["replan_time_median_s"],
+                                              errors="ignore")
+    metrics = ["ii", "unc", "rmse", "mll", "n_steps", "l_gp", "terrain"]
+    pd.testing.assert_frame_equal(rows["both"][metrics], rows["alone"][metrics])
