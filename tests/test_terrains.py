@@ -169,11 +169,11 @@ def test_runs_sharing_a_results_folder_give_the_rows_of_runs_alone(monkeypatch, 
     as in another process, reads the terrains the first shared) score exactly what each
     scores alone."""
     import pandas as pd
+    from test_report_site import _main
 
     from ippbench.missions import terrains
 
     from cli_helpers import SMALL
-    from test_report_site import _main
 
     common = ["mission=continuous", "protocol=varying", "n_missions=2", "seed=1", *SMALL]
     _fresh_process(monkeypatch, terrains)
