@@ -111,9 +111,8 @@ def forget_mission_priors() -> None:
     worker's later slices their factors from an earlier job's (the first prediction of
     2026-12-21 10:15 UTC under-predicted the cheap Varying continuous jobs 1.4-1.7x). A
     Static protocol's one lengthscale stays cached, as in a sweep's worker after its first
-    mission. (A sweep's worker does meet a Varying job's terrains again when it ran another
-    job of the same seed before, which the kept fields then serve; the slice counts none of
-    that, so it errs on the slow side there.)
+    mission. The terrains a job shares through its results folder (``.terrains``) stay
+    there: a table's later jobs read them, and so do the later slices.
     """
     from ippbench.maps.gaussian import _shared_prior
     from ippbench.missions.terrains import _KEPT, _matern32_factor
@@ -133,8 +132,12 @@ def measure(overrides: dict[str, str], key: str, seed: int, n: int, scratch: str
     """
     import pandas as pd
 
+    # the slices share one results folder, as a table's jobs do: the first slice of a
+    # seed's Varying continuous missions makes their terrains, the later ones read them
+    # (ippbench.missions.terrains.shared_fields), as the later jobs of a sweep do
     cfg, data = compose_job([*(f"{k}={v}" for k, v in overrides.items()), f"seed={seed}",
-                             f"n_missions={n}", "progress=false"], conf_dir())
+                             f"n_missions={n}", "progress=false", f"results_dir={scratch}"],
+                            conf_dir())
     if cfg.protocol.l_gp is None:
         forget_mission_priors()
     spent: list[float] = []
