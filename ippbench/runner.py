@@ -260,21 +260,22 @@ def execute_run(cfg: RunConfig, run_dir: Path, config_dict: dict[str, Any],
         The printed summary table.
     """
     # the runs of a results folder (a sweep's jobs) that fly the same missions make each
-    # terrain once; validation builds mission 0, so it shares too
-    with shared_fields(Path(str(cfg.results_dir)) / SHARED_TERRAINS):
+    # terrain once; validation (it builds mission 0) only reads them, so a refused run
+    # writes nothing
+    terrains = Path(str(cfg.results_dir)) / SHARED_TERRAINS
+    with shared_fields(terrains, write=False):
         run = validate_run(cfg)
-        keys = run.keys
-        with RunStore(run_dir) as store:  # the lock is held until the last mission is written
-            done = store.open(config_dict, cfg.seed, argv, keys, run.inputs.provenance())
-            todo = [i for i in range(int(cfg.n_missions)) if i not in done]
-            if store.relabelled_from:
-                log.info("relabelled %s: %r -> %r", run_dir, store.relabelled_from,
-                         keys["label"])
-            if done:
-                log.info("resuming %s: %d missions done, %d to run", run_dir, len(done),
-                         len(todo))
+    keys = run.keys
+    with RunStore(run_dir) as store:  # the lock is held until the last mission is written
+        done = store.open(config_dict, cfg.seed, argv, keys, run.inputs.provenance())
+        todo = [i for i in range(int(cfg.n_missions)) if i not in done]
+        if store.relabelled_from:
+            log.info("relabelled %s: %r -> %r", run_dir, store.relabelled_from, keys["label"])
+        if done:
+            log.info("resuming %s: %d missions done, %d to run", run_dir, len(done), len(todo))
+        with shared_fields(terrains):
             run_missions(cfg, store, todo, progress=cfg.progress, run=run)
-            episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
+        episodes = store.episodes[store.episodes["mission_index"] < int(cfg.n_missions)]
     table = format_summary(aggregate(episodes, std_over="missions"))
     print("mean (std over missions); accuracy metrics x100, replanning time in s")
     print(table)

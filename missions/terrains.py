@@ -81,6 +81,8 @@ _KEPT = _KeptFields()
 
 #: The folder of fields shared between processes (:func:`shared_fields`); ``None``: none.
 _SHARED: Path | None = None
+#: Whether fields are also written to :data:`_SHARED` (``False``: only read from it).
+_WRITE = False
 #: Bytes of the digest that ends a shared field's file.
 _DIGEST_BYTES = 16
 
@@ -140,9 +142,11 @@ def _write_shared(key: tuple[int, float, bytes], field: np.ndarray) -> None:
 
 
 @contextlib.contextmanager
-def shared_fields(folder: Path | None) -> Iterator[None]:
+def shared_fields(folder: Path | None, write: bool = True) -> Iterator[None]:
     """Within this context, :func:`gp_field` also shares its fields through ``folder``
-    (``None``: not at all), so the processes of a sweep make each field once.
+    (``None``: not at all), so the processes of a sweep make each field once; with
+    ``write=False`` it only reads them (a run being validated, which may still be refused,
+    writes nothing).
 
     Why: the 13 jobs of the paper's tables that fly one Varying continuous mission each
     need its terrain, a product with its own ``n×n`` Cholesky factor (about 65 ms at
@@ -151,12 +155,14 @@ def shared_fields(folder: Path | None) -> Iterator[None]:
     file name holds the field's inputs and everything else that decides its bits
     (:func:`_making_of_fields`), and its contents end with their digest.
     """
-    global _SHARED
-    before, _SHARED = _SHARED, None if folder is None else Path(folder)
+    global _SHARED, _WRITE
+    before = _SHARED, _WRITE
+    _SHARED = None if folder is None else Path(folder)
+    _WRITE = bool(write) and _SHARED is not None
     try:
         yield
     finally:
-        _SHARED = before
+        _SHARED, _WRITE = before
 
 
 def gp_field(size: int, lengthscale: float, rng: np.random.Generator) -> tuple[np.ndarray, str]:
@@ -186,8 +192,10 @@ def gp_field(size: int, lengthscale: float, rng: np.random.Generator) -> tuple[n
     if field is None:
         field = ndtr(_matern32_factor(size, ell) @ z).reshape(size, size)
         _KEPT.put(key, field)
-        if _SHARED is not None:
-            _write_shared(key, field)
+    # also a kept field made before writing was allowed (a run's validation builds its
+    # first mission) is shared once its run is under way
+    if _WRITE and not _shared_file(key).exists():
+        _write_shared(key, field)
     return field.copy(), f"gp(matern32, l={lengthscale:.3f})"
 
 

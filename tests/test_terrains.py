@@ -192,3 +192,18 @@ def test_runs_sharing_a_results_folder_give_the_rows_of_runs_alone(monkeypatch, 
                                               errors="ignore")
     metrics = ["ii", "unc", "rmse", "mll", "n_steps", "l_gp", "terrain"]
     pd.testing.assert_frame_equal(rows["both"][metrics], rows["alone"][metrics])
+
+
+@pytest.mark.usefixtures("isolate_cli")
+def test_a_refused_run_shares_nothing(monkeypatch, tmp_path, capsys):
+    """Validation builds mission 0 (its terrain) before it refuses a bad value: the shared
+    folder is only read then, so the results folder stays empty."""
+    from ippbench.missions import terrains
+
+    from cli_helpers import SMALL, cli
+
+    _fresh_process(monkeypatch, terrains)
+    code, _, err = cli(capsys, "run", f"results_dir={tmp_path / 'results'}", "planner=mcts",
+                       "planner.params.depth=1000000", *SMALL)
+    assert code != 0 and "planner.params.depth must be an integer in 1..1000" in err
+    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").rglob("*"))
