@@ -22,7 +22,7 @@ from functools import cached_property
 
 import numpy as np
 
-from ippbench.errors import IppbenchError, check_positive
+from ippbench.errors import IppbenchError, check_integer, check_positive
 
 
 @dataclass(frozen=True)
@@ -34,8 +34,7 @@ class Grid:
 
     def __post_init__(self) -> None:
         check_positive("mission.side_m", self.side_m)
-        if int(self.size) != self.size or self.size < 2:
-            raise IppbenchError(f"mission.grid_size must be an integer >= 2, got {self.size!r}")
+        check_integer("mission.grid_size", self.size, 2)
 
     @property
     def n_cells(self) -> int:

@@ -67,7 +67,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ippbench import ENV_ID
-from ippbench.errors import IppbenchError
+from ippbench.errors import IppbenchError, check_integer
 from ippbench.formulations import Formulation, make_formulation
 from ippbench.geometry import episode_step_bound
 from ippbench.maps.arrays import BeliefArrays
@@ -170,8 +170,7 @@ class IPPEnv(gym.Env):
         self.render_mode = render_mode
         if formulation not in ("ours", "prev"):
             raise IppbenchError(f"formulation must be 'ours' or 'prev', got {formulation!r}")
-        if int(obs_size) != obs_size or obs_size < 2:
-            raise IppbenchError(f"obs_size must be an integer >= 2, got {obs_size!r}")
+        check_integer("obs_size", obs_size, 2)
         if invalid_action not in INVALID_ACTION_RULES:
             raise IppbenchError(f"invalid_action must be one of {list(INVALID_ACTION_RULES)}, "
                                 f"got {invalid_action!r}")

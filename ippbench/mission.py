@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, fields, make_dataclass, replace
 import numpy as np
 
 from ippbench.config import SensorConfig
-from ippbench.errors import IppbenchError, check_positive, check_range
+from ippbench.errors import IppbenchError, check_integer, check_positive, check_range
 from ippbench.geometry import ActionSet, Grid, Kinematics, Lattice, move_costs
 from ippbench.maps import CategoricalBelief, GPBelief, KalmanBelief
 from ippbench.sensors import CameraSensor, Measurement, PointSensor, Sensor, Sites
@@ -103,9 +103,7 @@ class MissionSpec:
         if self.feature == "continuous":
             check_positive("l_gp", self.l_gp)
         else:
-            if int(self.n_classes) != self.n_classes or self.n_classes < 2:
-                raise IppbenchError(f"mission.n_classes must be an integer >= 2, "
-                                    f"got {self.n_classes!r}")
+            check_integer("mission.n_classes", self.n_classes, 2)
             cls = self.interesting_classes
             if not cls or any(c < 0 or c >= self.n_classes for c in cls):
                 raise IppbenchError(f"interesting classes must be a non-empty subset of "

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ippbench.config import MissionConfig, ProtocolConfig, SensorConfig, TerrainConfig
-from ippbench.errors import IppbenchError
+from ippbench.errors import IppbenchError, check_integer
 from ippbench.missions.builders import build_mission
 from ippbench.missions.sampler import load_mission_config
 from ippbench.resources import conf_dir
@@ -122,8 +122,7 @@ def field_prior(cfg: MissionConfig, windows: int = 300, seed: int = PRIOR_SEED) 
     if cfg.terrain.source != "raster":
         raise IppbenchError(f"mission {cfg.name!r} has a synthetic terrain (its prior is the "
                             "map's own); data prior needs a raster mission or file")
-    if int(windows) != windows or windows < 1:
-        raise IppbenchError(f"--windows must be an integer >= 1, got {windows!r}")
+    check_integer("--windows", windows, 1)
     fields, valid = window_fields(cfg, int(windows), seed)
     v = fields[valid]
     if cfg.feature == "continuous":

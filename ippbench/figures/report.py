@@ -9,7 +9,7 @@ import pandas as pd
 
 from ippbench.aggregate import check_variants
 from ippbench.comparisons import Comparison
-from ippbench.errors import IppbenchError, io_error
+from ippbench.errors import IppbenchError, check_integer, io_error
 from ippbench.figures.curves import STEP_COLUMNS, cell_curves, plot_unc_curves
 from ippbench.figures.forest import forest_rows, plot_forest
 from ippbench.figures.output import file_stem, save_figure
@@ -105,8 +105,7 @@ def make_figures(paths: list[Path], out_dir: Path, mission_index: int = 0,
             no run finished, an output path that is not a folder, a replay that departs from
             its record.
     """
-    if int(mission_index) != mission_index or mission_index < 0:
-        raise IppbenchError(f"--mission-index must be an integer >= 0, got {mission_index!r}")
+    check_integer("--mission-index", mission_index, 0)
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise IppbenchError(f"--out {str(out_dir)!r} is a file, not a folder")

@@ -36,7 +36,7 @@ import pandas as pd
 from ippbench.aggregate import MISSION_IDENTITY, check_variants
 from ippbench.atomic import fsync_dir
 from ippbench.digest import sha256_file
-from ippbench.errors import IppbenchError, io_error
+from ippbench.errors import IppbenchError, check_integer, io_error
 from ippbench.figures.report import load_runs
 from ippbench.provenance import code_version
 from ippbench.results import load_episodes
@@ -169,8 +169,7 @@ def build_report(paths: list[Path], out: Path, n_panels: int = DEFAULT_PANELS,
     """
     t0 = time.perf_counter()
     out = Path(out)
-    if int(n_panels) != n_panels or n_panels < 0:
-        raise IppbenchError(f"--panels must be an integer >= 0, got {n_panels!r}")
+    check_integer("--panels", n_panels, 0)
     check_out(out)
     # the missions pooled by identity, refused as `ippbench tables` refuses them (its group,
     # its message); then each run's steps and rows for the curves and panels

@@ -136,9 +136,7 @@ def check_config(cfg: TrainConfig) -> None:
     check_integer("train.value_warmup_steps", cfg.value_warmup_steps, 0)
     if cfg.n_eval_missions < 0:
         raise IppbenchError(f"train.n_eval_missions must be >= 0, got {cfg.n_eval_missions!r}")
-    if int(cfg.resume_every_steps) != cfg.resume_every_steps or cfg.resume_every_steps < 0:
-        raise IppbenchError(f"train.resume_every_steps must be an integer >= 0, got "
-                            f"{cfg.resume_every_steps!r}")
+    check_integer("train.resume_every_steps", cfg.resume_every_steps, 0)
     if cfg.keep_best and cfg.n_eval_missions == 0:
         raise IppbenchError("train.keep_best needs evaluations to select by: set "
                             "train.n_eval_missions >= 1 (got 0)")
