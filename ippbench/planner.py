@@ -135,6 +135,18 @@ def one_step_batch(ctx: PlanningContext, actions: np.ndarray, origin=None,
     return PathSites(Sites.concat(sites), path, np.zeros(len(path), np.int64), len(sites), 1)
 
 
+def one_step_batches(ctx: PlanningContext, action_sets: list[np.ndarray], origins: np.ndarray,
+                     carries_m: list[float]) -> list[PathSites]:
+    """``[one_step_batch(ctx, a, o, c) for a, o, c in zip(action_sets, origins, carries_m)]``
+    with the same values, from one :meth:`~ippbench.sensors.Sensor.lattice_fans` call
+    (``origins`` shape ``(F, 2)``, lattice indices): for a planner that scores every move
+    from each of several points, e.g. from every child of a search node."""
+    fans = ctx.sensor.lattice_fans(ctx.spec.lattice, ctx.spec.actions, origins, action_sets,
+                                   carries_m)
+    return [PathSites(sites, move, np.zeros(len(move), np.int64), len(actions), 1)
+            for (sites, move), actions in zip(fans, action_sets, strict=True)]
+
+
 class Planner:
     """Base class of all planners. Subclasses set ``name`` and override :meth:`plan`."""
 

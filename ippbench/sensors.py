@@ -258,6 +258,43 @@ class Sensor:
                 out[k] = self.lattice_sites(lattice, actions, ij, int(moves[k]), carry)
         return out
 
+    def lattice_fans(self, lattice, actions, origins: np.ndarray, move_sets: list[np.ndarray],
+                     carries_m: list[float]) -> list[tuple[Sites, np.ndarray]]:
+        """The sites of several *fans* of lattice moves at once: fan ``i`` is every move of
+        ``move_sets[i]`` (action indices) from point ``origins[i]`` at carry
+        ``carries_m[i]``.
+
+        A search planner scores every valid move from each child of a node; the children
+        sit at different points with different carries, and one :meth:`segments_sites`
+        call over all their moves replaces one :meth:`lattice_moves_sites` call (and a
+        :class:`Sites` per move) each. The values are those of :meth:`lattice_moves_sites`
+        bit for bit: the capture rule is elementwise, so a segment's sites do not depend
+        on the batch it is computed in, and the carry is rounded to 9 decimals as there.
+
+        Args:
+            origins: Lattice indices ``(row, col)`` of the fans, shape ``(F, 2)``, int.
+            move_sets: Each fan's action indices, in order.
+            carries_m: Each fan's carry in metres.
+
+        Returns:
+            Per fan, its sites (every move's, in move order, each in flight order) and the
+            position in ``move_sets[i]`` of the move each site belongs to, shape ``(m_i,)``.
+        """
+        sizes = np.array([len(m) for m in move_sets], np.int64)
+        if sizes.sum() == 0:
+            return [(Sites(np.zeros(0, np.int64), np.zeros((0, 2)), np.zeros(0)),
+                     np.zeros(0, np.int64)) for _ in move_sets]
+        start = np.repeat(np.asarray(origins, np.int64).reshape(-1, 2), sizes, axis=0)
+        acts = np.concatenate([np.asarray(m, np.int64) for m in move_sets])
+        carry = np.repeat([round(float(c), 9) for c in carries_m], sizes)
+        sites, seg = self.segments_sites(lattice.position_m(start),
+                                         lattice.position_m(start + actions.moves[acts]), carry)
+        first_seg = np.cumsum(sizes) - sizes  # index of each fan's first segment
+        bounds = np.searchsorted(seg, np.append(first_seg, len(acts)))  # seg is ascending
+        return [(Sites(sites.cells[a:b], sites.xy[a:b], sites.noise_var[a:b], sites.frac[a:b]),
+                 seg[a:b] - first)
+                for first, a, b in zip(first_seg, bounds[:-1], bounds[1:], strict=True)]
+
     def geometry(self) -> tuple:
         """Everything :meth:`sites` depends on (the key of the shared lattice tables)."""
         g = self.grid

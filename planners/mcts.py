@@ -60,7 +60,7 @@ import numpy as np
 
 from ippbench.errors import IppbenchError, check_integer, check_positive, check_range
 from ippbench.mission import PlanningContext
-from ippbench.planner import Planner, break_ties, one_step_batch, tied_best
+from ippbench.planner import Planner, break_ties, one_step_batch, one_step_batches, tied_best
 from ippbench.planners.objectives import (
     check_objective,
     opportunity_rate,
@@ -69,6 +69,10 @@ from ippbench.planners.objectives import (
     terminal_value,
 )
 from ippbench.sensors import PathSites
+
+#: ``ln N`` by visit count ``N``, for :func:`uct_choice` (a search asks for the same few
+#: hundred counts over and over).
+_LOGS: dict[int, float] = {}
 
 
 def uct_choice(q: list[float], n: list[int], parent_n: int, c: float) -> int:
@@ -86,7 +90,9 @@ def uct_choice(q: list[float], n: list[int], parent_n: int, c: float) -> int:
     """
     lo, hi = min(q), max(q)
     span = hi - lo
-    log_n = float(np.log(max(parent_n, 1)))
+    log_n = _LOGS.get(parent_n)
+    if log_n is None:  # numpy's log (not math.log, which may differ in the last bit)
+        log_n = _LOGS[parent_n] = float(np.log(max(parent_n, 1)))
     best, best_u = 0, -math.inf
     for i, (qi, ni) in enumerate(zip(q, n, strict=True)):
         u = ((qi - lo) / span if span > 0 else 0.0) + c * math.sqrt(log_n / max(ni, 1e-9))
@@ -125,6 +131,12 @@ class Node:
 #: The moves listed at a node at the horizon (never read; see MCTSPlanner._child).
 _NO_MOVES = np.zeros(0, np.int64)
 _NO_MOVES.flags.writeable = False
+
+def _batch_key(position, carry_m: float, valid: np.ndarray) -> tuple:
+    """Key of a one-step batch in ``MCTSPlanner._batches``: the lattice point, the carry
+    (rounded as the sensor rounds it) and the valid moves."""
+    return int(position[0]), int(position[1]), round(carry_m, 9), valid.tobytes()
+
 
 #: The deepest search horizon accepted: far beyond any mission's steps (a default mission
 #: takes at most 38), where a rollout ends at the budget anyway.
@@ -183,6 +195,7 @@ class MCTSPlanner(Planner):
         # batched sites of the one-step look-ahead
         self._on_lattice: dict[tuple[int, int], np.ndarray] = {}
         self._batches: dict[tuple[int, int, float, bytes], PathSites] = {}
+        self._terminals: dict[float, float] = {}  # _terminal's memo, cleared by plan()
 
     def _valid(self, position: np.ndarray, budget: float) -> np.ndarray:
         """``flatnonzero(spec.valid_mask(position, budget))``, its lattice half memoised."""
@@ -200,13 +213,37 @@ class MCTSPlanner(Planner):
         """``one_step_rewards`` of the node's valid actions; the batch of their sites is
         built once per (lattice point, sensor carry, valid set) and mission, so the
         look-ahead also reuses its layout of that batch (``simulate_paths``)."""
-        key = (int(node.position[0]), int(node.position[1]), round(node.carry_m, 9),
-               node.valid.tobytes())
+        key = _batch_key(node.position, node.carry_m, node.valid)
         batch = self._batches.get(key)
         if batch is None:
             batch = one_step_batch(ctx, node.valid, node.position, node.carry_m)
             self._batches[key] = batch
         return self.formulation.pair_rewards(node.view, node.view.simulate_paths(batch).step(1))
+
+    def _prefetch_one_step(self, ctx: PlanningContext, node: Node) -> None:
+        """Build the one-step batches of all of ``node``'s children in one call
+        (``one_step_batches``), for a node two moves above the horizon: each child it
+        creates is scored with ``_one_step_rewards``, and at the default depth 2 (the root)
+        nearly every child is created (100 simulations over about 12 moves), so building
+        the batches together costs less than building them one child at a time. The
+        children's points, budgets and carries are computed as ``_child`` computes them
+        (the same IEEE operations, elementwise), so the batches are the ones it would
+        look up.
+        """
+        acts = node.valid
+        positions = np.asarray(node.position) + self.spec.actions.moves[acts]
+        budgets = node.budget_left_s - self.spec.action_costs_s[acts]
+        carries = ctx.carry_after(acts, node.carry_m)
+        todo: dict[tuple, tuple[np.ndarray, np.ndarray, float]] = {}
+        for position, budget, carry in zip(positions, budgets, carries, strict=True):
+            valid = self._valid(position, float(budget))
+            key = _batch_key(position, float(carry), valid)
+            if len(valid) and key not in self._batches:
+                todo[key] = (valid, position, float(carry))
+        if todo:
+            sets, points, carry_m = zip(*todo.values(), strict=True)
+            self._batches.update(zip(todo, one_step_batches(ctx, list(sets), np.array(points),
+                                                            list(carry_m)), strict=True))
 
     def _value(self, reward, actions, budget_before):
         """Objective value of the formulation ``reward`` of ``actions`` taken with
@@ -222,10 +259,20 @@ class MCTSPlanner(Planner):
     def _terminal(self, budget_left_s: float) -> float:
         """Value of the budget left at the horizon: zero for objective ``rate`` and when no
         move fits any more (the mission would end there, as on a path that runs out early;
-        the budget alone decides that, ``MissionSpec.any_move_fits``)."""
-        if self.params.objective == "rate" or not self.spec.any_move_fits(budget_left_s):
-            return 0.0
-        return float(terminal_value(self.params.objective, self._rho, budget_left_s, self._b0))
+        the budget alone decides that, ``MissionSpec.any_move_fits``).
+
+        Memoised per budget for one ``plan()`` (``ρ`` and ``b₀`` are fixed there): the
+        paths of a tree end on few distinct budgets (sums of a few move costs).
+        """
+        value = self._terminals.get(budget_left_s)
+        if value is None:
+            if self.params.objective == "rate" or not self.spec.any_move_fits(budget_left_s):
+                value = 0.0
+            else:
+                value = float(terminal_value(self.params.objective, self._rho, budget_left_s,
+                                             self._b0))
+            self._terminals[budget_left_s] = value
+        return value
 
     def _greedy_key(self, scores: dict[int, tuple[object, float, float]]):
         """Ranking of moves for expansion and greedy rollout steps: the reward rate under
@@ -326,9 +373,10 @@ class MCTSPlanner(Planner):
                 view, r, _ = scores[a]
             total += disc * r
             disc *= self.params.gamma
-            pos = self.spec.destination(pos, a)
             budget -= float(self.spec.action_costs_s[a])
-            carry = float(ctx.carry_after(a, carry))
+            if k + 1 < steps:  # the point and carry reached are read by the next step only
+                pos = self.spec.destination(pos, a)
+                carry = float(ctx.carry_after(a, carry))
         else:
             total += disc * self._terminal(budget)
         return total
@@ -363,6 +411,9 @@ class MCTSPlanner(Planner):
         if len(root.valid) == 1:
             return int(root.valid[0])
         self._b0, self._rho = float(ctx.budget_left_s), 0.0
+        self._terminals.clear()  # they depend on ρ and b₀
+        if int(self.params.depth) == 2:
+            self._prefetch_one_step(ctx, root)
         if self.params.objective == "integral":
             rates = [x[2] for x in self._scores(ctx, root).values()]
             opportunity = resolve_opportunity(self.params.opportunity, self.spec.feature)

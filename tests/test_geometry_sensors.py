@@ -604,3 +604,39 @@ def test_a_move_fits_wherever_the_cheapest_move_fits_the_budget():
             for budget in (cheapest - 1e-6, cheapest, cheapest + 0.5, 0.0, 100.0):
                 assert spec.valid_mask((i, j), budget).any() == (cheapest <= budget + 1e-9)
                 assert spec.any_move_fits(budget) == spec.valid_mask((i, j), budget).any()
+
+
+@pytest.mark.parametrize("make", [
+    lambda obs: PointSensor(Grid(50.0, 32), "continuous", spacing_m=1.25, noise_std=0.05,
+                            observable=obs),
+    lambda obs: CameraSensor(Grid(50.0, 32), "discrete", spacing_m=5.0, altitude_m=10.0,
+                             fov_deg=60.0, noise_std=0.1, flip_prob=None, n_classes=3,
+                             observable=obs),
+])
+@pytest.mark.parametrize("masked", [False, True])
+def test_fans_of_moves_equal_each_point_bit_for_bit(make, masked):
+    """lattice_fans (the moves from several points, each at its own carry, in one call)
+    gives, fan by fan, the bytes lattice_moves_sites gives for that point and carry, with
+    each site's move position in its fan; an empty move set gives an empty fan."""
+    from ippbench.geometry import ActionSet, Lattice
+
+    obs = (np.arange(32 * 32) % 32 >= 10) if masked else None
+    lattice, actions = Lattice(50.0, 5.0), ActionSet(2.0)
+    rng = np.random.default_rng(3)
+    points = np.array([(0, 0), (3, 7), (9, 9), (5, 0), (3, 7), (4, 4)])
+    carries = [0.0, 0.3, 1.0, 4.0 / 3.0, 0.1234567891234, 2.5]
+    sets = [np.flatnonzero(lattice.contains(p + actions.moves)
+                           & (rng.random(actions.n_actions) < 0.8)) for p in points]
+    sets[-1] = np.zeros(0, np.int64)
+    fans = make(obs).lattice_fans(lattice, actions, points, sets, carries)
+    reference = make(obs)
+    assert len(fans) == len(points)
+    for p, moves, carry, (sites, move) in zip(points, sets, carries, fans, strict=True):
+        want = reference.lattice_moves_sites(lattice, actions, tuple(p), moves, carry)
+        np.testing.assert_array_equal(move, np.repeat(np.arange(len(moves)),
+                                                      [len(w) for w in want]))
+        for name in ("cells", "xy", "frac", "noise_var"):
+            joined = np.concatenate([getattr(w, name) for w in want]) if want else \
+                np.zeros((0, 2) if name == "xy" else 0)
+            assert getattr(sites, name).tobytes() == joined.astype(
+                getattr(sites, name).dtype).tobytes(), name

@@ -203,3 +203,30 @@ def test_one_step_rewards_at_each_pose_and_carry_by_hand(instance):
         np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-15)
         seen.append(tuple(np.round(want, 12)))
     assert len(set(seen)) == 5  # the five distinct poses and carries differ
+
+
+def test_depth_two_builds_its_childrens_batches_together(instance, monkeypatch):
+    """At depth 2 the root's children are one move above the horizon; ``plan`` builds all
+    their one-step batches in one ``one_step_batches`` call, keyed as ``_child`` would look
+    them up, so the search builds none one child at a time; and its choice is the one the
+    same search makes when it builds each batch on demand."""
+    import ippbench.planners.mcts as mcts_module
+
+    ctx, formulation = instance
+    one_by_one = []
+    build = mcts_module.one_step_batch
+
+    def counting(*args, **kwargs):
+        one_by_one.append(args[2])
+        return build(*args, **kwargs)
+
+    monkeypatch.setattr(mcts_module, "one_step_batch", counting)
+    mcts = _planner(ctx, formulation, seed=4)
+    chosen = mcts.plan(ctx)
+    assert one_by_one == []
+    assert len(mcts._batches) == len(np.flatnonzero(ctx.valid_mask))
+
+    on_demand = _planner(ctx, formulation, seed=4)
+    monkeypatch.setattr(on_demand, "_prefetch_one_step", lambda ctx, node: None)
+    assert on_demand.plan(ctx) == chosen
+    assert len(one_by_one) == len(mcts._batches)

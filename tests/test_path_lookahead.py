@@ -133,3 +133,51 @@ def test_repeated_cells_of_a_segment_are_merged_exactly():
         for j in range(paths.shape[1]):
             view = view.simulate(ctx.sensor.sites(starts[b, j], paths[b, j]))
         np.testing.assert_allclose(states.variance[b, -1], view.variance, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("feature", ["continuous", "discrete"])
+def test_one_step_batches_equal_one_step_batch(feature):
+    """one_step_batches (the fans of several points together) builds, point by point, the
+    batch one_step_batch builds: the same sites to the bit, paths and steps."""
+    from ippbench.config import MissionConfig, ProtocolConfig, SensorConfig
+    from ippbench.missions.builders import build_mission
+    from ippbench.planner import one_step_batch, one_step_batches
+
+    cfg = MissionConfig(grid_size=16) if feature == "continuous" else MissionConfig(
+        name="discrete", feature="discrete", map="categorical", grid_size=16,
+        sensor=SensorConfig(kind="camera"))
+    mission = build_mission(cfg, ProtocolConfig(), 0, 0)
+    ctx = mission.reset(seed=0)
+    lattice, moves = mission.spec.lattice, mission.spec.actions.moves
+    rng = np.random.default_rng(1)
+    points = rng.integers(0, lattice.n, (9, 2))
+    carries = [0.0 if k % 3 == 0 else float(rng.random() * 4) for k in range(len(points))]
+    sets = [np.flatnonzero(lattice.contains(p + moves)) for p in points]
+    for got, p, c, acts in zip(one_step_batches(ctx, sets, points, carries), points, carries,
+                               sets, strict=True):
+        want = one_step_batch(ctx, acts, p, c)
+        assert (got.n_paths, got.n_steps) == (want.n_paths, want.n_steps)
+        np.testing.assert_array_equal(got.path, want.path)
+        np.testing.assert_array_equal(got.step, want.step)
+        for name in ("cells", "xy", "frac", "noise_var"):
+            assert getattr(got.sites, name).tobytes() == getattr(want.sites, name).tobytes()
+
+
+@pytest.mark.parametrize("first", ["step", "batch"])
+def test_categorical_step_uncertainty_equals_its_batch_slice(first):
+    """A step of an expected categorical batch asked before its batch looks up its own
+    states only; either way round, its uncertainty is the batch's slice to the bit."""
+    _, ctx = flown("discrete")
+    rng = np.random.default_rng(2)
+    ps, _ = as_path_sites(ctx, random_paths(ctx, rng))
+    view = ctx.belief.simulate(ctx.sites(int(np.flatnonzero(ctx.valid_mask)[0])))
+    for measure in ("entropy", "exp_entropy"):
+        states, fresh = view.simulate_paths(ps), view.simulate_paths(ps)
+        if first == "step":
+            got = states.step(2).uncertainty(measure)
+            want = fresh.uncertainty(measure)[:, 2]
+        else:
+            want = states.uncertainty(measure)[:, 2]
+            got = states.step(2).uncertainty(measure)
+        assert got.shape == want.shape
+        assert got.tobytes() == want.tobytes()

@@ -373,9 +373,13 @@ class ExpectedCategoricalArrays(BeliefArrays):
 
     def uncertainty(self, measure: str | None = None) -> np.ndarray:
         measure = measure or "entropy"
-        if self._parent is not None:  # a slice of a batch: share the batch's computation
-            return self._parent.uncertainty(measure)[:, self._j]
+        parent = self._parent
+        if parent is not None and measure in parent._unc:  # a slice of a computed batch
+            return parent._unc[measure][:, self._j]
         if measure not in self._unc:
+            # a slice whose batch is not computed looks up its own states only (a search
+            # scoring one step asks for the states after it, not those before): the same
+            # values, since each is one (count, cell) entry of the belief's table
             # the paths of a batch overlap heavily: each (count, cell) expectation is
             # computed once per belief version (CategoricalBelief.expected_uncertainty_at)
             self._unc[measure] = self.base.expected_uncertainty_at(
