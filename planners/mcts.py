@@ -132,6 +132,7 @@ class Node:
 _NO_MOVES = np.zeros(0, np.int64)
 _NO_MOVES.flags.writeable = False
 
+
 def _batch_key(position, carry_m: float, valid: np.ndarray) -> tuple:
     """Key of a one-step batch in ``MCTSPlanner._batches``: the lattice point, the carry
     (rounded as the sensor rounds it) and the valid moves."""
@@ -411,13 +412,13 @@ class MCTSPlanner(Planner):
         if len(root.valid) == 1:
             return int(root.valid[0])
         self._b0, self._rho = float(ctx.budget_left_s), 0.0
-        self._terminals.clear()  # they depend on ρ and b₀
         if int(self.params.depth) == 2:
             self._prefetch_one_step(ctx, root)
         if self.params.objective == "integral":
             rates = [x[2] for x in self._scores(ctx, root).values()]
             opportunity = resolve_opportunity(self.params.opportunity, self.spec.feature)
             self._rho = opportunity_rate(opportunity, rates)
+        self._terminals.clear()  # they depend on ρ and b₀, fixed from here on
         for _ in range(int(self.params.n_simulations)):
             self._simulate(ctx, root)
         kids = sorted(root.children.items())
