@@ -326,13 +326,17 @@ def test_lattice_sites_equal_sites_of_the_move(make):
             np.testing.assert_array_equal(got.noise_var, want.noise_var)
 
 
-@pytest.mark.parametrize("make", [
+#: A point sensor and a camera on a 32² grid, given the no-data mask (or ``None``).
+LATTICE_SENSORS = [
     lambda obs: PointSensor(Grid(50.0, 32), "continuous", spacing_m=1.25, noise_std=0.05,
                             observable=obs),
     lambda obs: CameraSensor(Grid(50.0, 32), "discrete", spacing_m=5.0, altitude_m=10.0,
                              fov_deg=60.0, noise_std=0.1, flip_prob=None, n_classes=3,
                              observable=obs),
-])
+]
+
+
+@pytest.mark.parametrize("make", LATTICE_SENSORS)
 @pytest.mark.parametrize("masked", [False, True])
 def test_moves_from_one_point_together_equal_sites_of_each_move(make, masked):
     """lattice_moves_sites (every move from a point at one carry, batched) gives what
@@ -606,13 +610,7 @@ def test_a_move_fits_wherever_the_cheapest_move_fits_the_budget():
                 assert spec.any_move_fits(budget) == spec.valid_mask((i, j), budget).any()
 
 
-@pytest.mark.parametrize("make", [
-    lambda obs: PointSensor(Grid(50.0, 32), "continuous", spacing_m=1.25, noise_std=0.05,
-                            observable=obs),
-    lambda obs: CameraSensor(Grid(50.0, 32), "discrete", spacing_m=5.0, altitude_m=10.0,
-                             fov_deg=60.0, noise_std=0.1, flip_prob=None, n_classes=3,
-                             observable=obs),
-])
+@pytest.mark.parametrize("make", LATTICE_SENSORS)
 @pytest.mark.parametrize("masked", [False, True])
 def test_fans_of_moves_equal_each_point_bit_for_bit(make, masked):
     """lattice_fans (the moves from several points, each at its own carry, in one call)
