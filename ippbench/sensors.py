@@ -186,14 +186,18 @@ class Sensor:
 
     def sites(self, from_m: np.ndarray, to_m: np.ndarray, carry_m: float = 0.0) -> Sites:
         """Sites of the measurements taken while flying ``from_m -> to_m`` (metres),
-        ``carry_m`` metres after the last capture (see the module docstring)."""
-        key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist(),
-               round(float(carry_m), 9))
+        ``carry_m`` metres after the last capture, taken to 9 decimals (see the module
+        docstring)."""
+        # computed with the carry it is cached under (to 9 decimals, as lattice_sites does),
+        # so a cached value never depends on which caller asked first: the sites of a flown
+        # move once depended, in the last bits, on what a planner had looked up before
+        carry = round(float(carry_m), 9)
+        key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist(), carry)
         hit = self._cache.get(key)
         if hit is None:  # the scalar form of segments_sites (a tenth of its overhead)
             a, b = np.asarray(from_m, float), np.asarray(to_m, float)
             d = float(np.hypot(*(b - a)))
-            frac = capture_distances(d, self.spacing_m, carry_m) / d if d > 0 else np.zeros(0)
+            frac = capture_distances(d, self.spacing_m, carry) / d if d > 0 else np.zeros(0)
             hit, _ = self._observed(*self._captures(a + frac[:, None] * (b - a), frac))
             if len(self._cache) < 65536:  # lattice moves repeat; arbitrary waypoints do not
                 self._cache[key] = hit

@@ -284,13 +284,14 @@ def test_two_short_moves_capture_as_often_as_one_long_move(make):
     lambda: _camera(altitude_m=0.5, grid=Grid(50.0, 32)),  # footprint smaller than a cell
 ])
 def test_segments_sites_equal_sites_of_each_segment(make):
-    """The batched path (used by CMA-ES) gives every segment exactly what sites() gives."""
+    """The batched path (used by CMA-ES) gives every segment exactly what sites() gives, at
+    carries given to 9 decimals (sites() takes the carry to 9 decimals, its cache key)."""
     sensor = make()
     rng = np.random.default_rng(3)
     a = rng.uniform(0, 50, (40, 2))
     b = np.where(rng.random((40, 1)) < 0.2, a, rng.uniform(0, 50, (40, 2)))  # some d = 0
     b[:5] = a[:5] + np.array([[5.0, 0.0], [10.0, 0.0], [0.0, 6.25], [3.125, 0.0], [2.5, 2.5]])
-    carry = rng.uniform(0, sensor.spacing_m, 40)
+    carry = np.round(rng.uniform(0, sensor.spacing_m, 40), 9)
     carry[:3] = 0.0
     sites, seg = sensor.segments_sites(a, b, carry)
     assert np.all(np.diff(seg) >= 0)
@@ -638,3 +639,23 @@ def test_fans_of_moves_equal_each_point_bit_for_bit(make, masked):
                 np.zeros((0, 2) if name == "xy" else 0)
             assert getattr(sites, name).tobytes() == joined.astype(
                 getattr(sites, name).dtype).tobytes(), name
+
+
+@pytest.mark.parametrize("make", LATTICE_SENSORS)
+def test_a_flown_moves_sites_do_not_depend_on_what_was_asked_before(make):
+    """``sites`` keys its cache on the carry to 9 decimals; it must also compute with that
+    carry, or the sites of a flown move (the mission asks with its exact carry) would depend
+    on whether a planner had asked for the same move at the rounded carry first. They once
+    did: capture times moved by 2e-10 s and a discrete mission's II in the 13th digit."""
+    from ippbench.geometry import Lattice
+
+    lattice = Lattice(50.0, 5.0)
+    a, b = lattice.position_m((3, 3)), lattice.position_m((4, 5))
+    carry = 0.123456789412345  # differs from its 9-decimal rounding
+    fresh = make(None).sites(a, b, carry)
+    planner_first = make(None)
+    planner_first.sites(a, b, round(carry, 9))
+    again = planner_first.sites(a, b, carry)
+    assert len(fresh) > 0
+    for name in ("cells", "xy", "frac", "noise_var"):
+        assert getattr(fresh, name).tobytes() == getattr(again, name).tobytes(), name
