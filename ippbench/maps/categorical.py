@@ -377,11 +377,11 @@ class ExpectedCategoricalArrays(BeliefArrays):
         if parent is not None and measure in parent._unc:  # a slice of a computed batch
             return parent._unc[measure][:, self._j]
         if measure not in self._unc:
-            # a slice whose batch is not computed looks up its own states only (a search
-            # scoring one step asks for the states after it, not those before): the same
-            # values, since each is one (count, cell) entry of the belief's table
-            # the paths of a batch overlap heavily: each (count, cell) expectation is
-            # computed once per belief version (CategoricalBelief.expected_uncertainty_at)
+            # each (count, cell) expectation is computed once per belief version
+            # (CategoricalBelief.expected_uncertainty_at), as the paths of a batch overlap
+            # heavily; a slice whose batch is not computed looks up its own states only (a
+            # search scoring one step asks for the states after it, not before it), the
+            # same table entries as the batch's
             self._unc[measure] = self.base.expected_uncertainty_at(
                 measure, self.counts, np.arange(self.base.n))
         return self._unc[measure]
