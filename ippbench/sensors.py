@@ -121,6 +121,16 @@ class Measurement:
 #: at the end, so lengths such as 10.000000001 do not depend on the last bit.
 CAPTURE_TOLERANCE_M = 1e-9
 
+#: Decimals of the carry that sites are computed and cached with: two carries that agree
+#: to them are one carry (a cached value is then a function of its key alone).
+CARRY_DECIMALS = 9
+
+
+def rounded_carry(carry_m) -> float:
+    """``carry_m`` (metres) to :data:`CARRY_DECIMALS` decimals, as every lattice-site
+    function computes and caches with it."""
+    return round(float(carry_m), CARRY_DECIMALS)
+
 
 def capture_count(distance_m, spacing_m: float, carry_m=0.0):
     """Captures of a segment of ``distance_m`` flown ``carry_m`` after the last capture:
@@ -191,7 +201,7 @@ class Sensor:
         # computed with the carry it is cached under (to 9 decimals, as lattice_sites does),
         # so a cached value never depends on which caller asked first: the sites of a flown
         # move once depended, in the last bits, on what a planner had looked up before
-        carry = round(float(carry_m), 9)
+        carry = rounded_carry(carry_m)
         key = (*np.round(from_m, 6).tolist(), *np.round(to_m, 6).tolist(), carry)
         hit = self._cache.get(key)
         if hit is None:  # the scalar form of segments_sites (a tenth of its overhead)
@@ -217,7 +227,7 @@ class Sensor:
         shared by all missions of the process (a lookup slices read-only arrays); other
         carries are computed on first use and kept per sensor.
         """
-        carry = round(float(carry_m), 9)
+        carry = rounded_carry(carry_m)
         key = (ij[0], ij[1], action, carry)
         hit = self._moves.get(key)
         if hit is None:
@@ -242,17 +252,14 @@ class Sensor:
         in one :meth:`segments_sites` call instead of one :meth:`sites` call each (the same
         values: both follow the capture rule term by term).
         """
-        carry = round(float(carry_m), 9)
+        carry = rounded_carry(carry_m)
         out = [self._moves.get((ij[0], ij[1], int(a), carry)) for a in moves]
         missing = [k for k, hit in enumerate(out) if hit is None]
         if len(missing) > 1 and carry != 0.0:
             acts = np.asarray(moves, np.int64)[missing]
-            start = np.array(ij)
-            to_m = lattice.position_m(start + actions.moves[acts])
-            sites, seg = self.segments_sites(np.broadcast_to(lattice.position_m(start),
-                                                             to_m.shape),
-                                             to_m, np.full(len(acts), carry))
-            table = _SegmentTable(sites, seg, len(acts))
+            [(sites, move)] = self.lattice_fans(lattice, actions, np.array([ij]), [acts],
+                                                [carry])
+            table = _SegmentTable(sites, move, len(acts))
             for s, (k, a) in enumerate(zip(missing, acts, strict=True)):
                 out[k] = table.segment(s)
                 if len(self._moves) < 262144:
@@ -272,8 +279,9 @@ class Sensor:
         sit at different points with different carries, and one :meth:`segments_sites`
         call over all their moves replaces one :meth:`lattice_moves_sites` call (and a
         :class:`Sites` per move) each. The values are those of :meth:`lattice_moves_sites`
-        bit for bit: the capture rule is elementwise, so a segment's sites do not depend
-        on the batch it is computed in, and the carry is rounded to 9 decimals as there.
+        bit for bit (it computes the moves not yet known there): the capture rule is
+        elementwise, so a segment's sites do not depend on the batch it is computed in, and
+        the carry is :func:`rounded_carry`'s, as there.
 
         Args:
             origins: Lattice indices ``(row, col)`` of the fans, shape ``(F, 2)``, int.
@@ -290,7 +298,7 @@ class Sensor:
                      np.zeros(0, np.int64)) for _ in move_sets]
         start = np.repeat(np.asarray(origins, np.int64).reshape(-1, 2), sizes, axis=0)
         acts = np.concatenate([np.asarray(m, np.int64) for m in move_sets])
-        carry = np.repeat([round(float(c), 9) for c in carries_m], sizes)
+        carry = np.repeat([rounded_carry(c) for c in carries_m], sizes)
         sites, seg = self.segments_sites(lattice.position_m(start),
                                          lattice.position_m(start + actions.moves[acts]), carry)
         first_seg = np.cumsum(sizes) - sizes  # index of each fan's first segment
