@@ -184,17 +184,18 @@ def gp_field(size: int, lengthscale: float, rng: np.random.Generator) -> tuple[n
     size, ell = int(size), round(float(lengthscale), 12)
     z = rng.standard_normal(size * size)
     key = (size, ell, hashlib.blake2b(z.tobytes(), digest_size=16).digest())
-    field = _KEPT.get(key)
+    field, read = _KEPT.get(key), False
     if field is None and _SHARED is not None:
         field = _read_shared(key)
-        if field is not None:
+        read = field is not None
+        if read:
             _KEPT.put(key, field)
     if field is None:
         field = ndtr(_matern32_factor(size, ell) @ z).reshape(size, size)
         _KEPT.put(key, field)
     # also a kept field made before writing was allowed (a run's validation builds its
-    # first mission) is shared once its run is under way
-    if _WRITE and not _shared_file(key).exists():
+    # first mission) is shared once its run is under way; one just read is there already
+    if _WRITE and not read and not _shared_file(key).exists():
         _write_shared(key, field)
     return field.copy(), f"gp(matern32, l={lengthscale:.3f})"
 
